@@ -1,0 +1,77 @@
+"""Options shared by every subcommand, and the error handler that keeps tracebacks away
+from users."""
+
+from __future__ import annotations
+
+import functools
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Optional, TypeVar
+
+import typer
+
+from approach_rl.console import err_console
+from approach_rl.errors import ApproachRLError
+from approach_rl.paths import Paths
+
+F = TypeVar("F", bound=Callable[..., object])
+
+ConfigOpt = Annotated[
+    Optional[Path],
+    typer.Option(
+        "--config",
+        "-c",
+        help="TOML file overriding any stage setting (default: ./approach-rl.toml if present).",
+        show_default=False,
+    ),
+]
+RawDir = Annotated[Path, typer.Option("--raw-dir", help="Raw recordings and manifest.csv.")]
+ProcessedDir = Annotated[
+    Path, typer.Option("--processed-dir", help="Windowed datasets, caches, lock file.")
+]
+ModelsDir = Annotated[Path, typer.Option("--models-dir", help="Trained models.")]
+ReportsDir = Annotated[Path, typer.Option("--reports-dir", help="Metrics, tables, figures.")]
+ForceOpt = Annotated[
+    bool, typer.Option("--force", "-f", help="Re-run even when inputs and config are unchanged.")
+]
+SeedOpt = Annotated[
+    Optional[int], typer.Option("--seed", help="Random seed (default from config).", show_default=False)
+]
+DeviceOpt = Annotated[
+    Optional[str],
+    typer.Option("--device", help="cpu or cuda (default: cuda when available, else cpu).", show_default=False),
+]
+
+DEFAULT_PATHS = Paths()
+
+
+def make_paths(
+    raw_dir: Path = DEFAULT_PATHS.raw,
+    processed_dir: Path = DEFAULT_PATHS.processed,
+    models_dir: Path = DEFAULT_PATHS.models,
+    reports_dir: Path = DEFAULT_PATHS.reports,
+) -> Paths:
+    return Paths(raw=raw_dir, processed=processed_dir, models=models_dir, reports=reports_dir)
+
+
+def friendly_errors(fn: F) -> F:
+    """Turn :class:`ApproachRLError` into a one-line message and a non-zero exit code."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except ApproachRLError as exc:
+            err_console.print(f"[bold red]error:[/bold red] {exc}", highlight=False, soft_wrap=True)
+            raise typer.Exit(code=exc.exit_code) from None
+        except KeyboardInterrupt:
+            err_console.print("interrupted: nothing half-written was kept")
+            raise typer.Exit(code=130) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def die(message: str, code: int = 2) -> None:
+    err_console.print(f"[bold red]error:[/bold red] {message}", highlight=False, soft_wrap=True)
+    sys.exit(code)

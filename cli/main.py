@@ -1,0 +1,75 @@
+"""The typer app: global options, and each subcommand registered from its own module."""
+
+from __future__ import annotations
+
+import importlib
+from typing import Annotated, Optional
+
+import typer
+
+from approach_rl import __version__
+from approach_rl.console import set_verbosity
+
+app = typer.Typer(
+    name="approach-rl",
+    help=(
+        "Train a robot to approach a user doing a daily activity, close enough to monitor them "
+        "without distracting them (Raggioli et al., Int J Soc Robot 2023).\n\n"
+        "Stages, each cached: synth -> ingest -> train-ar -> derive-ranges -> "
+        "train-policy p1 -> train-policy p2 -> evaluate. `approach-rl run` does them all."
+    ),
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode="markdown",
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+# (command name, module in approach_rl.cli): help and options live with each command.
+COMMANDS = [
+    ("run", "run"),
+    ("synth", "synth"),
+    ("ingest", "ingest"),
+    ("train-ar", "train_ar"),
+    ("derive-ranges", "derive_ranges"),
+    ("train-policy", "train_policy"),
+    ("evaluate", "evaluate"),
+    ("export", "export"),
+    ("status", "status"),
+    ("config", "config_cmd"),
+]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"approach-rl {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        Optional[bool],
+        typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    ] = None,
+    verbose: Annotated[int, typer.Option("--verbose", "-v", count=True, help="More output (repeatable).")] = 0,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Only errors.")] = False,
+) -> None:
+    set_verbosity(-1 if quiet else verbose)
+
+
+for _name, _module in COMMANDS:
+    try:
+        _mod = importlib.import_module(f"approach_rl.cli.{_module}")
+    except ModuleNotFoundError as _exc:  # a stage not built yet must not break the others
+        if _exc.name != f"approach_rl.cli.{_module}":
+            raise
+        continue
+    app.command(_name, **getattr(_mod, "COMMAND_KWARGS", {}))(_mod.command)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

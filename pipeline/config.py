@@ -1,0 +1,183 @@
+"""Typed stage configs, overridable from one TOML file a user can edit.
+
+Each stage defines a dataclass (one docstring per field, units in the names). The project's
+``approach-rl.toml`` holds one table per stage (``[ingest]``, ``[ar]``, ``[sim]``, ...); a key it
+does not know is an error, not a silent no-op. The resolved config is stored next to every
+artifact and inside every model file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import sys
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+from approach_rl.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+DEFAULT_CONFIG_FILE = Path("approach-rl.toml")
+"""Read from the current directory when no ``--config`` is given (absent is fine)."""
+
+T = TypeVar("T")
+
+
+def load_toml(path: str | Path | None) -> dict[str, Any]:
+    """The user's TOML as a dict. ``None`` reads ``approach-rl.toml`` if it exists."""
+    if path is None:
+        if not DEFAULT_CONFIG_FILE.exists():
+            return {}
+        path = DEFAULT_CONFIG_FILE
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: config file not found (write one with `approach-rl config`)")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+
+
+def section(doc: Mapping[str, Any], dotted: str) -> dict[str, Any]:
+    """The table at ``dotted`` (e.g. ``"policy.p1"``) or an empty dict."""
+    node: Any = doc
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping):
+            raise ConfigError(f"[{dotted}]: expected a table, got {type(node).__name__}")
+        node = node.get(part, {})
+    if not isinstance(node, Mapping):
+        raise ConfigError(f"[{dotted}]: expected a table, got {type(node).__name__}")
+    return dict(node)
+
+
+def build(cls: type[T], values: Mapping[str, Any] | None = None, *, where: str = "") -> T:
+    """Construct dataclass ``cls`` from ``values``, recursing into nested dataclasses.
+
+    Unknown keys and values of the wrong type raise :class:`ConfigError` naming the key.
+    """
+    values = dict(values or {})
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f"[{where or cls.__name__}]: unknown key(s) {', '.join(unknown)}; "
+            f"known: {', '.join(sorted(fields))}"
+        )
+    kwargs = {}
+    for name, value in values.items():
+        kwargs[name] = _coerce(hints[name], value, f"{where}.{name}" if where else name)
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"[{where or cls.__name__}]: {exc}") from None
+
+
+def override(cfg: T, where: str = "", **changes: Any) -> T:
+    """A copy of ``cfg`` with the non-``None`` ``changes`` applied (CLI flags over TOML)."""
+    changes = {k: v for k, v in changes.items() if v is not None}
+    if not changes:
+        return cfg
+    merged = {**to_dict(cfg), **changes}
+    return build(type(cfg), merged, where=where)
+
+
+def load(cls: type[T], table: str, config_file: str | Path | None = None, **changes: Any) -> T:
+    """Defaults <- TOML table <- CLI flags: the resolved config for one stage."""
+    doc = load_toml(config_file)
+    cfg = build(cls, section(doc, table), where=table)
+    return override(cfg, table, **changes)
+
+
+def to_dict(cfg: Any) -> dict[str, Any]:
+    """A JSON/TOML-safe dict of a config dataclass (tuples become lists, paths strings)."""
+    return _plain(dataclasses.asdict(cfg))
+
+
+def config_hash(cfg: Any) -> str:
+    """A stable short hash of a config, for the stage lock and model files."""
+    blob = json.dumps(to_dict(cfg) if dataclasses.is_dataclass(cfg) else _plain(cfg), sort_keys=True)
+    return hashlib.blake2b(blob.encode(), digest_size=8).hexdigest()
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def _coerce(tp: Any, value: Any, key: str) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _coerce(arg, value, key)
+            except ConfigError as exc:
+                errors.append(str(exc))
+        raise ConfigError(errors[0] if errors else f"{key}: invalid value {value!r}")
+    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+        if dataclasses.is_dataclass(value):
+            return value
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{key}: expected a table, got {value!r}")
+        return build(tp, value, where=key)
+    if origin is typing.Literal:
+        if value not in args:
+            raise ConfigError(f"{key}: expected one of {', '.join(map(repr, args))}, got {value!r}")
+        return value
+    if origin in (tuple, list):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key}: expected a list, got {value!r}")
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(args) != len(value):
+                raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}")
+            return tuple(_coerce(a, v, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+        inner = args[0] if args else Any
+        items = [_coerce(inner, v, f"{key}[{i}]") for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if origin in (dict, Mapping) or tp is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{key}: expected a table, got {value!r}")
+        vt = args[1] if len(args) == 2 else Any
+        return {k: _coerce(vt, v, f"{key}.{k}") for k, v in value.items()}
+    if tp is Any:
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: expected a number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected a string, got {value!r}")
+        return value
+    if tp is Path:
+        if not isinstance(value, (str, Path)):
+            raise ConfigError(f"{key}: expected a path, got {value!r}")
+        return Path(value)
+    return value

@@ -1,0 +1,1 @@
+"""Data shipped with the package: the paper's published tables (with citation) and defaults."""

@@ -1,0 +1,60 @@
+"""The four project folders every command reads and writes, relative to the current directory."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Paths:
+    """Where a pipeline run keeps its data. Each folder is overridable from the CLI."""
+
+    raw: Path = field(default_factory=lambda: Path("data/raw"))
+    """Raw recordings and ``manifest.csv`` (input; see docs/data.md)."""
+    processed: Path = field(default_factory=lambda: Path("data/processed"))
+    """Windowed datasets, prediction cache, user model, the stage lock file."""
+    models: Path = field(default_factory=lambda: Path("models"))
+    """Trained, serialized models."""
+    reports: Path = field(default_factory=lambda: Path("reports"))
+    """Metrics, tables, figures."""
+
+    def __post_init__(self) -> None:
+        for name in ("raw", "processed", "models", "reports"):
+            object.__setattr__(self, name, Path(getattr(self, name)))
+
+    @property
+    def lock(self) -> Path:
+        """The lock file recording each stage's config and input/output hashes."""
+        return self.processed / "approach-rl.lock.json"
+
+    # Artifacts shared between stages, named once so no stage spells them differently.
+    @property
+    def manifest(self) -> Path:
+        return self.raw / "manifest.csv"
+
+    @property
+    def disengagement_csv(self) -> Path:
+        return self.raw / "disengagement.csv"
+
+    @property
+    def wearable_h5(self) -> Path:
+        return self.processed / "wearable.h5"
+
+    @property
+    def camera_h5(self) -> Path:
+        return self.processed / "camera.h5"
+
+    @property
+    def ar_predictions(self) -> Path:
+        return self.processed / "ar_predictions.h5"
+
+    @property
+    def user_model(self) -> Path:
+        return self.processed / "user_model.json"
+
+    def ar_model(self, modality: str) -> Path:
+        return self.models / f"ar_{modality}.pt"
+
+    def policy_model(self, which: str) -> Path:
+        return self.models / f"{which}.pt"

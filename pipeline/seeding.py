@@ -1,0 +1,37 @@
+"""The one place randomness is seeded. Every random draw takes a generator made here."""
+
+from __future__ import annotations
+
+import random
+import zlib
+
+import numpy as np
+
+
+def rng(seed: int, *stream: str | int) -> np.random.Generator:
+    """An independent numpy generator for ``seed`` and a named stream.
+
+    Different stream names give statistically independent generators from one seed, so adding a
+    draw in one place never shifts the numbers another place sees.
+    """
+    keys = [zlib.crc32(s.encode()) if isinstance(s, str) else int(s) for s in stream]
+    return np.random.default_rng(np.random.SeedSequence([int(seed), *keys]))
+
+
+def seed_everything(seed: int) -> None:
+    """Seed Python, numpy's legacy global state and torch (CPU and CUDA) for library code we
+    do not control; our own code draws from :func:`rng` generators instead."""
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    import torch
+
+    torch.manual_seed(seed)
+
+
+def torch_generator(seed: int, *stream: str | int):
+    """A torch CPU generator seeded from the same stream scheme as :func:`rng`."""
+    import torch
+
+    g = torch.Generator()
+    g.manual_seed(int(rng(seed, *stream).integers(2**62)))
+    return g

@@ -1,0 +1,20 @@
+from __future__ import annotations
+
+from typer.testing import CliRunner
+
+from approach_rl import __version__
+from approach_rl.cli.main import app
+
+runner = CliRunner()
+
+
+def test_version():
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0
+    assert __version__ in result.output
+
+
+def test_help_lists_commands():
+    result = runner.invoke(app, ["--help"])
+    assert result.exit_code == 0
+    assert "approach-rl run" in result.output or "run" in result.output
