@@ -1,0 +1,72 @@
+"""The per-episode results table every evaluation table is computed from.
+
+One row per test episode (written to ``reports/tables/episodes.csv``). Columns:
+
+| column | meaning |
+|---|---|
+| ``episode``, ``seed`` | test episode index; seed of the policies tested (several when trained with ``--seeds``) |
+| ``activity`` | the episode's target activity |
+| ``start_d_m``, ``start_alpha_rad``, ``start_rs_x`` ... ``start_ls_y`` | start state (distance, bearing, shoulders) |
+| ``p1_actions`` | P1's actions as letters: F (forward), L, R |
+| ``p1_steps``, ``p1_end_reason``, ``p1_success`` | how P1's navigation ended |
+| ``p1_distance_m``, ``p1_disengagement``, ``p1_A`` | at P1's last state |
+| ``ls_<m>_action``, ``_end_reason``, ``_success``, ``_distance_m``, ``_disengagement``, ``_A``, ``_reward`` | the last step by method ``<m>`` (see :data:`LAST_STEP_METHODS`) from P1's hand-over state; empty when P1 failed |
+| ``steps_intimate`` ... ``steps_public``, ``path_length_m`` | where P1+P2 stood after each action (proxemic zones), metres travelled |
+"""
+
+from __future__ import annotations
+
+LAST_STEP_METHODS: dict[str, str] = {
+    "Random": "random",
+    "0": "a0",
+    "1": "a1",
+    "2": "a2",
+    "3": "a3",
+    "P2": "p2",
+    "Oracle": "oracle",
+}
+"""Table 4's row label (as the paper prints it) -> the column key of that last-step method."""
+
+LAST_STEP_FIELDS: tuple[str, ...] = (
+    "action",
+    "end_reason",
+    "success",
+    "distance_m",
+    "disengagement",
+    "A",
+    "reward",
+)
+
+ZONES_M: dict[str, tuple[float, float]] = {
+    "intimate": (0.0, 0.45),
+    "personal": (0.45, 1.2),
+    "social": (1.2, 3.6),
+    "public": (3.6, float("inf")),
+}
+"""Hall's proxemic zones (m), as peer navigation tools report them."""
+
+P1_ACTION_LETTERS = "FLR"
+"""P1 action index -> letter in ``p1_actions`` (0 FWD, 1 L, 2 R)."""
+
+START_COLUMNS: tuple[str, ...] = (
+    "start_d_m",
+    "start_alpha_rad",
+    "start_rs_x",
+    "start_rs_y",
+    "start_ls_x",
+    "start_ls_y",
+)
+
+
+def ls(method: str, field: str) -> str:
+    """Column name of ``field`` for last-step method ``method`` (a Table 4 label or a key)."""
+    key = LAST_STEP_METHODS.get(method, method)
+    return f"ls_{key}_{field}"
+
+
+def required_columns() -> list[str]:
+    cols = ["episode", "seed", "activity", *START_COLUMNS, "p1_actions", "p1_steps",
+            "p1_end_reason", "p1_success", "p1_distance_m", "p1_disengagement", "p1_A"]
+    cols += [ls(m, f) for m in LAST_STEP_METHODS for f in LAST_STEP_FIELDS]
+    cols += [f"steps_{z}" for z in ZONES_M] + ["path_length_m"]
+    return cols

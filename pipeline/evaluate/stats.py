@@ -1,0 +1,74 @@
+"""Confidence intervals from episode counts: Wilson for rates, Student t for means.
+
+No scipy: the t quantile is found by bisection on a numerically integrated density, exact to
+well below the precision any table prints.
+"""
+
+from __future__ import annotations
+
+import math
+from statistics import NormalDist
+
+import numpy as np
+
+
+def z_quantile(level: float) -> float:
+    """Two-sided standard normal quantile for ``level`` (1.96 for 0.95)."""
+    return NormalDist().inv_cdf(0.5 + level / 2)
+
+
+def _t_cdf_upper_half(x: float, df: float, intervals: int = 2000) -> float:
+    """P(0 <= T <= x) for x >= 0, by Simpson's rule."""
+    log_c = math.lgamma((df + 1) / 2) - math.lgamma(df / 2) - 0.5 * math.log(df * math.pi)
+    xs = np.linspace(0.0, x, intervals + 1)
+    ys = np.exp(log_c - (df + 1) / 2 * np.log1p(xs * xs / df))
+    h = x / intervals
+    return float(h / 3 * (ys[0] + ys[-1] + 4 * ys[1:-1:2].sum() + 2 * ys[2:-1:2].sum()))
+
+
+def t_quantile(level: float, df: float) -> float:
+    """Two-sided Student t quantile for ``level`` with ``df`` degrees of freedom."""
+    if df <= 0:
+        return math.nan
+    if df > 1000:  # indistinguishable from the normal at printed precision
+        return z_quantile(level)
+    target = level / 2
+    lo, hi = 0.0, 1.0
+    while _t_cdf_upper_half(hi, df) < target:
+        hi *= 2
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        if _t_cdf_upper_half(mid, df) < target:
+            lo = mid
+        else:
+            hi = mid
+    return (lo + hi) / 2
+
+
+def wilson(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval for a proportion (``nan`` bounds when ``n`` is 0).
+
+    Wilson rather than the normal approximation: it stays inside [0, 1] and is honest for rates
+    near 0 or 1 and for the small per-activity counts of a quick run.
+    """
+    if n <= 0:
+        return math.nan, math.nan
+    z = z_quantile(level)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and its Student t interval (``nan`` bounds with fewer than two finite values)."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return math.nan, math.nan, math.nan
+    mean = float(x.mean())
+    if x.size < 2:
+        return mean, math.nan, math.nan
+    half = t_quantile(level, x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
+    return mean, mean - half, mean + half

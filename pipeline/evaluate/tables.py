@@ -1,0 +1,292 @@
+"""Table 3, Table 4, Fig. 4 data, proxemics and end reasons, from the per-episode table.
+
+Every builder takes the per-episode results (:mod:`approach_rl.evaluate.schema`) and returns a
+DataFrame whose first column labels the row as the paper does. A metric ``x`` comes with its
+confidence interval ``x_lo``/``x_hi`` from the episode counts (Wilson for rates, Student t for
+means); when the episodes come from several policy seeds, ``x_seeds_lo``/``x_seeds_hi`` give the
+t interval over the per-seed values. Where the paper published a number, ``paper_x`` and
+``diff_x`` (ours minus the paper's) sit beside it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import pandas as pd
+
+from approach_rl import ACTIVITIES
+from approach_rl.evaluate import paper, stats
+from approach_rl.evaluate.schema import LAST_STEP_METHODS, ZONES_M, ls
+
+try:
+    from approach_rl.sim import END_REASONS as _SIM_END_REASONS
+except ImportError:  # pragma: no cover - the simulation not built yet
+    _SIM_END_REASONS = ("", "success", "too_far", "too_close", "out_of_view", "behind", "timeout")
+
+END_REASONS: tuple[str, ...] = tuple(r for r in _SIM_END_REASONS if r)
+
+Selector = Callable[[pd.DataFrame], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One table column: a rate (boolean values, shown in %) or a mean of float values."""
+
+    name: str
+    kind: Literal["rate", "mean"]
+    values: Selector
+
+
+# -- derived per-episode quantities ------------------------------------------------------------
+
+
+def _bool(s: pd.Series) -> np.ndarray:
+    return s.fillna(False).astype(bool).to_numpy()
+
+
+def final_success(df: pd.DataFrame) -> np.ndarray:
+    """P1+P2 succeeded: P1 reached the stopping range and P2's last step kept the episode good."""
+    return _bool(df["p1_success"]) & _bool(df[ls("P2", "success")])
+
+
+def final_distance(df: pd.DataFrame) -> np.ndarray:
+    """Where P1+P2 stopped: after P2's last step, or where P1 failed (P2 never ran)."""
+    p1 = df["p1_distance_m"].to_numpy(float)
+    p2 = df[ls("P2", "distance_m")].to_numpy(float)
+    return np.where(_bool(df["p1_success"]), p2, p1)
+
+
+def final_end_reason(df: pd.DataFrame) -> np.ndarray:
+    p2 = df[ls("P2", "end_reason")].astype(object).to_numpy()
+    return np.where(_bool(df["p1_success"]), p2, df["p1_end_reason"].astype(object).to_numpy())
+
+
+def steps_to_stop(df: pd.DataFrame) -> np.ndarray:
+    """Actions until the robot stopped: P1's steps plus P2's decision when it got one."""
+    return sum(df[f"steps_{z}"].to_numpy(float) for z in ZONES_M)
+
+
+# -- generic table machinery -------------------------------------------------------------------
+
+
+def _point(metric: Metric, df: pd.DataFrame) -> tuple[float, int]:
+    v = np.asarray(metric.values(df))
+    if metric.kind == "rate":
+        v = v.astype(bool)
+        return (100.0 * v.mean() if v.size else np.nan), int(v.size)
+    v = v.astype(float)
+    v = v[np.isfinite(v)]
+    return (float(v.mean()) if v.size else np.nan), int(v.size)
+
+
+def metric_cells(metric: Metric, df: pd.DataFrame, level: float) -> dict[str, float]:
+    """``{name, name_lo, name_hi}`` (and the over-seeds interval when there are several seeds)."""
+    v = np.asarray(metric.values(df))
+    if metric.kind == "rate":
+        v = v.astype(bool)
+        k, n = int(v.sum()), int(v.size)
+        lo, hi = stats.wilson(k, n, level)
+        cells = {metric.name: 100.0 * k / n if n else np.nan, f"{metric.name}_lo": 100.0 * lo,
+                 f"{metric.name}_hi": 100.0 * hi}
+    else:
+        mean, lo, hi = stats.mean_ci(v.astype(float), level)
+        cells = {metric.name: mean, f"{metric.name}_lo": lo, f"{metric.name}_hi": hi}
+    if "seed" in df.columns and df["seed"].nunique() > 1:
+        per_seed = [_point(metric, g)[0] for _, g in df.groupby("seed", sort=True)]
+        _, slo, shi = stats.mean_ci(np.asarray(per_seed), level)
+        cells[f"{metric.name}_seeds_lo"], cells[f"{metric.name}_seeds_hi"] = slo, shi
+    return cells
+
+
+def build_table(
+    groups: list[tuple[str, pd.DataFrame]],
+    metrics: list[Metric],
+    *,
+    label: str,
+    level: float,
+    paper_rows: dict[str, dict[str, Any]] | None = None,
+    count_name: str = "episodes",
+) -> pd.DataFrame:
+    """One row per ``(label, episodes)`` group; ``paper_``/``diff_`` columns where published."""
+    paper_rows = paper_rows or {}
+    published = {k for row in paper_rows.values() for k, v in row.items() if v is not None}
+    rows = []
+    for name, sub in groups:
+        row: dict[str, Any] = {label: name, count_name: len(sub)}
+        for m in metrics:
+            row.update(metric_cells(m, sub, level))
+            if m.name in published:
+                ref = paper_rows.get(name, {}).get(m.name)
+                ref = np.nan if ref is None else float(ref)
+                row[f"paper_{m.name}"] = ref
+                row[f"diff_{m.name}"] = row[m.name] - ref
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def activity_order(df: pd.DataFrame) -> list[str]:
+    """The paper's activities in its order, then any others the user configured."""
+    present = [a for a in df["activity"].astype(str).unique()]
+    known = [a for a in ACTIVITIES if a in present]
+    return known + sorted(set(present) - set(known))
+
+
+def by_activity(df: pd.DataFrame, *, all_label: str = "All") -> list[tuple[str, pd.DataFrame]]:
+    """``[("All", df), ("PC", ...), ...]``: the row order of the paper's Table 3."""
+    acts = df["activity"].astype(str)
+    return [(all_label, df)] + [(a, df[acts == a]) for a in activity_order(df)]
+
+
+# -- the tables --------------------------------------------------------------------------------
+
+TABLE3_METRICS: list[Metric] = [
+    Metric("p1_success_rate_pct", "rate", lambda d: _bool(d["p1_success"])),
+    Metric("p1_mean_distance_m", "mean", lambda d: d["p1_distance_m"].to_numpy(float)),
+    Metric(
+        "p1_success_distance_m",
+        "mean",
+        lambda d: d["p1_distance_m"].to_numpy(float)[_bool(d["p1_success"])],
+    ),
+    Metric("p1p2_success_rate_pct", "rate", final_success),
+    Metric("p1p2_mean_distance_m", "mean", final_distance),
+    Metric("p1p2_success_distance_m", "mean", lambda d: final_distance(d)[final_success(d)]),
+    Metric(
+        "impact_pct",
+        "rate",
+        lambda d: d[ls("P2", "action")].to_numpy(float)[final_success(d)] > 0,
+    ),
+]
+
+
+def table3(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
+    """Table 3: P1 alone against P1+P2, for all episodes and per activity."""
+    return build_table(
+        by_activity(df), TABLE3_METRICS, label="activity", level=level,
+        paper_rows=paper.table_rows("table3"),
+    )
+
+
+def _table4_metrics(method: str) -> list[Metric]:
+    def handed(d: pd.DataFrame) -> np.ndarray:
+        return _bool(d["p1_success"])
+
+    def col(field: str) -> Selector:
+        return lambda d: d[ls(method, field)].to_numpy(float)[handed(d)]
+
+    return [
+        Metric("mean_distance_m", "mean", col("distance_m")),
+        Metric("mean_disengagement", "mean", col("disengagement")),
+        # over every test episode, like the paper's (its "0" row, 84.19%, is P1's success rate)
+        Metric("success_rate_pct", "rate", lambda d: handed(d) & _bool(d[ls(method, "success")])),
+        Metric("last_step_success_rate_pct", "rate",
+               lambda d: _bool(d[ls(method, "success")])[handed(d)]),
+        Metric("mean_reward", "mean", col("reward")),
+    ]
+
+
+def table4(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
+    """Table 4: the last-step methods from the same hand-over states (P1's successes)."""
+    handed = int(_bool(df["p1_success"]).sum())
+    parts = []
+    for method in LAST_STEP_METHODS:
+        t = build_table([(method, df)], _table4_metrics(method), label="last_step", level=level,
+                        paper_rows=paper.table_rows("table4"))
+        t.insert(2, "handovers", handed)
+        parts.append(t)
+    return pd.concat(parts, ignore_index=True)
+
+
+def fig4(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
+    """Fig. 4 data: per activity and P2 action, over P1+P2's successful episodes.
+
+    ``freq_pct`` is the share of the activity's successful episodes in which P2 chose the action;
+    ``mean_distance_m``/``sd_distance_m`` the final distance; ``mean_pred_prob`` the mean A(t)
+    (the scaled prediction probability of Eq. 7) at the final state.
+    """
+    ok = df[final_success(df)]
+    rows = []
+    for name, sub in by_activity(ok):
+        actions = sub[ls("P2", "action")].to_numpy(float)
+        for a in range(4):
+            pick = sub[actions == a]
+            k, n = len(pick), len(sub)
+            lo, hi = stats.wilson(k, n, level)
+            dist = pick[ls("P2", "distance_m")].to_numpy(float)
+            mean, dlo, dhi = stats.mean_ci(dist, level)
+            rows.append({
+                "activity": name, "action": a, "successes": n, "episodes": k,
+                "freq_pct": 100.0 * k / n if n else np.nan,
+                "freq_pct_lo": 100.0 * lo, "freq_pct_hi": 100.0 * hi,
+                "mean_distance_m": mean, "mean_distance_m_lo": dlo, "mean_distance_m_hi": dhi,
+                "sd_distance_m": float(dist.std(ddof=1)) if dist.size > 1 else np.nan,
+                "mean_pred_prob": float(pick[ls("P2", "A")].mean()) if k else np.nan,
+            })
+    return pd.DataFrame(rows)
+
+
+def _zone_share(zone: str) -> Selector:
+    def share(d: pd.DataFrame) -> np.ndarray:
+        total = steps_to_stop(d)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(total > 0, 100.0 * d[f"steps_{zone}"].to_numpy(float) / total, np.nan)
+
+    return share
+
+
+PROXEMICS_METRICS: list[Metric] = [
+    *(Metric(f"share_{z}_pct", "mean", _zone_share(z)) for z in ZONES_M),
+    Metric("path_length_m", "mean", lambda d: d["path_length_m"].to_numpy(float)),
+    Metric("steps_to_stop", "mean", steps_to_stop),
+    Metric("final_distance_m", "mean", final_distance),
+]
+
+
+def proxemics(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
+    """Share of steps per proxemic zone (mean over episodes), path length, steps to stop."""
+    return build_table(by_activity(df), PROXEMICS_METRICS, label="activity", level=level)
+
+
+def end_reasons(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
+    """How episodes ended, per activity, for P1 alone and for P1+P2."""
+    parts = []
+    for system, reasons in (("P1", lambda d: d["p1_end_reason"].astype(object).to_numpy()),
+                            ("P1+P2", final_end_reason)):
+        metrics = [Metric(f"{r}_pct", "rate", lambda d, r=r, f=reasons: f(d) == r)
+                   for r in END_REASONS]
+        t = build_table(by_activity(df), metrics, label="activity", level=level)
+        t.insert(0, "system", system)
+        parts.append(t)
+    return pd.concat(parts, ignore_index=True)
+
+
+def headline(df: pd.DataFrame, level: float = 0.95) -> dict[str, Any]:
+    """The few numbers `approach-rl run` prints beside the paper's."""
+    t3 = table3(df, level).set_index("activity").loc["All"]
+    t4 = table4(df, level).set_index("last_step")
+    r = t4["mean_reward"]
+    gap = r["Oracle"] - r["Random"]
+    p1_ok = _bool(df["p1_success"])
+    closer = float(np.nanmean(df["p1_distance_m"].to_numpy(float)[final_success(df)]
+                              - final_distance(df)[final_success(df)])) if final_success(df).any() else np.nan
+    ref = paper.load()
+    return {
+        "episodes": len(df),
+        "p1_success_rate_pct": float(t3["p1_success_rate_pct"]),
+        "paper_p1_success_rate_pct": ref["table3"]["rows"]["All"]["p1_success_rate_pct"],
+        "p1p2_success_rate_pct": float(t3["p1p2_success_rate_pct"]),
+        "paper_p1p2_success_rate_pct": ref["table3"]["rows"]["All"]["p1p2_success_rate_pct"],
+        "p1_success_distance_m": float(t3["p1_success_distance_m"]),
+        "p1p2_success_distance_m": float(t3["p1p2_success_distance_m"]),
+        "p2_closer_m": closer,
+        "paper_p2_closer_m": ref["text"]["p2_success_distance_improvement_m"],
+        "impact_pct": float(t3["impact_pct"]),
+        "paper_impact_pct": ref["table3"]["rows"]["All"]["impact_pct"],
+        "p2_mean_reward": float(r["P2"]),
+        "random_mean_reward": float(r["Random"]),
+        "oracle_mean_reward": float(r["Oracle"]),
+        "p2_gap_closed": float((r["P2"] - r["Random"]) / gap) if gap > 0 else np.nan,
+        "handovers": int(p1_ok.sum()),
+    }
