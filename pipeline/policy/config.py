@@ -1,0 +1,91 @@
+"""Configs for the two REINFORCE policies: table ``[policy]`` with ``[policy.p1]``, ``[policy.p2]``.
+
+Every value the paper leaves open is a field here; docs/policy.md gives each default and why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+Which = Literal["p1", "p2"]
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """REINFORCE settings for one policy (P1 navigates, P2 picks the last step)."""
+
+    episodes: int = 180_000
+    """Training episodes at most (the paper ran 180,000 for P1, Sect. 4.2)."""
+    episodes_per_update: int = 2_048
+    """Episodes per gradient step; also the width of the vector env, so all of them run at once."""
+    lr: float = 3e-3
+    """Adam learning rate."""
+    gamma: float = 0.99
+    """Discount factor of the return R_t weighting each log-probability (Eq. 4)."""
+    returns: Literal["normalize", "baseline", "none"] = "normalize"
+    """How returns are centred before weighting: ``normalize`` (minus the batch mean, over the
+    batch std), ``baseline`` (minus the batch mean only), ``none`` (raw returns, as in Eq. 4)."""
+    entropy_coef: float = 0.0
+    """Weight of an entropy bonus in the loss (0 = the paper's plain loss)."""
+    epsilon_start: float = 0.2
+    """Exploration probability at the start of training (epsilon-decreasing, Sect. 3.2)."""
+    epsilon_end: float = 0.0
+    """Exploration probability once the decay is over."""
+    epsilon_decay_episodes: int = 60_000
+    """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
+    exploit: Literal["sample", "greedy"] = "sample"
+    """The non-exploring action: ``sample`` from the policy (REINFORCE's own estimator) or the
+    ``greedy`` arg-max the paper's wording describes."""
+    max_steps: int = 200
+    """Safety bound on steps per rollout; the environment's own step limit normally ends first."""
+    stop_window_updates: int = 0
+    """Stopping rule (Sect. 4.1): compare the success rate of the last window of updates with the
+    window before; 0 disables it, so training runs all ``episodes``."""
+    stop_tolerance: float = 0.002
+    """Stop when the two windows' success rates differ by less than this (a fraction)."""
+    stop_min_episodes: int = 20_000
+    """The stopping rule is not checked before this many episodes."""
+    checkpoint_every_updates: int = 10
+    """Write a resumable checkpoint every K updates (0: never)."""
+    seed: int = 0
+    """Seed of the weights, the exploration draws and the training worlds."""
+    test_episodes: int = 9_000
+    """Greedy test episodes written to reports/policy/<which>_test.json."""
+    test_seed: int = 1
+    """Seed of the test worlds; test reset seeds are odd and training ones even, so they never
+    meet."""
+    num_threads: int = 2
+    """torch intra-op threads (small nets on big batches: more threads than cores only hurts)."""
+
+
+@dataclass(frozen=True)
+class P2Config(PolicyConfig):
+    """REINFORCE settings for P2. One-step episodes: the discount is irrelevant, and a batch of
+    one-step episodes is cheap, so P2 trains on fewer, larger updates than P1."""
+
+    episodes: int = 60_000
+    """Training episodes at most (the paper does not say how many P2 ran)."""
+    episodes_per_update: int = 4_096
+    """Episodes per gradient step; also the width of the vector env."""
+    gamma: float = 1.0
+    """Discount factor (P2's episodes have one step, so it has no effect)."""
+    epsilon_decay_episodes: int = 20_000
+    """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
+    stop_min_episodes: int = 10_000
+    """The stopping rule is not checked before this many episodes."""
+
+
+@dataclass(frozen=True)
+class PoliciesConfig:
+    """The ``[policy]`` table: one :class:`PolicyConfig` per policy."""
+
+    p1: PolicyConfig = field(default_factory=PolicyConfig)
+    """P1, the navigator (actions FWD, L, R) on approach_rl/Approach-v0."""
+    p2: P2Config = field(default_factory=P2Config)
+    """P2, the last step (0.0, 0.3, 0.6, 0.9 m) on approach_rl/LastStep-v0."""
+    navigator: Literal["p1", "scripted"] = "p1"
+    """Who hands over to P2 in training and test: the trained P1 or the scripted navigator."""
+
+    def get(self, which: Which) -> PolicyConfig:
+        return self.p1 if which == "p1" else self.p2

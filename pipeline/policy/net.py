@@ -1,0 +1,125 @@
+"""The paper's policy network (Sect. 3.2) and the model file that carries it.
+
+Three dense layers: 64 units (tanh), 32 units (sigmoid), softmax over the actions (3 for P1,
+4 for P2). The input is the environment's 12-float observation, unscaled.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from approach_rl import atomic, errors
+
+OBS_SIZE = 12
+"""Observation length: d, alpha, R_s x, R_s y, L_s x, L_s y, p_1..p_6 (docs/policy.md)."""
+
+OBS_FIELDS: tuple[str, ...] = (
+    "d_m",
+    "alpha_rad",
+    "right_shoulder_x_m",
+    "right_shoulder_y_m",
+    "left_shoulder_x_m",
+    "left_shoulder_y_m",
+    "p_PC",
+    "p_Phone",
+    "p_TV",
+    "p_Coffee",
+    "p_Iron",
+    "p_Couch",
+)
+
+ACTIONS: dict[str, tuple[str, ...]] = {
+    "p1": ("FWD", "L", "R"),
+    "p2": ("last_step_0.0m", "last_step_0.3m", "last_step_0.6m", "last_step_0.9m"),
+}
+
+HIDDEN = (64, 32)
+"""Hidden layer widths, the paper's grid-search result."""
+
+
+class PolicyNet(nn.Module):
+    """pi(a | s): logits from 12 inputs through 64 tanh and 32 sigmoid units.
+
+    ``forward`` returns logits (the softmax is applied in ``probs`` and in the loss, where
+    log-softmax is numerically safer than log of a softmax).
+    """
+
+    def __init__(self, n_actions: int, obs_size: int = OBS_SIZE) -> None:
+        super().__init__()
+        self.n_actions = int(n_actions)
+        self.obs_size = int(obs_size)
+        self.l1 = nn.Linear(obs_size, HIDDEN[0])
+        self.l2 = nn.Linear(HIDDEN[0], HIDDEN[1])
+        self.l3 = nn.Linear(HIDDEN[1], n_actions)
+        self.meta: dict[str, Any] = {}
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.l3(torch.sigmoid(self.l2(torch.tanh(self.l1(obs)))))
+
+    @torch.no_grad()
+    def probs(self, obs: np.ndarray) -> np.ndarray:
+        """Action probabilities, float32 (N, n_actions), for an observation batch (N, 12)."""
+        x = torch.as_tensor(np.asarray(obs, dtype=np.float32)).reshape(-1, self.obs_size)
+        return torch.softmax(self(x), dim=-1).numpy()
+
+    def act(
+        self, obs: np.ndarray, greedy: bool = True, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
+        """Actions (N,) int64: the arg-max, or a draw from pi when ``greedy`` is False.
+
+        Usable directly as the LastStep env's navigator callable.
+        """
+        p = self.probs(obs)
+        if greedy:
+            return p.argmax(axis=1).astype(np.int64)
+        if rng is None:
+            raise ValueError("act(greedy=False) needs rng=approach_rl.seeding.rng(seed, ...)")
+        return sample(p, rng.random(p.shape[0]))
+
+
+def sample(p: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Inverse-CDF draws from each row of ``p`` given uniforms ``u`` (vectorised)."""
+    cdf = np.cumsum(p, axis=1)
+    a = (u[:, None] * cdf[:, -1:] >= cdf).sum(axis=1)
+    return np.minimum(a, p.shape[1] - 1).astype(np.int64)
+
+
+def save_policy(net: PolicyNet, path: Path, meta: dict[str, Any]) -> Path:
+    """Write weights, the resolved config and the input/output description, atomically."""
+    blob = {
+        "format": "approach-rl-policy/1",
+        "n_actions": net.n_actions,
+        "obs_size": net.obs_size,
+        "obs_fields": list(OBS_FIELDS),
+        "state_dict": net.state_dict(),
+        **meta,
+    }
+    with atomic.atomic_path(path) as tmp:
+        torch.save(blob, tmp)
+    return Path(path)
+
+
+def load_policy(path: str | Path) -> PolicyNet:
+    """A trained policy from ``models/p1.pt`` or ``models/p2.pt``, in eval mode.
+
+    ``net.meta`` holds everything else the file stores (config, actions, test metrics).
+    """
+    path = Path(path)
+    if not path.exists():
+        which = path.stem if path.stem in ("p1", "p2") else "p1"
+        raise errors.missing(path, f"train-policy {which}")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # a truncated or foreign file: say so in one line
+        raise errors.InputError(f"{path}: expected a policy saved by train-policy, got {exc}") from None
+    if not isinstance(blob, dict) or blob.get("format") != "approach-rl-policy/1":
+        raise errors.InputError(f"{path}: expected a policy saved by train-policy, got another file")
+    net = PolicyNet(blob["n_actions"], blob["obs_size"])
+    net.load_state_dict(blob["state_dict"])
+    net.meta = {k: v for k, v in blob.items() if k != "state_dict"}
+    return net.eval()

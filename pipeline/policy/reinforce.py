@@ -1,0 +1,77 @@
+"""REINFORCE on batches of finished episodes: exploration, returns, the loss of Eq. 4."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from approach_rl.policy.config import PolicyConfig
+from approach_rl.policy.net import PolicyNet, sample
+
+
+def epsilon(cfg: PolicyConfig, episodes_done: int) -> float:
+    """The epsilon-decreasing schedule: linear from ``epsilon_start`` to ``epsilon_end``."""
+    if cfg.epsilon_decay_episodes <= 0:
+        return cfg.epsilon_end
+    frac = min(1.0, episodes_done / cfg.epsilon_decay_episodes)
+    return cfg.epsilon_start + frac * (cfg.epsilon_end - cfg.epsilon_start)
+
+
+def behaviour_actions(
+    p: np.ndarray, eps: float, rng: np.random.Generator, exploit: str = "sample"
+) -> np.ndarray:
+    """With probability ``eps`` a uniform random action, else the policy's own choice.
+
+    Three draws per row, always taken, so the stream does not depend on eps or on p.
+    """
+    n, k = p.shape
+    u_explore, u_pick, u_random = rng.random(n), rng.random(n), rng.random(n)
+    own = p.argmax(axis=1).astype(np.int64) if exploit == "greedy" else sample(p, u_pick)
+    rand = np.minimum((u_random * k).astype(np.int64), k - 1)
+    return np.where(u_explore < eps, rand, own)
+
+
+def discounted_returns(rewards: np.ndarray, alive: np.ndarray, gamma: float) -> np.ndarray:
+    """G_t = r_t + gamma G_{t+1} within each episode; rows are time (T, N), dead steps are 0."""
+    g = np.zeros(rewards.shape[1], dtype=np.float64)
+    out = np.zeros(rewards.shape, dtype=np.float64)
+    for t in range(rewards.shape[0] - 1, -1, -1):
+        g = np.where(alive[t], rewards[t] + gamma * g, 0.0)
+        out[t] = g
+    return out
+
+
+def weights(returns: np.ndarray, mode: str) -> np.ndarray:
+    """Centre (and scale) the returns of the valid steps as ``PolicyConfig.returns`` says."""
+    if mode == "none" or returns.size == 0:
+        return returns
+    centred = returns - returns.mean()
+    if mode == "baseline":
+        return centred
+    return centred / (returns.std() + 1e-8)
+
+
+@dataclass
+class Batch:
+    """The valid (s, a, G) triplets of one update, flattened over time and envs."""
+
+    obs: np.ndarray
+    actions: np.ndarray
+    returns: np.ndarray
+    episodes: int
+
+
+def loss(net: PolicyNet, batch: Batch, cfg: PolicyConfig) -> tuple[torch.Tensor, float]:
+    """Eq. 4 negated for gradient descent: -mean_t log pi(a_t | s_t) * w_t, minus an optional
+    entropy bonus. Returns the loss and the mean policy entropy (nats) for the curves."""
+    obs = torch.as_tensor(batch.obs, dtype=torch.float32)
+    act = torch.as_tensor(batch.actions, dtype=torch.int64)
+    w = torch.as_tensor(weights(batch.returns, cfg.returns), dtype=torch.float32)
+    logp_all = torch.log_softmax(net(obs), dim=-1)
+    logp = logp_all.gather(1, act[:, None]).squeeze(1)
+    entropy = -(logp_all.exp() * logp_all).sum(dim=1).mean()
+    objective = (logp * w).mean()
+    total = -objective - cfg.entropy_coef * entropy
+    return total, float(entropy.detach())

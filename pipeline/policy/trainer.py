@@ -1,0 +1,195 @@
+"""The REINFORCE training loop: batched updates, stopping rule, checkpoints that resume exactly.
+
+Every random draw of update k comes from generators derived from (seed, which, k), and the
+env is reset with a seed derived from k, so the state to resume is only the weights, Adam's
+moments, k and the curve so far. A checkpoint also stores torch's and numpy's global RNG states
+(unused by this loop, kept so library code that draws from them resumes identically too).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from approach_rl import atomic, config, errors, seeding
+from approach_rl.console import log, progress
+from approach_rl.policy.config import PolicyConfig
+from approach_rl.policy.net import ACTIONS, PolicyNet
+from approach_rl.policy.reinforce import behaviour_actions, epsilon, loss
+from approach_rl.policy.rollout import rollout
+
+CURVE_COLUMNS = (
+    "update",
+    "episodes",
+    "epsilon",
+    "success_rate",
+    "mean_return",
+    "mean_length",
+    "entropy",
+    "loss",
+)
+
+SEED_SPACING = 10_000_000
+"""Reset seeds of one training seed occupy [seed * SPACING, (seed + 1) * SPACING) before the
+parity split, so different seeds' worlds never coincide either."""
+
+
+def train_reset_seed(seed: int, update: int) -> int:
+    """Even: the env reset seed of training update ``update``."""
+    return 2 * (seed * SEED_SPACING + update)
+
+
+def eval_reset_seed(test_seed: int) -> int:
+    """Odd: never equal to a training reset seed."""
+    return 2 * (test_seed * SEED_SPACING) + 1
+
+
+def init_weights(net: PolicyNet, seed: int, which: str) -> PolicyNet:
+    """PyTorch's default Linear initialisation, drawn from our own generator."""
+    g = seeding.torch_generator(seed, "policy", which, "init")
+    with torch.no_grad():
+        for layer in (net.l1, net.l2, net.l3):
+            nn.init.kaiming_uniform_(layer.weight, a=math.sqrt(5), generator=g)
+            bound = 1.0 / math.sqrt(layer.in_features)
+            nn.init.uniform_(layer.bias, -bound, bound, generator=g)
+    return net
+
+
+@dataclass
+class TrainResult:
+    net: PolicyNet
+    curve: list[dict[str, float]]
+    episodes: int
+    updates: int
+    stopped_early: bool
+    resumed_from: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _stop(curve: list[dict[str, float]], cfg: PolicyConfig) -> bool:
+    w = cfg.stop_window_updates
+    if w <= 0 or len(curve) < 2 * w or curve[-1]["episodes"] < cfg.stop_min_episodes:
+        return False
+    last = np.mean([r["success_rate"] for r in curve[-w:]])
+    before = np.mean([r["success_rate"] for r in curve[-2 * w : -w]])
+    return bool(abs(last - before) < cfg.stop_tolerance)
+
+
+def _save_checkpoint(path: Path, state: dict[str, Any]) -> None:
+    with atomic.atomic_path(path) as tmp:
+        torch.save(state, tmp)
+
+
+def _load_checkpoint(path: Path, cfg: PolicyConfig, fingerprint: str) -> dict[str, Any] | None:
+    if not path.exists():
+        return None
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    if state.get("fingerprint") != fingerprint:
+        raise errors.ConfigError(
+            f"{path}: checkpoint was written with another config; rerun without --resume "
+            "(or with the config it was started with)"
+        )
+    return state
+
+
+def train_loop(
+    env: Any,
+    cfg: PolicyConfig,
+    *,
+    which: str,
+    fingerprint: str = "",
+    checkpoint: Path | None = None,
+    resume: bool = False,
+    on_update: Callable[[int, dict[str, float]], None] | None = None,
+    label: str = "",
+) -> TrainResult:
+    """Train a fresh :class:`PolicyNet` with REINFORCE on vector env ``env``.
+
+    ``env.num_envs`` must equal ``cfg.episodes_per_update``. ``fingerprint`` identifies the run
+    (config and world); a checkpoint with another fingerprint refuses to resume. ``on_update``
+    is called after each update (and after its checkpoint), e.g. for TensorBoard or tests.
+    """
+    torch.set_num_threads(max(1, cfg.num_threads))
+    n_actions = len(ACTIONS[which])
+    net = init_weights(PolicyNet(n_actions), cfg.seed, which)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    batch_size = int(env.num_envs)
+    n_updates = max(1, math.ceil(cfg.episodes / batch_size))
+    curve: list[dict[str, float]] = []
+    start = 0
+    state = _load_checkpoint(checkpoint, cfg, fingerprint) if (resume and checkpoint) else None
+    if state is not None:
+        net.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        curve = list(state["curve"])
+        start = int(state["update"])
+        torch.set_rng_state(state["torch_rng"])
+        np.random.set_state(state["numpy_rng"])
+        random.setstate(state["python_rng"])
+        log.info("%s: resuming at update %d of %d", which, start, n_updates)
+    stopped = bool(state and state.get("stopped"))
+    with progress() as bar:
+        task = bar.add_task(label or f"train {which}", total=n_updates, completed=start, status="")
+        for k in range(start, n_updates):
+            if stopped:
+                break
+            eps = epsilon(cfg, k * batch_size)
+            rng = seeding.rng(cfg.seed, "policy", which, "explore", k)
+
+            def choose(p: np.ndarray, eps: float = eps, rng: np.random.Generator = rng) -> np.ndarray:
+                return behaviour_actions(p, eps, rng, cfg.exploit)
+
+            batch, ep = rollout(
+                env, net, choose, seed=train_reset_seed(cfg.seed, k), gamma=cfg.gamma,
+                max_steps=cfg.max_steps,
+            )
+            total, entropy = loss(net, batch, cfg)
+            opt.zero_grad(set_to_none=True)
+            total.backward()
+            opt.step()
+            row = {
+                "update": k + 1,
+                "episodes": (k + 1) * batch_size,
+                "epsilon": eps,
+                "success_rate": float(ep.success.mean()),
+                "mean_return": float(ep.total_reward.mean()),
+                "mean_length": float(ep.length.mean()),
+                "entropy": entropy,
+                "loss": float(total.detach()),
+            }
+            curve.append(row)
+            stopped = _stop(curve, cfg)
+            last = k + 1 == n_updates or stopped
+            every = cfg.checkpoint_every_updates
+            if checkpoint is not None and every > 0 and ((k + 1) % every == 0 or last):
+                _save_checkpoint(checkpoint, {
+                    "fingerprint": fingerprint,
+                    "model": net.state_dict(),
+                    "optimizer": opt.state_dict(),
+                    "update": k + 1,
+                    "curve": curve,
+                    "stopped": stopped,
+                    "torch_rng": torch.get_rng_state(),
+                    "numpy_rng": np.random.get_state(),
+                    "python_rng": random.getstate(),
+                    "config": config.to_dict(cfg),
+                })
+            bar.update(task, advance=1, status=f"success {row['success_rate']:.3f}")
+            if on_update is not None:
+                on_update(k, row)
+    return TrainResult(
+        net=net.eval(),
+        curve=curve,
+        episodes=len(curve) * batch_size,
+        updates=len(curve),
+        stopped_early=stopped and len(curve) < n_updates,
+        resumed_from=start,
+    )
