@@ -97,6 +97,8 @@ def metric_cells(metric: Metric, df: pd.DataFrame, level: float) -> dict[str, fl
     if "seed" in df.columns and df["seed"].nunique() > 1:
         per_seed = [_point(metric, g)[0] for _, g in df.groupby("seed", sort=True)]
         _, slo, shi = stats.mean_ci(np.asarray(per_seed), level)
+        if metric.kind == "rate":
+            slo, shi = max(0.0, slo), min(100.0, shi)
         cells[f"{metric.name}_seeds_lo"], cells[f"{metric.name}_seeds_hi"] = slo, shi
     return cells
 

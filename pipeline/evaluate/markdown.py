@@ -1,0 +1,56 @@
+"""DataFrames as markdown tables: ``x`` with its interval in one cell, the paper and the
+difference beside it."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pandas as pd
+
+_SUFFIXES = ("_lo", "_hi", "_seeds_lo", "_seeds_hi")
+
+
+def _fmt(v: Any, digits: int) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.{digits}f}"
+    return str(v)
+
+
+def _digits(name: str) -> int:
+    return 1 if name.endswith("_pct") else 2 if name.endswith("_m") else 3
+
+
+def md_table(df: pd.DataFrame, *, digits: int | None = None) -> str:
+    """A pipe table; ``x``, ``x_lo``, ``x_hi`` become one cell ``x [lo, hi]``."""
+    cols = list(df.columns)
+    shown = [c for c in cols if not c.endswith(_SUFFIXES)]
+    headers, cells = [], []
+    for c in shown:
+        if c.startswith(("paper_", "diff_")):  # beside the column they refer to
+            headers.append(c.split("_", 1)[0])
+        else:
+            headers.append(c)
+    for _, row in df.iterrows():
+        line = []
+        for c in shown:
+            base = c.split("_", 1)[1] if c.startswith(("paper_", "diff_")) else c
+            d = digits if digits is not None else _digits(base)
+            if c.startswith("paper_"):
+                d = 2  # as the paper prints them
+            text = _fmt(row[c], d)
+            if f"{c}_lo" in cols and text:
+                lo, hi = _fmt(row[f"{c}_lo"], d), _fmt(row[f"{c}_hi"], d)
+                if lo:
+                    text += f" [{lo}, {hi}]"
+                if f"{c}_seeds_lo" in cols and _fmt(row[f"{c}_seeds_lo"], d):
+                    text += f" (seeds [{_fmt(row[f'{c}_seeds_lo'], d)}, {_fmt(row[f'{c}_seeds_hi'], d)}])"
+            if c.startswith("diff_") and text and not text.startswith("-"):
+                text = "+" + text
+            line.append(text)
+        cells.append(line)
+    out = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in cells]
+    return "\n".join(out)

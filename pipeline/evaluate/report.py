@@ -1,0 +1,283 @@
+"""Write reports/: every table as CSV and JSON, the per-episode CSV, figures, report.md/.html."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from approach_rl import __version__, atomic, stages
+from approach_rl.config import to_dict
+from approach_rl.evaluate import figures, paper, tables
+from approach_rl.evaluate.config import EvaluateConfig
+from approach_rl.evaluate.markdown import md_table
+from approach_rl.paths import Paths
+
+TABLES: tuple[str, ...] = ("table3", "table4", "fig4", "proxemics", "end_reasons")
+"""Tables written to reports/tables/<name>.csv and .json."""
+
+
+def tables_dir(paths: Paths) -> Path:
+    return paths.reports / "tables"
+
+
+def figures_dir(paths: Paths) -> Path:
+    return paths.reports / "figures"
+
+
+def report_md(paths: Paths) -> Path:
+    return paths.reports / "report.md"
+
+
+def headline_json(paths: Paths) -> Path:
+    return tables_dir(paths) / "headline.json"
+
+
+def episodes_csv(paths: Paths) -> Path:
+    return tables_dir(paths) / "episodes.csv"
+
+
+@dataclass
+class Report:
+    """What :func:`write_report` wrote, and the headline numbers."""
+
+    headline: dict[str, Any]
+    files: list[Path] = field(default_factory=list)
+
+
+def build_tables(episodes: pd.DataFrame, level: float) -> dict[str, pd.DataFrame]:
+    return {
+        "table3": tables.table3(episodes, level),
+        "table4": tables.table4(episodes, level),
+        "fig4": tables.fig4(episodes, level),
+        "proxemics": tables.proxemics(episodes, level),
+        "end_reasons": tables.end_reasons(episodes, level),
+    }
+
+
+def _write_frame(df: pd.DataFrame, stem: Path) -> list[Path]:
+    csv, js = stem.with_suffix(".csv"), stem.with_suffix(".json")
+    with atomic.atomic_path(csv) as tmp:
+        df.to_csv(tmp, index=False, float_format="%.6g")
+    records = json.loads(df.to_json(orient="records", double_precision=10))
+    atomic.write_json(js, records)
+    return [csv, js]
+
+
+def _clean(obj: Any) -> Any:
+    if isinstance(obj, float) and math.isnan(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    return obj
+
+
+def write_report(
+    episodes: pd.DataFrame,
+    *,
+    cfg: EvaluateConfig,
+    paths: Paths,
+    trajectory_figure: Path | None = None,
+) -> Report:
+    """All of reports/ that evaluate owns, from the per-episode table."""
+    level = cfg.confidence_level
+    built = build_tables(episodes, level)
+    files: list[Path] = []
+    for name, df in built.items():
+        files += _write_frame(df, tables_dir(paths) / name)
+    with atomic.atomic_path(episodes_csv(paths)) as tmp:
+        episodes.to_csv(tmp, index=False, float_format="%.6g")
+    files.append(episodes_csv(paths))
+    head = _clean(tables.headline(episodes, level))
+    atomic.write_json(headline_json(paths), head)
+    files.append(headline_json(paths))
+
+    figs: dict[str, Path] = {}
+    if "fig4" in cfg.figures:
+        figs["fig4"] = figures.plot_fig4(built["fig4"], figures_dir(paths) / "fig4.png")
+    if "proxemics" in cfg.figures:
+        figs["proxemics"] = figures.plot_proxemics(
+            built["proxemics"], built["end_reasons"], figures_dir(paths) / "proxemics.png"
+        )
+    if trajectory_figure is not None and "trajectories" in cfg.figures:
+        figs["trajectories"] = trajectory_figure
+    files += list(figs.values())
+
+    text = render(built, head, cfg=cfg, paths=paths, figs=figs)
+    atomic.write_text(report_md(paths), text)
+    files.append(report_md(paths))
+    if cfg.html:
+        files.append(_write_html(text, paths.reports / "report.html"))
+    return Report(headline=head, files=files)
+
+
+def _rel(path: Path, paths: Paths) -> str:
+    try:
+        return Path(path).resolve().relative_to(paths.reports.resolve()).as_posix()
+    except ValueError:
+        return Path(path).as_posix()
+
+
+def _fmt(v: Any, digits: int = 2) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "n/a"
+    return f"{v:.{digits}f}" if isinstance(v, float) else str(v)
+
+
+def render(
+    built: dict[str, pd.DataFrame],
+    head: dict[str, Any],
+    *,
+    cfg: EvaluateConfig,
+    paths: Paths,
+    figs: dict[str, Path],
+) -> str:
+    """report.md: readable on its own."""
+    pct = int(round(cfg.confidence_level * 100))
+    lines = [
+        "# approach-rl evaluation report",
+        "",
+        f"A reproduction of {paper.citation()}. Every number of ours comes from "
+        f"{head['episodes']:,} test episodes (seed {cfg.seed}, disjoint from training) and carries a "
+        f"{pct}% confidence interval in brackets (Wilson for rates, Student t for means; "
+        "`seeds [...]` is the interval over policy seeds when there are several). `paper` is the "
+        "published figure and `diff` ours minus the paper's. Generated by approach-rl "
+        f"{__version__}; the tables are also in `tables/` as CSV and JSON, one row per test "
+        "episode in `tables/episodes.csv`.",
+        "",
+        "## Headline",
+        "",
+        "| | ours | paper |",
+        "|---|---|---|",
+        f"| P1 success rate (%) | {_fmt(head['p1_success_rate_pct'], 1)} | {_fmt(head['paper_p1_success_rate_pct'])} |",
+        f"| P1+P2 success rate (%) | {_fmt(head['p1p2_success_rate_pct'], 1)} | {_fmt(head['paper_p1p2_success_rate_pct'])} |",
+        f"| P2 brings successful episodes closer by (m) | {_fmt(head['p2_closer_m'])} | {_fmt(head['paper_p2_closer_m'])} |",
+        f"| Impact: successful episodes where P2 moved closer (%) | {_fmt(head['impact_pct'], 1)} | {_fmt(head['paper_impact_pct'])} |",
+        f"| P2 mean reward (random last step / oracle) | {_fmt(head['p2_mean_reward'], 3)} ({_fmt(head['random_mean_reward'], 3)} / {_fmt(head['oracle_mean_reward'], 3)}) | n/a |",
+        f"| Share of the random-to-oracle reward gap P2 closes | {_fmt(head['p2_gap_closed'], 3)} | n/a |",
+        "",
+        "## Table 3: P1 alone against P1+P2",
+        "",
+        "Success rate and mean final distance over all episodes; success distance over the "
+        "successful ones. P1+P2 is P1 followed by P2's last step on the same episodes (where P1 "
+        "failed, P2 never ran and P1's end stands). Impact: share of P1+P2's successful episodes "
+        "in which P2 stepped forward (a last step above 0.0 m).",
+        "",
+        md_table(built["table3"]),
+        "",
+        "## Table 4: last-step methods",
+        "",
+        "Each method takes the last step from the same hand-over states (the episodes where P1 "
+        "succeeded, `handovers`). Mean distance, disengagement and reward over those hand-overs; "
+        "`success_rate_pct` over all test episodes, like the paper's (whose `0` row equals P1's "
+        "success rate); `last_step_success_rate_pct` over the hand-overs. `Oracle` knows the user "
+        "model and takes the action of best expected reward; the paper has no such row.",
+        "",
+        md_table(built["table4"]),
+        "",
+        "## Fig. 4: P2's choices per activity",
+        "",
+        "Over P1+P2's successful episodes: how often P2 chose each last step, the mean final "
+        "distance (with standard deviation) and the mean prediction probability A(t) of Eq. 7. "
+        "The paper published Fig. 4 as bar charts only, so there is no `paper` column.",
+        "",
+    ]
+    if "fig4" in figs:
+        lines += [f"![Fig. 4]({_rel(figs['fig4'], paths)})", ""]
+    lines += [md_table(built["fig4"]), ""]
+    lines += ["## Fig. 3: example trajectories", ""]
+    if "trajectories" in figs:
+        lines += [f"![example trajectories]({_rel(figs['trajectories'], paths)})", ""]
+    else:
+        lines += ["(not drawn in this run)", ""]
+    lines += [
+        "## Proxemics",
+        "",
+        "Where the robot stood after each action of P1+P2, in Hall's zones (intimate < 0.45 m, "
+        "personal 0.45-1.2 m, social 1.2-3.6 m, public beyond): the mean per-episode share of "
+        "steps; path length (metres travelled forward, P2's step included); steps to stop "
+        "(actions, P2's decision included).",
+        "",
+    ]
+    if "proxemics" in figs:
+        lines += [f"![proxemics]({_rel(figs['proxemics'], paths)})", ""]
+    lines += [md_table(built["proxemics"]), "", "## End reasons", "",
+              md_table(built["end_reasons"]), ""]
+    lines += _other_stages(paths, cfg)
+    lines += _configuration(cfg, paths)
+    return "\n".join(lines) + "\n"
+
+
+def _other_stages(paths: Paths, cfg: EvaluateConfig) -> list[str]:
+    lines = ["## Training curves and activity recognition", ""]
+    found = False
+    if "training_curves" in cfg.figures:
+        for png in sorted((paths.reports / "policy").glob("*.png")):
+            lines += [f"![{png.stem}]({_rel(png, paths)})", ""]
+            found = True
+    metrics = paths.reports / "ar" / "metrics.json"
+    if metrics.exists():
+        lines += _ar_table(metrics)
+        found = True
+    if "confusion" in cfg.figures:
+        for png in sorted((paths.reports / "ar").glob("*confusion*.png")):
+            lines += [f"![{png.stem}]({_rel(png, paths)})", ""]
+            found = True
+    if not found:
+        lines += ["(train-ar and train-policy left no curves or matrices in reports/)", ""]
+    return lines
+
+
+def _ar_table(metrics: Path) -> list[str]:
+    try:
+        data = json.loads(metrics.read_text(encoding="utf-8"))
+    except json.JSONDecodeError:
+        return [f"({metrics}: not valid JSON)", ""]
+    ref = paper.load()["text"]["ar_accuracy_pct"]
+    lines = ["| recognizer | folds | accuracy (%) | macro F1 | windows | paper accuracy (%) |",
+             "|---|---|---|---|---|---|"]
+    for modality, kinds in data.items():
+        if not isinstance(kinds, dict):
+            continue
+        for kind, m in kinds.items():
+            if not isinstance(m, dict) or "accuracy_mean" not in m:
+                continue
+            acc, sd = m["accuracy_mean"], m.get("accuracy_std", float("nan"))
+            scale = 100.0 if acc <= 1.0 else 1.0
+            p = ref.get(modality, {})
+            lines.append(
+                f"| {modality} | {kind} | {acc * scale:.2f} +- {sd * scale:.2f} | "
+                f"{_fmt(m.get('macro_f1'), 3)} | {m.get('n_windows', '')} | "
+                f"{_fmt(p.get('mean'))} +- {_fmt(p.get('std'))} |"
+            )
+    return lines + [""]
+
+
+def _configuration(cfg: EvaluateConfig, paths: Paths) -> list[str]:
+    lock = stages.read_lock(paths)
+    lock["evaluate"] = {"config": {"evaluate": to_dict(cfg)}}
+    lines = ["## Configuration", "",
+             "The resolved config of every stage that produced these numbers (from "
+             f"`{paths.lock}`):", ""]
+    for name, entry in lock.items():
+        lines += [f"<details><summary>{name}</summary>", "", "```json",
+                  json.dumps(entry.get("config", {}), indent=2, sort_keys=True), "```", "",
+                  "</details>", ""]
+    return lines
+
+
+def _write_html(text: str, target: Path) -> Path:
+    from markdown_it import MarkdownIt  # ships with rich
+
+    body = MarkdownIt("commonmark", {"html": True}).enable("table").render(text)
+    page = (
+        "<!doctype html><html><head><meta charset='utf-8'><title>approach-rl report</title>"
+        "<style>body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}"
+        "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;"
+        "padding:2px 6px}img{max-width:100%}</style></head><body>" + body + "</body></html>\n"
+    )
+    return atomic.write_text(target, page)
