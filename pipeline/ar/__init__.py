@@ -1,1 +1,17 @@
-"""ar"""
+"""Activity recognition (Sect. 3.3.1): one two-layer LSTM recognizer per modality,
+cross-validated on random and participant-grouped folds, and the out-of-fold prediction cache
+the simulation draws from.
+
+Python API::
+
+    from approach_rl import ar
+    result = ar.run()                                    # the `train-ar` stage
+    rec = ar.load_recognizer("models/ar_wearable.pt")    # inference on new windows
+    proba = rec.predict_proba(X)                         # (N, len(rec.activities)), float32
+"""
+
+from approach_rl.ar.config import ArConfig
+from approach_rl.ar.model import Recognizer, load_recognizer
+from approach_rl.ar.stage import ArResult, run, spec, write_cache
+
+__all__ = ["ArConfig", "ArResult", "Recognizer", "load_recognizer", "run", "spec", "write_cache"]

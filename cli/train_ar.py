@@ -1,0 +1,61 @@
+"""`approach-rl train-ar`: cross-validated LSTM activity recognizers and the prediction cache."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from approach_rl import ar, config
+from approach_rl.ar import ArConfig
+from approach_rl.cli._common import (
+    DEFAULT_PATHS,
+    ConfigOpt,
+    DeviceOpt,
+    ForceOpt,
+    ModelsDir,
+    ProcessedDir,
+    RawDir,
+    ReportsDir,
+    SeedOpt,
+    friendly_errors,
+    make_paths,
+)
+
+COMMAND_KWARGS = {
+    "epilog": "Inputs: data/processed/{wearable,camera}.h5 (from `approach-rl ingest`). Outputs: "
+    "models/ar_{wearable,camera}.pt, data/processed/ar_predictions.h5, reports/ar/. "
+    "Every [ar] setting: docs/activity_recognition.md."
+}
+
+
+@friendly_errors
+def command(
+    epochs: Annotated[Optional[int], typer.Option("--epochs", help="Most epochs per fit (early stopping ends sooner).", show_default=False)] = None,
+    patience: Annotated[Optional[int], typer.Option("--patience", help="Early-stopping patience in epochs.", show_default=False)] = None,
+    folds: Annotated[Optional[int], typer.Option("--folds", help="Cross-validation folds.", show_default=False)] = None,
+    batch_size: Annotated[Optional[int], typer.Option("--batch-size", help="Windows per RMSprop step.", show_default=False)] = None,
+    wearable_steps: Annotated[Optional[int], typer.Option("--wearable-steps", help="Time steps the 1024 E4 samples are read as (a divisor of 1024).", show_default=False)] = None,
+    camera_steps: Annotated[Optional[int], typer.Option("--camera-steps", help="Time steps the 100 frames are read as (a divisor of 100).", show_default=False)] = None,
+    grid: Annotated[Optional[bool], typer.Option("--grid/--no-grid", help="Also run the paper's units grid search (long).", show_default=False)] = None,
+    seed: SeedOpt = None,
+    device: DeviceOpt = None,
+    config_file: ConfigOpt = None,
+    raw_dir: RawDir = DEFAULT_PATHS.raw,
+    processed_dir: ProcessedDir = DEFAULT_PATHS.processed,
+    models_dir: ModelsDir = DEFAULT_PATHS.models,
+    reports_dir: ReportsDir = DEFAULT_PATHS.reports,
+    force: ForceOpt = False,
+) -> None:
+    """Train the wearable and camera activity recognizers with 5-fold cross-validation
+    (random and participant-grouped folds), cache every window's out-of-fold probabilities for
+    the simulation, and save a final fit of each.
+
+    Example: `approach-rl train-ar --epochs 10 --device cpu`
+    """
+    cfg = config.load(
+        ArConfig, "ar", config_file,
+        epochs_max=epochs, patience_epochs=patience, folds=folds, batch_size=batch_size,
+        wearable_steps=wearable_steps, camera_steps=camera_steps, grid=grid, seed=seed, device=device,
+    )
+    ar.run(cfg, paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir), force=force)

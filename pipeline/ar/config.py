@@ -1,0 +1,109 @@
+"""The `[ar]` table: the recognizers' structure, how a window becomes a sequence, training and
+cross-validation. Every default the paper leaves open is argued in docs/activity_recognition.md."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+MODALITIES: tuple[str, ...] = ("wearable", "camera")
+"""The two recognizers, in the order they are trained and stored."""
+
+SPLIT_KINDS: tuple[str, ...] = ("grouped", "random")
+"""Participant-grouped folds (honest) and stratified random folds over windows (the paper's)."""
+
+
+@dataclass(frozen=True)
+class ArConfig:
+    """Two LSTM activity recognizers (Sect. 3.3.1), cross-validated, and the prediction cache."""
+
+    units: tuple[int, int] = (52, 46)
+    """LSTM units of the first and second layer: the paper's grid-search winner (Sect. 3.3.1)."""
+    wearable_steps: int = 128
+    """Time steps the 3072 wearable floats (1024 samples x 3 axes) are read as; each step holds
+    1024 / steps consecutive samples. 1024 is the literal reading; 128 (8 samples, 24 values a
+    step) is as accurate on the demo data and about 40x faster to train on a CPU."""
+    camera_steps: int = 100
+    """Time steps the 3600 camera floats (100 frames x 36 joint coordinates) are read as; each
+    step holds 100 / steps consecutive frames. 100 is one frame a step."""
+    modalities: tuple[str, ...] = MODALITIES
+    """Which recognizers to train: any of wearable, camera."""
+    epochs_max: int = 30
+    """Upper bound on training epochs per fit; early stopping usually ends sooner. The paper's
+    runs converged at about 50 (wearable) and 120 (camera) epochs on 80k and 60k windows."""
+    patience_epochs: int = 4
+    """Early stopping: epochs without a lower validation error rate before training stops (the
+    best epoch's weights are kept)."""
+    batch_size: int = 64
+    """Windows per RMSprop step."""
+    learning_rate: float = 1e-3
+    """RMSprop learning rate (Keras' default, which the paper's RMSprop most likely used)."""
+    rmsprop_rho: float = 0.9
+    """RMSprop decay of the squared-gradient average (Keras' default; torch's is 0.99)."""
+    folds: int = 5
+    """Cross-validation folds (the paper's fivefold)."""
+    split_kinds: tuple[str, ...] = SPLIT_KINDS
+    """Which fold kinds to run and report: grouped (no participant in both train and test) and
+    random (stratified over windows, the paper's; overlapping windows leak across its folds)."""
+    cache_split: Literal["grouped", "random"] = "grouped"
+    """Which split kind's out-of-fold probabilities fill data/processed/ar_predictions.h5."""
+    validation_fraction: float = 0.15
+    """Share of each training fold held out for early stopping: whole participants for the
+    grouped split, stratified windows for the random split."""
+    random_epochs: Literal["early_stopping", "from_grouped"] = "from_grouped"
+    """How the random-split folds are trained when the grouped split also runs: for the median
+    best epoch of the grouped folds, on the whole training fold (saves the patience epochs and
+    the validation passes), or with their own early stopping."""
+    final_fit: bool = True
+    """Fit each recognizer once more on all windows, for the median best epoch of the cache
+    split's folds, and save it to models/ar_<modality>.pt."""
+    seed: int = 0
+    """Seed of fold assignment, weight initialisation and shuffling."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where to train: auto is cuda when available, else cpu."""
+    cpu_threads: int = 0
+    """torch threads on CPU; 0 uses all cores up to 8 (an LSTM this small gains nothing past
+    that). Fixed per run, so a seed gives the same numbers on one machine."""
+    grid: bool = False
+    """Also run the paper's grid search over both layers' units (long: 121 pairs x folds)."""
+    grid_units: tuple[int, int, int] = (40, 100, 6)
+    """Grid search range: first, last, step (the paper's 40-100, step 6)."""
+    grid_split: Literal["grouped", "random"] = "grouped"
+    """Fold kind the grid search is cross-validated on."""
+
+    def __post_init__(self) -> None:
+        if len(self.units) != 2 or min(self.units) < 1:
+            raise ValueError(f"units: expected two positive integers, got {self.units}")
+        for name in ("wearable_steps", "camera_steps", "epochs_max", "batch_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: expected a positive integer, got {getattr(self, name)}")
+        if self.patience_epochs < 0:
+            raise ValueError(f"patience_epochs: expected >= 0, got {self.patience_epochs}")
+        if self.folds < 2:
+            raise ValueError(f"folds: expected at least 2, got {self.folds}")
+        if not 0.0 < self.validation_fraction < 1.0:
+            raise ValueError(
+                f"validation_fraction: expected a number in (0, 1), got {self.validation_fraction}"
+            )
+        if self.learning_rate <= 0:
+            raise ValueError(f"learning_rate: expected > 0, got {self.learning_rate}")
+        for name, allowed in (("modalities", MODALITIES), ("split_kinds", SPLIT_KINDS)):
+            values = getattr(self, name)
+            bad = [v for v in values if v not in allowed]
+            if bad or not values or len(set(values)) != len(values):
+                raise ValueError(
+                    f"{name}: expected distinct values among {', '.join(allowed)}, got {list(values)}"
+                )
+        if self.cache_split not in self.split_kinds:
+            raise ValueError(
+                f"cache_split: {self.cache_split!r} must be one of split_kinds {list(self.split_kinds)}"
+            )
+        lo, hi, step = self.grid_units
+        if lo < 1 or hi < lo or step < 1:
+            raise ValueError(f"grid_units: expected (first, last, step) with 1 <= first <= last, got {self.grid_units}")
+        if self.cpu_threads < 0:
+            raise ValueError(f"cpu_threads: expected >= 0, got {self.cpu_threads}")
+
+    def steps(self, modality: str) -> int:
+        """Time steps of ``modality``'s input reading."""
+        return self.wearable_steps if modality == "wearable" else self.camera_steps

@@ -1,0 +1,93 @@
+"""K-fold cross-validation of one recognizer: out-of-fold probabilities for every window."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from approach_rl import seeding
+from approach_rl.ar import folds as foldlib
+from approach_rl.ar.config import ArConfig
+from approach_rl.ar.data import Windows
+from approach_rl.ar.metrics import summarise
+from approach_rl.ar.model import predict_logits, softmax
+from approach_rl.ar.train import fit
+
+Progress = Callable[[str, int, int, dict[str, float]], None]
+"""(label, epoch, epochs planned, stats) after each epoch; epoch 0 with no stats after a fit."""
+
+
+@dataclass
+class CvResult:
+    kind: str
+    proba: np.ndarray
+    """float32 (N, n_activities): each window's probabilities from the fold that held it out."""
+    fold: np.ndarray
+    """int64 (N,): the fold that held each window out."""
+    best_epochs: list[int] = field(default_factory=list)
+    histories: list[dict[str, list[float]]] = field(default_factory=list)
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def median_best_epoch(self) -> int:
+        return max(1, int(round(float(np.median(self.best_epochs)))))
+
+
+def assign_folds(w: Windows, cfg: ArConfig, kind: str) -> np.ndarray:
+    foldlib.check_foldable(w.y, w.participant, w.activities, cfg.folds, kind, str(w.path))
+    rng = seeding.rng(cfg.seed, "ar", w.modality, kind, "folds")
+    if kind == "grouped":
+        return foldlib.grouped_folds(w.participant, cfg.folds, rng)
+    return foldlib.stratified_folds(w.y, cfg.folds, rng)
+
+
+def cross_validate(
+    w: Windows,
+    seqs: np.ndarray,
+    cfg: ArConfig,
+    kind: str,
+    *,
+    device: torch.device,
+    units: tuple[int, int] | None = None,
+    fixed_epochs: int | None = None,
+    progress: Progress | None = None,
+) -> CvResult:
+    """Train one model per fold on the other folds and predict the held-out fold.
+
+    ``fixed_epochs``: train each fold for exactly that many epochs on the whole training fold
+    (no validation hold-out, no early stopping).
+    """
+    fold = assign_folds(w, cfg, kind)
+    n_classes = len(w.activities)
+    proba = np.full((len(w), n_classes), np.nan, dtype=np.float32)
+    result = CvResult(kind=kind, proba=proba, fold=fold)
+    tag = f"{w.modality} {kind}"
+    for f in range(cfg.folds):
+        test = np.flatnonzero(fold == f)
+        train = np.flatnonzero(fold != f)
+        stream = ("ar", w.modality, kind, f, *(units or ()))
+        if fixed_epochs is None:
+            rng = seeding.rng(cfg.seed, *stream, "validation")
+            train, val = foldlib.validation_split(train, w.y, w.participant, kind, cfg.validation_fraction, rng)
+            X_val, y_val = seqs[val], w.y[val]
+        else:
+            X_val = y_val = None
+        planned = cfg.epochs_max if fixed_epochs is None else fixed_epochs
+        label = f"{tag} fold {f + 1}/{cfg.folds}"
+        on_epoch = None if progress is None else (lambda e, s, label=label, planned=planned: progress(label, e, planned, s))
+        res = fit(seqs[train], w.y[train], n_classes, cfg, stream=stream, device=device, units=units,
+                  X_val=X_val, y_val=y_val, epochs=fixed_epochs, on_epoch=on_epoch)
+        proba[test] = softmax(predict_logits(res.net, seqs[test], device))
+        result.best_epochs.append(res.best_epoch)
+        result.histories.append(res.history)
+        if progress is not None:
+            progress(label, 0, planned, {})
+    result.metrics = summarise(w.y, proba, fold, w.participant, w.activities)
+    result.metrics["best_epochs"] = list(result.best_epochs)
+    result.metrics["epochs_trained"] = [len(h["train_loss"]) for h in result.histories]
+    result.metrics["early_stopping"] = fixed_epochs is None
+    return result

@@ -1,0 +1,214 @@
+"""The `train-ar` stage: cross-validate both recognizers, write the prediction cache, fit and
+save the final models, write reports/ar/."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+import torch
+
+from approach_rl import atomic, config, errors, stages
+from approach_rl.ar.config import ArConfig
+from approach_rl.ar.cv import CvResult, cross_validate
+from approach_rl.ar.data import Windows, as_sequence, load_windows, reading
+from approach_rl.ar.model import Recognizer, predict_logits, softmax
+from approach_rl.ar.report import write_grid, write_reports
+from approach_rl.ar.train import cpu_threads, deterministic, fit, resolve_device
+from approach_rl.console import info, progress
+from approach_rl.paths import Paths
+
+N_CHECK_WINDOWS = 4
+"""Windows whose final-fit probabilities are stored in the model file, so a reload can be
+checked against them (``Recognizer.info["check"]``)."""
+
+
+@dataclass
+class ArResult:
+    """What `train-ar` produced (``skipped`` when the stage was up to date)."""
+
+    skipped: bool
+    metrics: dict[str, Any] = field(default_factory=dict)
+    """metrics.json's content: modality -> split kind -> accuracy_mean, ..."""
+    outputs: list[Path] = field(default_factory=list)
+
+
+def input_path(paths: Paths, modality: str) -> Path:
+    return paths.wearable_h5 if modality == "wearable" else paths.camera_h5
+
+
+def report_dir(paths: Paths) -> Path:
+    return paths.reports / "ar"
+
+
+def spec(cfg: ArConfig, paths: Paths) -> stages.StageSpec:
+    """The stage's config, inputs and outputs, for caching and `approach-rl status`."""
+    outputs = [paths.ar_predictions, report_dir(paths) / "metrics.json"]
+    if cfg.final_fit:
+        outputs += [paths.ar_model(m) for m in cfg.modalities]
+    if cfg.grid:
+        outputs += [report_dir(paths) / f"grid_{m}.csv" for m in cfg.modalities]
+    return stages.StageSpec(
+        "train-ar",
+        config=config.to_dict(cfg),
+        inputs=[input_path(paths, m) for m in cfg.modalities],
+        outputs=outputs,
+    )
+
+
+class _Bar:
+    """One progress task per modality and split kind, advanced per epoch."""
+
+    def __init__(self, bar: Any) -> None:
+        self.bar = bar
+        self.tasks: dict[str, tuple[int, int]] = {}
+
+    def start(self, label: str, total: int) -> None:
+        self.tasks[label] = (self.bar.add_task(label, total=total, status=""), 0)
+
+    def __call__(self, label: str, epoch: int, planned: int, stats: dict[str, float]) -> None:
+        task_label = label.rsplit(" fold ", 1)[0]
+        task, done = self.tasks[task_label]
+        if epoch == 0:  # a fit ended, maybe early: jump to the next fold's share
+            done += planned
+            self.bar.update(task, completed=done)
+            self.tasks[task_label] = (task, done)
+            return
+        status = f"{label.rsplit(' ', 2)[-2]} {label.rsplit(' ', 1)[-1]} epoch {epoch}"
+        if "val_acc" in stats:
+            status += f"  val acc {stats['val_acc']:.3f}"
+        else:
+            status += f"  train acc {stats['train_acc']:.3f}"
+        self.bar.update(task, completed=done + epoch, status=status)
+
+
+def _kinds_in_order(cfg: ArConfig) -> list[str]:
+    # The grouped folds run first: the random folds may reuse their median best epoch.
+    return sorted(cfg.split_kinds, key=lambda k: k != "grouped")
+
+
+def _fixed_epochs(cfg: ArConfig, kind: str, done: dict[str, CvResult]) -> int | None:
+    if kind == "random" and cfg.random_epochs == "from_grouped" and "grouped" in done:
+        return done["grouped"].median_best_epoch
+    return None
+
+
+def _final_fit(w: Windows, seqs: np.ndarray, cfg: ArConfig, epochs: int, device: torch.device,
+               steps: int, features: int, bar: _Bar) -> Recognizer:
+    label = f"{w.modality} final"
+    bar.start(label, epochs)
+    res = fit(seqs, w.y, len(w.activities), cfg, stream=("ar", w.modality, "final"), device=device,
+              epochs=epochs, on_epoch=lambda e, s: bar(f"{label} fold 1/1", e, epochs, s))
+    check = np.unique(np.linspace(0, len(w) - 1, N_CHECK_WINDOWS).round().astype(np.int64))
+    proba = softmax(predict_logits(res.net, seqs[check], device))
+    meta = {"epochs": epochs, "n_windows": len(w), "history": res.history, "source": str(w.path),
+            "check": {"index": check.tolist(), "proba": proba.tolist()}}
+    return Recognizer(res.net.cpu(), modality=w.modality, activities=w.activities, config=config.to_dict(cfg),
+                      steps=steps, features=features, info=meta)
+
+
+def write_cache(target: Path, results: dict[str, CvResult], windows: dict[str, Windows], cfg: ArConfig) -> Path:
+    """data/processed/ar_predictions.h5: per modality, one out-of-fold probability vector per
+    window, in the input file's order."""
+    activities = next(iter(windows.values())).activities
+    with atomic.atomic_path(target) as tmp:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["activities"] = list(activities)
+            f.attrs["config"] = json.dumps(config.to_dict(cfg))
+            f.attrs["split"] = cfg.cache_split
+            for m, r in results.items():
+                w = windows[m]
+                g = f.create_group(m)
+                g.create_dataset("proba", data=r.proba.astype(np.float32))
+                g.create_dataset("y", data=w.y.astype(np.int64))
+                g.create_dataset("participant", data=w.participant.astype(object), dtype=h5py.string_dtype("utf-8"))
+                g.create_dataset("fold", data=r.fold.astype(np.int64))
+                g.attrs["activities"] = list(w.activities)
+                g.attrs["split"] = r.kind
+    return target
+
+
+def _check_same_activities(windows: dict[str, Windows]) -> None:
+    names = {m: w.activities for m, w in windows.items()}
+    if len(set(names.values())) > 1:
+        detail = "; ".join(f"{m}: {list(a)}" for m, a in names.items())
+        raise errors.InputError(f"expected the same activity list in every dataset, got {detail}: rerun `approach-rl ingest`")
+
+
+def run(cfg: ArConfig | None = None, *, paths: Paths = Paths(), force: bool = False,
+        config_file: str | Path | None = None) -> ArResult:
+    """Cross-validate, cache out-of-fold predictions, fit the final models, report."""
+    cfg = cfg if cfg is not None else config.load(ArConfig, "ar", config_file)
+    sp = spec(cfg, paths)
+    if stages.up_to_date(sp, paths, force=force):
+        metrics_path = report_dir(paths) / "metrics.json"
+        return ArResult(skipped=True, metrics=json.loads(metrics_path.read_text()), outputs=sp.outputs)
+    readings = {}
+    for m in cfg.modalities:
+        try:
+            readings[m] = reading(m, cfg.steps(m))
+        except ValueError as exc:
+            raise errors.ConfigError(f"[ar] {exc}") from None
+    windows = {m: load_windows(input_path(paths, m), m) for m in cfg.modalities}
+    _check_same_activities(windows)
+    device = resolve_device(cfg.device)
+    results: dict[str, dict[str, CvResult]] = {}
+    finals: dict[str, Recognizer] = {}
+    grids: dict[str, list[dict[str, Any]]] = {}
+    with deterministic(device, cpu_threads(cfg.cpu_threads)), progress() as p:
+        bar = _Bar(p)
+        for m in cfg.modalities:
+            w = windows[m]
+            steps, features = readings[m]
+            seqs = as_sequence(w.X, steps, features)
+            results[m] = {}
+            for kind in _kinds_in_order(cfg):
+                fixed = _fixed_epochs(cfg, kind, results[m])
+                bar.start(f"{m} {kind}", cfg.folds * (fixed or cfg.epochs_max))
+                results[m][kind] = cross_validate(w, seqs, cfg, kind, device=device, fixed_epochs=fixed, progress=bar)
+            if cfg.final_fit:
+                epochs = results[m][cfg.cache_split].median_best_epoch
+                finals[m] = _final_fit(w, seqs, cfg, epochs, device, steps, features, bar)
+            if cfg.grid:
+                grids[m] = _grid(w, seqs, cfg, device, bar)
+    outputs = [write_cache(paths.ar_predictions, {m: r[cfg.cache_split] for m, r in results.items()}, windows, cfg)]
+    for m, rec in finals.items():
+        outputs.append(rec.save(paths.ar_model(m)))
+    for m, rows in grids.items():
+        outputs.append(write_grid(report_dir(paths), m, rows))
+    final_meta = {m: {"epochs": r.info["epochs"], "n_windows": r.info["n_windows"]} for m, r in finals.items()}
+    activities = {m: w.activities for m, w in windows.items()}
+    outputs.append(write_reports(report_dir(paths), results, activities, config.to_dict(cfg), final_meta))
+    stages.record(sp, paths)
+    metrics = json.loads((report_dir(paths) / "metrics.json").read_text())
+    for m, by_kind in metrics.items():
+        for k, v in by_kind.items():
+            info(f"train-ar: {m} {k} folds: accuracy {v['accuracy_mean']:.2%} +- {v['accuracy_std']:.2%}, "
+                 f"macro F1 {v['macro_f1']:.3f} ({v['n_windows']} windows, {v['n_participants']} participants)")
+    return ArResult(skipped=False, metrics=metrics, outputs=outputs)
+
+
+def _grid(w: Windows, seqs: np.ndarray, cfg: ArConfig, device: torch.device, bar: _Bar) -> list[dict[str, Any]]:
+    lo, hi, step = cfg.grid_units
+    values = list(range(lo, hi + 1, step))
+    rows = []
+    for u1 in values:
+        for u2 in values:
+            bar.start(f"{w.modality} grid {u1}x{u2}", cfg.folds * cfg.epochs_max)
+            r = cross_validate(w, seqs, cfg, cfg.grid_split, device=device, units=(u1, u2), progress=_relabel(bar, f"{w.modality} grid {u1}x{u2}"))
+            rows.append({"units1": u1, "units2": u2, **{k: r.metrics[k] for k in ("accuracy_mean", "accuracy_std", "macro_f1")}})
+    best = max(rows, key=lambda r: r["accuracy_mean"])
+    info(f"train-ar: {w.modality} grid: best units {best['units1']}, {best['units2']} "
+         f"({best['accuracy_mean']:.2%}); set [ar] units to use them")
+    return rows
+
+
+def _relabel(bar: _Bar, task_label: str):
+    def call(label: str, epoch: int, planned: int, stats: dict[str, float]) -> None:
+        bar(f"{task_label} fold {label.rsplit(' fold ', 1)[-1]}", epoch, planned, stats)
+
+    return call

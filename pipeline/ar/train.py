@@ -1,0 +1,146 @@
+"""One fit: RMSprop on categorical cross-entropy, early stopping on the validation error rate."""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import os
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from torch import nn
+
+from approach_rl import seeding
+from approach_rl.ar.config import ArConfig
+from approach_rl.ar.model import ArNet, predict_logits
+
+EpochCallback = Callable[[int, dict[str, float]], None]
+"""Called after every epoch with (epoch starting at 1, {"train_loss", "train_acc", "val_acc"?})."""
+
+
+@dataclass
+class FitResult:
+    net: ArNet
+    best_epoch: int
+    """Epoch (from 1) whose weights were kept."""
+    history: dict[str, list[float]] = field(default_factory=dict)
+    """Per epoch: train_loss, train_acc, and val_acc when there was a validation set."""
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        from approach_rl.errors import ConfigError
+
+        raise ConfigError("device: cuda requested but torch sees no CUDA device: use --device cpu")
+    return torch.device(name)
+
+
+def cpu_threads(requested: int) -> int:
+    return requested if requested > 0 else max(1, min(os.cpu_count() or 1, 8))
+
+
+@contextlib.contextmanager
+def deterministic(device: torch.device, threads: int) -> Iterator[None]:
+    """Fixed thread count and deterministic kernels for the duration of a stage, then the
+    caller's settings back (other stages in the same process keep theirs)."""
+    old_threads = torch.get_num_threads()
+    old_det = torch.are_deterministic_algorithms_enabled()
+    torch.set_num_threads(threads)
+    if device.type == "cpu":
+        torch.use_deterministic_algorithms(True)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old_threads)
+        torch.use_deterministic_algorithms(old_det)
+
+
+def standardisation(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-feature mean and standard deviation over windows and steps, of the fit windows only
+    (the test fold must not inform it)."""
+    flat = X.reshape(-1, X.shape[-1])
+    # Chunked float64 sums: a (N*steps, F) float64 copy of 80k windows would not fit in memory.
+    total = np.zeros(flat.shape[1]); sq = np.zeros(flat.shape[1])
+    for start in range(0, len(flat), 1 << 18):
+        chunk = flat[start : start + (1 << 18)].astype(np.float64)
+        total += chunk.sum(axis=0); sq += (chunk * chunk).sum(axis=0)
+    mean = total / len(flat)
+    return mean, np.sqrt(np.maximum(sq / len(flat) - mean**2, 0.0))
+
+
+def fit(
+    X: np.ndarray,
+    y: np.ndarray,
+    n_classes: int,
+    cfg: ArConfig,
+    *,
+    stream: tuple[str | int, ...],
+    device: torch.device,
+    units: tuple[int, int] | None = None,
+    X_val: np.ndarray | None = None,
+    y_val: np.ndarray | None = None,
+    epochs: int | None = None,
+    on_epoch: EpochCallback | None = None,
+) -> FitResult:
+    """Train one recognizer on sequences ``X`` (N, steps, features).
+
+    With a validation set: up to ``cfg.epochs_max`` epochs, stopping after
+    ``cfg.patience_epochs`` without a lower validation error rate, best weights kept. Without
+    one: exactly ``epochs`` epochs.
+    """
+    net = ArNet(X.shape[-1], units or cfg.units, n_classes)
+    net.init_weights(seeding.torch_generator(cfg.seed, *stream, "init"))
+    net.set_standardisation(*standardisation(X))
+    net.to(device)
+    opt = torch.optim.RMSprop(net.parameters(), lr=cfg.learning_rate, alpha=cfg.rmsprop_rho, eps=1e-7)
+    loss_fn = nn.CrossEntropyLoss()
+    shuffle = seeding.torch_generator(cfg.seed, *stream, "shuffle")
+    Xt = torch.as_tensor(X, dtype=torch.float32)
+    yt = torch.as_tensor(y, dtype=torch.int64)
+    if device.type != "cpu":
+        Xt, yt = Xt.to(device), yt.to(device)
+    validate = X_val is not None and len(X_val) > 0
+    n_epochs = cfg.epochs_max if validate or epochs is None else epochs
+    history: dict[str, list[float]] = {"train_loss": [], "train_acc": []}
+    if validate:
+        history["val_acc"] = []
+    best_err, best_epoch, best_state, waited = np.inf, n_epochs, None, 0
+    for epoch in range(1, n_epochs + 1):
+        net.train()
+        order = torch.randperm(len(Xt), generator=shuffle).to(Xt.device)
+        loss_sum = torch.zeros((), device=device)
+        correct = torch.zeros((), device=device, dtype=torch.int64)
+        for start in range(0, len(order), cfg.batch_size):
+            idx = order[start : start + cfg.batch_size]
+            xb, yb = Xt[idx].to(device, non_blocking=True), yt[idx].to(device, non_blocking=True)
+            opt.zero_grad(set_to_none=True)
+            logits = net(xb)
+            loss = loss_fn(logits, yb)
+            loss.backward()
+            opt.step()
+            # Accumulated on the device: no host sync per batch on CUDA.
+            loss_sum += loss.detach() * len(idx)
+            correct += (logits.detach().argmax(1) == yb).sum()
+        stats = {"train_loss": float(loss_sum) / len(Xt), "train_acc": float(correct) / len(Xt)}
+        history["train_loss"].append(stats["train_loss"])
+        history["train_acc"].append(stats["train_acc"])
+        if validate:
+            val_acc = float((predict_logits(net, X_val, device).argmax(1) == y_val).mean())
+            history["val_acc"].append(val_acc)
+            stats["val_acc"] = val_acc
+            if 1.0 - val_acc < best_err:
+                best_err, best_epoch, waited = 1.0 - val_acc, epoch, 0
+                best_state = copy.deepcopy(net.state_dict())
+            else:
+                waited += 1
+        if on_epoch is not None:
+            on_epoch(epoch, stats)
+        if validate and waited and waited >= cfg.patience_epochs:
+            break
+    if best_state is not None:
+        net.load_state_dict(best_state)
+    return FitResult(net=net.eval(), best_epoch=best_epoch, history=history)
