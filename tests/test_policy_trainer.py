@@ -26,13 +26,13 @@ TINY = PolicyConfig(
 def _uniform_success(env: ToyVectorEnv) -> float:
     net = PolicyNet(3)
     rng = seeding.rng(0, "uniform")
-    _, ep = rollout(env, net, lambda p: rng.integers(0, 3, p.shape[0]), seed=99, gamma=1.0,
+    _, ep = rollout(env, net.probs, lambda p: rng.integers(0, 3, p.shape[0]), seed=99, gamma=1.0,
                     max_steps=100, collect=False)
     return float(ep.success.mean())
 
 
 def _greedy_success(env: ToyVectorEnv, net: PolicyNet) -> float:
-    _, ep = rollout(env, net, lambda p: p.argmax(1), seed=99, gamma=1.0, max_steps=100,
+    _, ep = rollout(env, net.probs, lambda p: p.argmax(1), seed=99, gamma=1.0, max_steps=100,
                     collect=False)
     return float(ep.success.mean())
 
@@ -69,8 +69,10 @@ def test_sampling_follows_the_probabilities():
 
 
 def test_train_and_test_seeds_never_meet():
-    train = {train_reset_seed(s, k) for s in range(3) for k in range(1000)}
-    assert all(eval_reset_seed(t) not in train for t in range(3))
+    n = 64  # env i of a reset with seed s is seeded s + i
+    train = {train_reset_seed(s, k, n) + i for s in range(3) for k in range(100) for i in range(n)}
+    test = {eval_reset_seed(t) + i for t in range(3) for i in range(9_000)}
+    assert len(train) == 3 * 100 * n and not train & test
 
 
 def test_short_training_beats_uniform_random_by_a_clear_margin():

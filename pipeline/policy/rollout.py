@@ -13,11 +13,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import torch
 
-from approach_rl.policy.net import PolicyNet
 from approach_rl.policy.reinforce import Batch, discounted_returns
 
+ProbsFn = Callable[[np.ndarray], np.ndarray]
+"""Maps observations (N, 12) to action probabilities (N, k): ``PolicyNet.probs``, or one-hot
+rows of a scripted navigator's actions."""
 ActionFn = Callable[[np.ndarray], np.ndarray]
 """Maps action probabilities (N, k) to actions (N,): exploration lives here."""
 
@@ -47,7 +48,7 @@ def _col(info: dict[str, Any], key: str, n: int, fill: float = np.nan) -> np.nda
 
 def rollout(
     env: Any,
-    net: PolicyNet,
+    probs: ProbsFn,
     choose: ActionFn,
     *,
     seed: int,
@@ -56,7 +57,7 @@ def rollout(
     keep_info: tuple[str, ...] = (),
     collect: bool = True,
 ) -> tuple[Batch | None, Episodes]:
-    """Run one episode in each of ``env.num_envs`` rows; return the (s, a, G) batch and outcomes.
+    """Run one episode in each of ``env.num_envs`` rows (actions ``choose(probs(obs))``); return the (s, a, G) batch and outcomes.
 
     ``keep_info`` names extra info arrays to record for each row on the step its episode ended.
     ``collect=False`` skips storing transitions (test rollouts).
@@ -75,10 +76,7 @@ def rollout(
         extra={k: np.full(n, np.nan) for k in keep_info},
     )
     for _ in range(max_steps):
-        with torch.no_grad():
-            logits = net(torch.as_tensor(obs, dtype=torch.float32))
-            p = torch.softmax(logits, dim=-1).numpy()
-        actions = choose(p)
+        actions = choose(probs(obs))
         next_obs, reward, terminated, truncated, info = env.step(actions)
         reward = np.asarray(reward, dtype=np.float64)
         if collect:

@@ -37,19 +37,20 @@ CURVE_COLUMNS = (
     "loss",
 )
 
-SEED_SPACING = 10_000_000
-"""Reset seeds of one training seed occupy [seed * SPACING, (seed + 1) * SPACING) before the
-parity split, so different seeds' worlds never coincide either."""
+REGION = 1 << 40
+"""Env i of a reset with seed s is seeded s + i (like a list of single envs), so each training
+seed owns the block of env seeds [2 seed REGION, (2 seed + 1) REGION) and each test seed the
+block [(2 t + 1) REGION, (2 t + 2) REGION): training and test worlds never coincide."""
 
 
-def train_reset_seed(seed: int, update: int) -> int:
-    """Even: the env reset seed of training update ``update``."""
-    return 2 * (seed * SEED_SPACING + update)
+def train_reset_seed(seed: int, update: int, num_envs: int) -> int:
+    """The env reset seed of training update ``update``: its envs take the next block of seeds."""
+    return 2 * seed * REGION + update * num_envs
 
 
 def eval_reset_seed(test_seed: int) -> int:
-    """Odd: never equal to a training reset seed."""
-    return 2 * (test_seed * SEED_SPACING) + 1
+    """The env reset seed of the test episodes (an odd block: never a training seed)."""
+    return (2 * test_seed + 1) * REGION
 
 
 def init_weights(net: PolicyNet, seed: int, which: str) -> PolicyNet:
@@ -148,7 +149,7 @@ def train_loop(
                 return behaviour_actions(p, eps, rng, cfg.exploit)
 
             batch, ep = rollout(
-                env, net, choose, seed=train_reset_seed(cfg.seed, k), gamma=cfg.gamma,
+                env, net.probs, choose, seed=train_reset_seed(cfg.seed, k, batch_size), gamma=cfg.gamma,
                 max_steps=cfg.max_steps,
             )
             total, entropy = loss(net, batch, cfg)

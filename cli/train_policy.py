@@ -1,0 +1,85 @@
+"""`approach-rl train-policy`: train P1 (navigation) or P2 (last step) with REINFORCE."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from approach_rl.cli._common import (
+    ConfigOpt,
+    ForceOpt,
+    ModelsDir,
+    ProcessedDir,
+    RawDir,
+    ReportsDir,
+    SeedOpt,
+    friendly_errors,
+    make_paths,
+)
+from approach_rl.paths import Paths
+
+_D = Paths()
+
+COMMAND_KWARGS = {
+    "epilog": (
+        "Writes models/<which>.pt, reports/policy/<which>_test.json and training curves "
+        "(<which>_curves.csv/png). Settings: [policy.p1] / [policy.p2] in approach-rl.toml "
+        "(docs/policy.md)."
+    )
+}
+
+
+@friendly_errors
+def command(
+    which: Annotated[str, typer.Argument(help="p1 (navigation) or p2 (last step).")],
+    navigator: Annotated[
+        Optional[str],
+        typer.Option("--navigator", help="Who hands over to P2: p1 (models/p1.pt) or scripted.",
+                     show_default=False),
+    ] = None,
+    episodes: Annotated[
+        Optional[int], typer.Option("--episodes", help="Training episodes (default from config).",
+                                    show_default=False)
+    ] = None,
+    episodes_per_update: Annotated[
+        Optional[int], typer.Option("--episodes-per-update",
+                                    help="Episodes per gradient step = vector env width.",
+                                    show_default=False)
+    ] = None,
+    test_episodes: Annotated[
+        Optional[int], typer.Option("--test-episodes", help="Greedy test episodes.",
+                                    show_default=False)
+    ] = None,
+    seeds: Annotated[int, typer.Option("--seeds", help="Train K independent seeds; report mean "
+                                       "and 95% CI.")] = 1,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted run from "
+                                         "its last checkpoint.")] = False,
+    seed: SeedOpt = None,
+    config: ConfigOpt = None,
+    raw_dir: RawDir = _D.raw,
+    processed_dir: ProcessedDir = _D.processed,
+    models_dir: ModelsDir = _D.models,
+    reports_dir: ReportsDir = _D.reports,
+    force: ForceOpt = False,
+) -> None:
+    """Train a policy with REINFORCE on the vectorized simulation, then test it greedily.
+
+    Example: `approach-rl train-policy p1`, then `approach-rl train-policy p2`
+    (or `approach-rl train-policy p2 --navigator scripted`).
+    """
+    from approach_rl import policy
+
+    policy.train(
+        which,  # type: ignore[arg-type]
+        paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir),
+        force=force,
+        config_file=config,
+        navigator=navigator,
+        resume=resume,
+        seeds=seeds,
+        seed=seed,
+        episodes=episodes,
+        episodes_per_update=episodes_per_update,
+        test_episodes=test_episodes,
+    )

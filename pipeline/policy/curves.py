@@ -1,0 +1,63 @@
+"""Training curves: CSV and PNG in reports/policy/, TensorBoard when it is installed."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+from pathlib import Path
+
+from approach_rl import atomic
+from approach_rl.console import log
+
+PANELS = (
+    ("success_rate", "success rate"),
+    ("mean_return", "mean return"),
+    ("mean_length", "episode length (steps)"),
+    ("entropy", "policy entropy (nats)"),
+)
+
+
+def write_csv(curve: list[dict[str, float]], target: Path) -> Path:
+    with atomic.atomic_path(target) as tmp:
+        with open(tmp, "w", newline="", encoding="utf-8") as f:
+            if curve:
+                w = csv.DictWriter(f, fieldnames=list(curve[0]))
+                w.writeheader()
+                w.writerows(curve)
+    return target
+
+
+def write_png(curve: list[dict[str, float]], target: Path, title: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(4 * len(PANELS), 3.2))
+    x = [r["episodes"] for r in curve]
+    for ax, (key, label) in zip(axes, PANELS):
+        ax.plot(x, [r[key] for r in curve], lw=1.2)
+        ax.set_xlabel("episodes")
+        ax.set_title(label, fontsize=10)
+        ax.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    with atomic.atomic_path(target) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+    return target
+
+
+def write_tensorboard(curve: list[dict[str, float]], log_dir: Path) -> Path | None:
+    """One scalar per curve column under ``charts/``; a no-op without tensorboard."""
+    if importlib.util.find_spec("tensorboard") is None:
+        log.debug("tensorboard not installed: no event files written")
+        return None
+    from torch.utils.tensorboard import SummaryWriter
+
+    with SummaryWriter(log_dir=str(log_dir)) as writer:
+        for row in curve:
+            for key, value in row.items():
+                if key not in ("update", "episodes"):
+                    writer.add_scalar(f"charts/{key}", value, int(row["episodes"]))
+    return log_dir

@@ -1,0 +1,188 @@
+"""The train-policy stage: train P1 or P2, test it, write the model, curves and test metrics."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from approach_rl import atomic, config, errors, stages
+from approach_rl.console import info
+from approach_rl.paths import Paths
+from approach_rl.policy import curves, testing
+from approach_rl.policy.config import PoliciesConfig, PolicyConfig, Which
+from approach_rl.policy.net import ACTIONS, PolicyNet, load_policy, save_policy
+from approach_rl.policy.trainer import TrainResult, train_loop
+from approach_rl.policy.world import World, approach_env, last_step_env, load_world
+
+# Two-sided 95% Student t quantiles by degrees of freedom (no scipy dependency for one table).
+_T95 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306,
+        9: 2.262, 10: 2.228, 12: 2.179, 15: 2.131, 20: 2.086, 30: 2.042}
+
+
+def _t95(df: int) -> float:
+    return _T95[max(k for k in _T95 if k <= df)] if df < 30 else 1.96 if df > 120 else 2.0
+
+
+def reports_dir(paths: Paths) -> Path:
+    return paths.reports / "policy"
+
+
+def outputs(which: str, paths: Paths, seeds: int = 1) -> list[Path]:
+    rep = reports_dir(paths)
+    out = [paths.policy_model(which), rep / f"{which}_test.json", rep / f"{which}_curves.csv",
+           rep / f"{which}_curves.png"]
+    if seeds > 1:
+        out.append(rep / f"{which}_seeds.json")
+    return out
+
+
+def resolve(which: Which, cfg: PolicyConfig | PoliciesConfig | None,
+            config_file: str | Path | None, navigator: str | None,
+            **overrides: Any) -> tuple[PolicyConfig, str]:
+    """The policy's config (defaults <- TOML <- ``cfg`` <- ``overrides``) and the navigator
+    handing over to P2 (``p1`` or ``scripted``)."""
+    if which not in ("p1", "p2"):
+        raise errors.ConfigError(f"policy: expected p1 or p2, got {which!r}")
+    whole = cfg if isinstance(cfg, PoliciesConfig) else None
+    if whole is None:
+        whole = config.load(PoliciesConfig, "policy", config_file)
+    pcfg = cfg if isinstance(cfg, PolicyConfig) else whole.get(which)
+    pcfg = config.override(pcfg, f"policy.{which}", **overrides)
+    nav = navigator or whole.navigator
+    if nav not in ("p1", "scripted"):
+        raise errors.ConfigError(f"--navigator: expected p1 or scripted, got {nav!r}")
+    return pcfg, nav
+
+
+def spec(cfg: PolicyConfig | PoliciesConfig | None = None, paths: Paths = Paths(), *,
+         which: Which = "p1", config_file: str | Path | None = None,
+         navigator: str | None = None, seeds: int = 1, sim_cfg: Any = None) -> stages.StageSpec:
+    """What ``train-policy <which>`` depends on and writes (the sim config is part of it)."""
+    from approach_rl.policy.world import sim_config
+
+    pcfg, nav = resolve(which, cfg, config_file, navigator)
+    conf: dict[str, Any] = {"policy": config.to_dict(pcfg),
+                            "sim": config.to_dict(sim_config(config_file, sim_cfg)),
+                            "seeds": seeds}
+    inputs = [paths.user_model] + ([paths.ar_predictions] if paths.ar_predictions.exists() else [])
+    if which == "p2":
+        conf["navigator"] = nav
+        if nav == "p1":
+            inputs.append(paths.policy_model("p1"))
+    return stages.StageSpec(f"train-policy {which}", config=conf, inputs=inputs,
+                            outputs=outputs(which, paths, seeds))
+
+
+def _navigator(which: str, nav: str, paths: Paths) -> Any:
+    if which != "p2":
+        return None
+    if nav == "scripted":
+        return "scripted"
+    p1 = paths.policy_model("p1")
+    if not p1.exists():
+        raise errors.missing(p1, "train-policy p1")
+    return load_policy(p1).act
+
+
+def _env_factory(which: str, world: World, navigator: Any):
+    if which == "p1":
+        return lambda n: approach_env(world, n)
+    return lambda n: last_step_env(world, n, navigator)
+
+
+def _checkpoint(paths: Paths, which: str, seed: int) -> Path:
+    return paths.models / "checkpoints" / f"{which}_seed{seed}.ckpt"
+
+
+def _train_one(which: str, pcfg: PolicyConfig, make_env: Any, fingerprint: str, paths: Paths,
+               resume: bool) -> TrainResult:
+    ckpt = _checkpoint(paths, which, pcfg.seed)
+    env = make_env(pcfg.episodes_per_update)
+    result = train_loop(env, pcfg, which=which, fingerprint=f"{fingerprint}:{pcfg.seed}",
+                        checkpoint=ckpt, resume=resume, label=f"train {which} seed {pcfg.seed}")
+    return result
+
+
+def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
+          paths: Paths = Paths(), force: bool = False, config_file: str | Path | None = None,
+          navigator: str | None = None, resume: bool = False, seeds: int = 1,
+          sim_cfg: Any = None, **overrides: Any) -> dict[str, Any]:
+    """Train policy ``which`` (``p1`` or ``p2``), test it, write ``models/<which>.pt``.
+
+    Returns the test metrics (the content of ``reports/policy/<which>_test.json``). ``seeds > 1``
+    trains seeds ``seed .. seed + K - 1``; the model file keeps the first, and
+    ``<which>_seeds.json`` the mean and 95% confidence interval over all of them.
+    ``overrides`` (e.g. ``episodes=4096``) replace fields of the policy's config.
+    """
+    pcfg, nav = resolve(which, cfg, config_file, navigator, **overrides)
+    if seeds < 1:
+        raise errors.ConfigError(f"--seeds: expected at least 1, got {seeds}")
+    world = load_world(paths, config_file=config_file, sim_cfg=sim_cfg)
+    st = spec(pcfg, paths, which=which, config_file=config_file, navigator=nav, seeds=seeds,
+              sim_cfg=world.sim_config)
+    test_json = reports_dir(paths) / f"{which}_test.json"
+    if stages.up_to_date(st, paths, force=force):
+        import json
+
+        return json.loads(test_json.read_text(encoding="utf-8"))
+    handover = _navigator(which, nav, paths)
+    make_env = _env_factory(which, world, handover)
+    fingerprint = config.config_hash(st.config)
+    rep = reports_dir(paths)
+    per_seed: list[dict[str, Any]] = []
+    first: dict[str, Any] = {}
+    for s in range(seeds):
+        seed_cfg = dataclasses.replace(pcfg, seed=pcfg.seed + s)
+        result = _train_one(which, seed_cfg, make_env, fingerprint, paths, resume)
+        metrics = testing.evaluate_policy(which, result.net, seed_cfg, world, handover)
+        metrics["training"] = {"episodes": result.episodes, "updates": result.updates,
+                               "stopped_early": result.stopped_early, "seed": seed_cfg.seed,
+                               "final_train_success_rate": result.curve[-1]["success_rate"]}
+        meta = {"which": which, "actions": list(ACTIONS[which]),
+                "config": config.to_dict(seed_cfg), "sim_config": st.config["sim"],
+                "navigator": nav if which == "p2" else None, "test": metrics}
+        model = paths.policy_model(which) if s == 0 else paths.models / f"{which}_seed{seed_cfg.seed}.pt"
+        save_policy(result.net, model, meta)
+        per_seed.append(metrics)
+        if s == 0:
+            first = metrics
+            curves.write_csv(result.curve, rep / f"{which}_curves.csv")
+            curves.write_png(result.curve, rep / f"{which}_curves.png",
+                             f"{which.upper()} REINFORCE, seed {seed_cfg.seed}")
+            curves.write_tensorboard(result.curve, rep / "tensorboard" / f"{which}_seed{seed_cfg.seed}")
+        _checkpoint(paths, which, seed_cfg.seed).unlink(missing_ok=True)
+    atomic.write_json(test_json, first)
+    if seeds > 1:
+        atomic.write_json(rep / f"{which}_seeds.json", seed_summary(per_seed))
+    stages.record(st, paths)
+    info(testing.headline(which, first))
+    return first
+
+
+def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
+    """Mean and 95% t confidence interval of each headline metric over seeds."""
+    keys = [k for k in ("success_rate", "mean_distance", "success_distance", "mean_reward",
+                        "gap_closed") if all(isinstance(m.get(k), (int, float)) for m in per_seed)]
+    out: dict[str, Any] = {"seeds": [m["training"]["seed"] for m in per_seed], "metrics": {}}
+    for k in keys:
+        x = np.array([m[k] for m in per_seed], dtype=float)
+        half = _t95(len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)) if len(x) > 1 else float("nan")
+        out["metrics"][k] = {"mean": float(x.mean()), "ci95_low": float(x.mean() - half),
+                             "ci95_high": float(x.mean() + half), "values": x.tolist()}
+    return out
+
+
+def run(cfg: PoliciesConfig | None = None, *, paths: Paths = Paths(), force: bool = False,
+        config_file: str | Path | None = None, which: tuple[Which, ...] = ("p1", "p2"),
+        sim_cfg: Any = None) -> dict[str, dict[str, Any]]:
+    """Train (or skip, when up to date) P1 then P2, as ``approach-rl run`` does."""
+    cfg = cfg or config.load(PoliciesConfig, "policy", config_file)
+    return {w: train(w, cfg, paths=paths, force=force, config_file=config_file,
+                     sim_cfg=sim_cfg) for w in which}
+
+
+__all__ = ["PolicyNet", "run", "spec", "train"]

@@ -1,0 +1,90 @@
+"""The simulated world a policy trains in: the sim config, user model, prediction cache, envs."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from approach_rl import config, errors
+from approach_rl.console import warn
+from approach_rl.paths import Paths
+
+Navigator = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class World:
+    """Everything an env needs, resolved once per training run."""
+
+    sim_config: Any
+    user_model: Any
+    predictions: Any
+    user_model_path: Path
+    predictions_path: Path | None
+
+    @property
+    def inputs(self) -> list[Path]:
+        return [self.user_model_path] + ([self.predictions_path] if self.predictions_path else [])
+
+
+def sim_config(config_file: str | Path | None = None, sim_cfg: Any = None) -> Any:
+    from approach_rl.sim.config import SimConfig
+
+    return sim_cfg if sim_cfg is not None else config.load(SimConfig, "sim", config_file)
+
+
+def load_world(paths: Paths, *, config_file: str | Path | None = None, sim_cfg: Any = None,
+               quiet: bool = False) -> World:
+    """Read the user model (required) and the prediction cache (optional) for the envs.
+
+    Without ``user_model.json``: run derive-ranges first. Without the prediction cache the
+    simulation's stand-in recognizer is used, with a warning, so policies train before train-ar.
+    """
+    from approach_rl.sim.user_model import UserModel
+
+    if not paths.user_model.exists():
+        raise errors.missing(paths.user_model, "derive-ranges")
+    user_model = UserModel.load(paths.user_model)
+    predictions: Any = None
+    pred_path: Path | None = None
+    if paths.ar_predictions.exists():
+        pred_path = paths.ar_predictions
+        predictions = _load_predictions(pred_path)
+    elif not quiet:
+        warn(f"{paths.ar_predictions} not found: using the simulation's stand-in recognizer "
+             "(run `approach-rl train-ar` for the real one)")
+    return World(sim_config(config_file, sim_cfg), user_model, predictions, paths.user_model,
+                 pred_path)
+
+
+def _load_predictions(path: Path) -> Any:
+    try:
+        from approach_rl.sim import predictions as pred
+    except ImportError:  # pragma: no cover - the env takes the path itself then
+        return path
+    for name in ("PredictionPools", "Pools"):
+        cls = getattr(pred, name, None)
+        if cls is not None and hasattr(cls, "load"):
+            return cls.load(path)
+    loader = getattr(pred, "load", None)
+    return loader(path) if callable(loader) else path
+
+
+def approach_env(world: World, num_envs: int) -> Any:
+    """The vector twin of approach_rl/Approach-v0 (P1's world)."""
+    from approach_rl.sim.vector import ApproachVectorEnv
+
+    return ApproachVectorEnv(num_envs, config=world.sim_config, user_model=world.user_model,
+                             predictions=world.predictions)
+
+
+def last_step_env(world: World, num_envs: int, navigator: str | Navigator) -> Any:
+    """The vector twin of approach_rl/LastStep-v0 (P2's world), handed over by ``navigator``."""
+    from approach_rl.sim.vector import LastStepVectorEnv
+
+    return LastStepVectorEnv(num_envs, config=world.sim_config, user_model=world.user_model,
+                             predictions=world.predictions, navigator=navigator)
