@@ -1,0 +1,153 @@
+"""``approach_rl/Approach-v0``: P1's task, approaching a user doing an activity (Sect. 3.2).
+
+## Description
+A 2-D world seen from above. The robot sits at the origin of its own frame, facing +x; the
+user stands still, given by two shoulder points, doing one of six activities. Each episode has
+a target activity; at every step a window of it is drawn from the recognizer in use (the
+wearable beyond 2.5 m, the camera otherwise) and its out-of-fold probability vector is part
+of the observation.
+
+## Observation: Box(12,) float32
+| index | meaning                                          | min        | max       | unit |
+|-------|--------------------------------------------------|------------|-----------|------|
+| 0     | d, distance to the user's shoulder centre         | 0          | too_far_m + step_m | m |
+| 1     | alpha, bearing of the user; > 0 to the left       | -pi        | pi        | rad  |
+| 2, 3  | R_s x, R_s y: user's right shoulder, robot frame  | -(d_max + w) | d_max + w | m  |
+| 4, 5  | L_s x, L_s y: user's left shoulder, robot frame   | -(d_max + w) | d_max + w | m  |
+| 6-11  | p_1..p_6: recognizer probabilities (PC, Phone, TV, Coffee, Iron, Couch) | 0 | 1 | - |
+
+x points ahead of the robot, y to its left; d_max = too_far_m + step_m, w = shoulder_width_m.
+
+## Actions: Discrete(3)
+0 FWD (step_m = 0.4 m ahead), 1 L (turn_deg = 30 deg counter-clockwise, toward positive
+alpha), 2 R (30 deg clockwise).
+
+## Reward: r1, Eq. 5
++10 at the last step of a success, -10 at the last step of a failure; otherwise 0 when d did
+not increase, else -A(t) - |D(t)| with A(t) = max p x (1 - d/10) (camera) or max p x 0.75
+(wearable) (Eq. 7) and |D(t)| the distance gained (``r1_distance_term``).
+
+## Starting state
+The user's centre at distance stopping-range far edge + U(start_gap_m), bearing
+U(+-start_bearing_deg), facing the robot +- U(start_facing_spread_deg). Never inside the
+stopping range.
+
+## Episode end (``info["end_reason"]``)
+Terminated when the robot enters the activity's stopping range (Table 2): ``success`` if the
+user is within the field of view (|alpha| <= fov_deg / 2) and the robot is not ``behind``
+them, else ``out_of_view`` / ``behind``; ``too_far`` when d > too_far_m. Truncated after
+max_steps (``timeout``, rewarded as a failure). ``too_close`` is reachable only by a last step.
+The limit lives in the env, not the registration, because the vector twin needs it too.
+
+## Arguments
+``config`` (SimConfig), ``user_model`` (UserModel or user_model.json path; default the
+paper's tables), ``predictions`` (PredictionPools or ar_predictions.h5 path; default the
+stand-in recognizer), ``render_mode`` (``"rgb_array"``). ``reset(options={"activity": k})``
+fixes the activity. ``info``: ``end_reason``, ``activity``, ``distance``, ``A``,
+``disengagement``, ``steps``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from approach_rl.sim import core, rng
+from approach_rl.sim.config import SimConfig
+from approach_rl.sim.predictions import PredictionPools
+from approach_rl.sim.user_model import UserModel
+
+
+class ApproachEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        *,
+        config: SimConfig | None = None,
+        user_model: UserModel | str | Path | None = None,
+        predictions: PredictionPools | str | Path | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.world = core.World.build(config, user_model, predictions)
+        self.render_mode = render_mode
+        self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
+        self.action_space = gym.spaces.Discrete(3)
+        self._base: np.ndarray | None = None
+        self._episode = 0
+        self._batch: core.Batch | None = None
+        self._obs = np.zeros((1, core.OBS_DIM), dtype=np.float32)
+        self._path: list[tuple[float, float, float]] = []
+        self._end_reason = ""
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self._base, self._episode = rng.seed_key(seed), 0
+        elif self._base is None:
+            self._base, self._episode = rng.seed_key(int(self.np_random.integers(0, 2**63))), 0
+        else:
+            self._episode += 1
+        act = (options or {}).get("activity")
+        keys = rng.episode_keys(self._base, np.array([self._episode], dtype=np.uint64))
+        self._batch, self._obs, a, dis = core.start(self.world, keys, act)
+        self._path = [self._pose()]
+        self._end_reason = ""
+        return self._obs[0].copy(), self._info(a, dis)
+
+    def step(self, action):
+        if self._batch is None:
+            raise RuntimeError("call reset() before step()")
+        if self._end_reason:
+            raise RuntimeError("the episode has ended: call reset()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"action: expected 0 (FWD), 1 (L) or 2 (R), got {action!r}")
+        reward, code, a, dis = core.step(self.world, self._batch, np.array([int(action)]), self._obs)
+        self._path.append(self._pose())
+        c = int(code[0])
+        self._end_reason = core.END_REASONS[c]
+        truncated = c == core.TIMEOUT
+        info = self._info(a, dis)
+        return self._obs[0].copy(), float(reward[0]), c != 0 and not truncated, truncated, info
+
+    def _pose(self) -> tuple[float, float, float]:
+        g = self._batch.geo[:, 0]
+        return float(g[core.RX]), float(g[core.RY]), float(np.arctan2(g[core.SH], g[core.CH]))
+
+    def _info(self, a: np.ndarray, dis: np.ndarray) -> dict[str, Any]:
+        b = self._batch
+        return {
+            "end_reason": self._end_reason,
+            "activity": int(b.activity[0]),
+            "distance": float(b.geo[core.D, 0]),
+            "A": float(a[0]),
+            "disengagement": float(dis[0]),
+            "steps": int(b.t[0]),
+        }
+
+    def episode(self) -> dict[str, Any]:
+        """The current episode for :func:`approach_rl.sim.render.plot_episode`."""
+        g = self._batch.geo[:, 0]
+        act = int(self._batch.activity[0])
+        return {
+            "path": np.array(self._path),
+            "user": (float(g[core.CX]), float(g[core.CY])),
+            "facing": (float(g[core.FX]), float(g[core.FY])),
+            "stopping_range_m": (float(self.world.stop_lo[act]), float(self.world.stop_hi[act])),
+            "activity": act,
+            "end_reason": self._end_reason,
+            "shoulder_width_m": self.world.cfg.shoulder_width_m,
+            "fov_deg": self.world.cfg.fov_deg,
+        }
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self._batch is None:
+            return None
+        from approach_rl.sim.render import figure_to_array, plot_episode
+
+        return figure_to_array(plot_episode(**self.episode()))

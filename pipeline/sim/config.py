@@ -1,0 +1,111 @@
+"""Every constant of the simulated world: the ``[sim]`` table of ``approach-rl.toml``.
+
+Values the paper states carry its section; values it leaves open carry the reason for the
+default here and in docs/simulation.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from approach_rl.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ActivityOverride:
+    """Edits to one activity of the user model (``[sim.user_model.PC]``); unset keys keep the
+    derived or published value."""
+
+    threshold_m: float | None = None
+    """Disengagement is drawn from the near range below this distance (Table 1)."""
+    near: tuple[float, float] | None = None
+    """Near disengagement range, in [0, 1] (Table 1)."""
+    far: tuple[float, float] | None = None
+    """Far disengagement range, in [0, 1] (Table 1)."""
+    stopping_range_m: tuple[float, float] | None = None
+    """Where the robot may stop (Table 2)."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The simulated 2-D world (Sects. 3.2-3.4, 4.1). Distances in metres, angles in degrees."""
+
+    step_m: float = 0.4
+    """FWD moves the robot this far (Sect. 3.2)."""
+    turn_deg: float = 30.0
+    """L and R rotate the robot in place by this angle (Sect. 3.2)."""
+    last_steps_m: tuple[float, ...] = (0.0, 0.3, 0.6, 0.9)
+    """P2's last-step sizes, action 0..3 (Sect. 3.2)."""
+    fov_deg: float = 55.0
+    """Horizontal field of view; the user is in view when |alpha| <= fov_deg / 2. Open in the
+    paper; Pepper's 2-D head camera is about 55 deg wide."""
+    behind_limit_deg: float = 90.0
+    """The robot is behind the user when the angle between the user's facing and the
+    user-to-robot direction exceeds this. Open in the paper; 90 = the half-plane behind the
+    shoulders line."""
+    shoulder_width_m: float = 0.4
+    """Distance between the two shoulder points. Open; a typical adult biacromial breadth."""
+    start_gap_m: tuple[float, float] = (0.5, 3.0)
+    """Start distance = the activity's stopping-range far edge + U(gap). Open; > step_m so the
+    start never lies in the stopping range and at least two FWD steps are needed."""
+    start_bearing_deg: float = 90.0
+    """The user starts at a bearing uniform in +-this from the robot's heading (at most three
+    30-deg turns from being in view). Open; Fig. 3 starts the user to the robot's left."""
+    start_facing_spread_deg: float = 45.0
+    """The user faces the robot +- U(this): a sensible approach can always end in front of
+    them. Open in the paper."""
+    too_far_m: float = 7.0
+    """Failure when the distance exceeds this. Open; 1 m beyond the farthest start (6 m)."""
+    max_steps: int = 50
+    """Step limit of a P1 episode (end reason ``timeout``, a failure). Open; the longest
+    sensible approach needs about 20 steps."""
+    wearable_above_m: float = 2.5
+    """The wearable recognizer is used when d > this, the camera otherwise (Sect. 3.3.1)."""
+    wearable_scale: float = 0.75
+    """A(t) = max p x this for the wearable (Sect. 4.1)."""
+    camera_falloff_m: float = 10.0
+    """A(t) = max p x (1 - d / this) for the camera (Eq. 7)."""
+    r1_success: float = 10.0
+    """r1 at the last step of a successful P1 episode (Eq. 5)."""
+    r1_failure: float = -10.0
+    """r1 at the last step of a failed P1 episode, timeouts included (Eq. 5)."""
+    r1_distance_term: Literal["magnitude", "literal"] = "magnitude"
+    """Eq. 5's D(t) when d increased: ``magnitude`` = |d(t-1) - d(t)| (the text says both terms
+    lie in [0, 1], so the penalty is -A - |D|); ``literal`` = d(t-1) - d(t) as printed."""
+    r2_form: Literal["literal", "product"] = "literal"
+    """P2's reward: ``literal`` = -(1 - A) x disengagement (Eq. 6); ``product`` =
+    A x disengagement (the objective the text states in words)."""
+    p2_failure_reward: float = -1.0
+    """P2's reward for a last step that fails. Must lie below every success reward (literal:
+    [-1, 0]; product: [0, 1]) or an optimal P2 learns to fail; see docs/simulation.md."""
+    navigator_max_attempts: int = 200
+    """LastStep-v0 retries a failed navigation this many times before giving up with an error."""
+    near_recording_m: float = 1.5
+    """derive-ranges: the closer recording distance of disengagement.csv (Sect. 3.1)."""
+    far_recording_m: float = 2.5
+    """derive-ranges: the farther recording distance; rows are split at the midpoint."""
+    user_model: dict[str, ActivityOverride] = field(default_factory=dict)
+    """Per-activity edits applied on top of the derived user model (``[sim.user_model.PC]``)."""
+
+    def __post_init__(self) -> None:
+        checks = [
+            (self.step_m > 0, f"step_m must be > 0, got {self.step_m}"),
+            (0 < self.fov_deg <= 360, f"fov_deg must be in (0, 360], got {self.fov_deg}"),
+            (self.shoulder_width_m >= 0, "shoulder_width_m must be >= 0"),
+            (len(self.last_steps_m) >= 1, "last_steps_m must not be empty"),
+            (
+                0 < self.start_gap_m[0] <= self.start_gap_m[1],
+                f"start_gap_m must be 0 < lo <= hi, got {list(self.start_gap_m)}",
+            ),
+            (self.max_steps >= 1, f"max_steps must be >= 1, got {self.max_steps}"),
+            (self.camera_falloff_m > 0, "camera_falloff_m must be > 0"),
+            (self.near_recording_m < self.far_recording_m, "near_recording_m must be < far_recording_m"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ConfigError(f"[sim]: {message}")
+
+    @property
+    def n_last_steps(self) -> int:
+        return len(self.last_steps_m)

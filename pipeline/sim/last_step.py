@@ -1,0 +1,200 @@
+"""P2's last step as a pure batch function, so every last-step method (random, always 0..3,
+P2, the oracle) can be applied to the same handover states.
+
+A handover state is where a successful approach ended: the user's centre and facing in the
+robot's frame, the activity, the observation P2 sees, and the episode key and step so the
+last step's random draws are a fixed function of the state (common random numbers: two
+methods compared on one state see the same uniforms).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from approach_rl.errors import ApproachRLError
+from approach_rl.sim import core, rng
+from approach_rl.sim.config import SimConfig
+from approach_rl.sim.predictions import PredictionPools
+from approach_rl.sim.user_model import UserModel
+
+
+@dataclass(frozen=True)
+class HandoverStates:
+    """A batch of handover states (arrays of equal length)."""
+
+    obs: np.ndarray
+    """(n, 12) float32: what P2 observes."""
+    x: np.ndarray
+    """User centre, robot frame (m): ahead of the robot."""
+    y: np.ndarray
+    """User centre, robot frame (m): to the robot's left."""
+    fx: np.ndarray
+    """User facing (unit vector), robot frame."""
+    fy: np.ndarray
+    activity: np.ndarray
+    """int64 activity index."""
+    key: np.ndarray
+    """uint64 episode key of the approach that ended here."""
+    t: np.ndarray
+    """uint64 step at which it ended; the last step draws with counter t + 1."""
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    @property
+    def distance(self) -> np.ndarray:
+        return np.hypot(self.x, self.y)
+
+    @classmethod
+    def from_batch(cls, b: core.Batch, obs: np.ndarray) -> HandoverStates:
+        r = b.rel
+        return cls(obs, r[core.XR].copy(), r[core.YR].copy(), r[core.FXR].copy(), r[core.FYR].copy(),
+                   b.activity.copy(), b.key.copy(), b.t.copy())
+
+    def take(self, idx: np.ndarray) -> HandoverStates:
+        return HandoverStates(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
+
+    @classmethod
+    def concat(cls, parts: list[HandoverStates]) -> HandoverStates:
+        return cls(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(cls)})
+
+    def info(self) -> dict[str, np.ndarray]:
+        return {"activity": self.activity.copy(), "distance": self.distance}
+
+
+def apply_last_step(
+    states: HandoverStates,
+    actions: np.ndarray,
+    *,
+    rng: np.random.Generator | None = None,
+    config: SimConfig | None = None,
+    user_model: UserModel | str | None = None,
+    predictions: PredictionPools | str | None = None,
+    world: core.World | None = None,
+) -> dict[str, np.ndarray]:
+    """Take last step ``actions`` (indices into ``last_steps_m``) from ``states``.
+
+    ``rng=None`` draws from the states' own keys (what LastStep-v0 does); a Generator draws
+    fresh uniforms instead. Returns arrays: ``reward`` (r2, or ``p2_failure_reward`` on a
+    failed step), ``success``, ``end_code``, ``distance``, ``disengagement``, ``A``, ``obs``
+    (after the step) and ``step_m``.
+    """
+    w = world or core.World.build(config, user_model, predictions)
+    cfg = w.cfg
+    actions = np.asarray(actions, dtype=np.int64)
+    if actions.shape != (len(states),):
+        raise ValueError(f"expected {len(states)} actions, got shape {actions.shape}")
+    if len(actions) and (actions.min() < 0 or actions.max() >= len(w.last_steps)):
+        raise ValueError(f"last-step actions must be in 0..{len(w.last_steps) - 1}")
+    step_m = w.last_steps[actions]
+    x = states.x - step_m
+    y = states.y
+    d = np.hypot(x, y)
+    alpha = np.arctan2(y, x)
+    code = end_codes(w, x, y, states.fx, states.fy, d, alpha, states.activity)
+    if rng is None:
+        u_pool, u_dis = _uniforms(states.key, states.t + np.uint64(1))
+    else:
+        u_pool, u_dis = rng.random(len(x)), rng.random(len(x))
+    rows, a = w.recognition(d, states.activity, u_pool)
+    dis = w.disengagement(d, states.activity, u_dis)
+    success = code == core.SUCCESS
+    reward = np.where(success, r2(cfg, a, dis), cfg.p2_failure_reward)
+    obs = states.obs.copy()
+    hw = 0.5 * cfg.shoulder_width_m
+    obs[:, 0], obs[:, 1] = d, alpha
+    obs[:, 2], obs[:, 3] = x + hw * states.fy, y - hw * states.fx
+    obs[:, 4], obs[:, 5] = x - hw * states.fy, y + hw * states.fx
+    obs[:, 6:] = w.pools.proba[rows]
+    return {"reward": reward, "success": success, "end_code": code, "distance": d,
+            "disengagement": dis, "A": a, "obs": obs, "step_m": step_m}
+
+
+def _uniforms(key: np.ndarray, counter: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return rng.uniforms(rng.mix(key, counter))
+
+
+def r2(cfg: SimConfig, a: np.ndarray, dis: np.ndarray) -> np.ndarray:
+    """Eq. 6 (``literal``: -(1 - A) x disengagement) or ``product`` (A x disengagement)."""
+    return -(1.0 - a) * dis if cfg.r2_form == "literal" else a * dis
+
+
+def end_codes(w: core.World, x, y, fx, fy, d, alpha, activity) -> np.ndarray:
+    """Outcome of stopping with the user at (x, y): checks in order too_close, too_far,
+    out_of_view, behind; success when none fails."""
+    lo, hi = w.stop_lo[activity], w.stop_hi[activity]
+    code = np.full(len(x), core.SUCCESS, dtype=np.int64)
+    code[w.behind(x, y, fx, fy, d)] = core.BEHIND
+    code[np.abs(alpha) > w.half_fov] = core.OUT_OF_VIEW
+    code[d > hi] = core.TOO_FAR
+    code[d < lo] = core.TOO_CLOSE
+    return code
+
+
+def generate_handovers(
+    world: core.World,
+    keys: np.ndarray,
+    navigator: Callable[[np.ndarray], np.ndarray],
+    *,
+    activity: np.ndarray | int | None = None,
+) -> HandoverStates:
+    """One handover state per key: run ``navigator`` on approach attempts until one succeeds.
+
+    Attempt a of key k is the approach episode with key mix(k, NAV_COUNTER + a), so each row's
+    result depends on its own key only (given a navigator that treats rows independently).
+    """
+    n = len(keys)
+    keys = np.asarray(keys, dtype=np.uint64)
+    if n == 0:
+        empty = core.start(world, keys)[0]
+        return HandoverStates.from_batch(empty, np.empty((0, core.OBS_DIM), np.float32))
+    act = None if activity is None else np.broadcast_to(np.asarray(activity, dtype=np.int64), (n,)).copy()
+    attempt = np.zeros(n, dtype=np.uint64)
+    pending = np.arange(n)
+    b, obs, _, _ = core.start(world, rng.mix(keys, np.uint64(rng.NAV_COUNTER)), act)
+    parts: list[HandoverStates] = []
+    rows: list[np.ndarray] = []
+    limit = world.cfg.navigator_max_attempts
+    while pending.size:
+        actions = np.asarray(navigator(obs.copy()), dtype=np.int64).reshape(-1)
+        _, code, _, _ = core.step(world, b, actions, obs)
+        done = code != 0
+        if not done.any():
+            continue
+        succ = code == core.SUCCESS
+        if succ.any():
+            parts.append(HandoverStates.from_batch(b.take(succ), obs[succ].copy()))
+            rows.append(pending[succ])
+        fail = np.flatnonzero(done & ~succ)
+        if fail.size:
+            who = pending[fail]
+            attempt[who] += np.uint64(1)
+            if attempt[who].max() >= limit:
+                raise ApproachRLError(
+                    f"the navigator failed {limit} approaches in a row; expected it to reach the "
+                    "stopping range (check the navigator or [sim] navigator_max_attempts)"
+                )
+            nb, nobs, _, _ = core.start(
+                world, rng.mix(keys[who], np.uint64(rng.NAV_COUNTER) + attempt[who]), None if act is None else act[who]
+            )
+            b.put(fail, nb)
+            obs[fail] = nobs
+        if succ.any():
+            keep = ~succ
+            pending, b, obs = pending[keep], b.take(keep), obs[keep]
+    out = HandoverStates.concat(parts)
+    order = np.argsort(np.concatenate(rows), kind="stable")
+    return out.take(order)
+
+
+def describe(out: dict[str, Any]) -> dict[str, float]:
+    """Summary numbers of an ``apply_last_step`` result (for logs)."""
+    return {
+        "success_rate": float(np.mean(out["success"])),
+        "mean_reward": float(np.mean(out["reward"])),
+        "mean_distance": float(np.mean(out["distance"])),
+    }

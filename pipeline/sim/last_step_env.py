@@ -1,0 +1,106 @@
+"""``approach_rl/LastStep-v0``: P2's task, one last step toward the user (Sects. 3.2, 3.4.2).
+
+## Description
+Each episode starts where a navigator (the scripted one by default, or a trained P1 passed as
+``navigator``) handed over after a successful approach: the robot is inside the activity's
+stopping range, the user in view and in front. A failed approach is retried, so every
+episode starts from a success (P2 only ever runs after P1 succeeded). One step ends it.
+
+## Observation
+The same Box(12,) float32 as ``approach_rl/Approach-v0`` (see its docstring), at the handover.
+
+## Actions: Discrete(4)
+A last step forward of ``last_steps_m`` = 0.0, 0.3, 0.6 or 0.9 m (actions 0..3).
+
+## Reward: r2
+After the step, A(t) and disengagement(t) are drawn at the new distance. If the robot is still
+inside the stopping range, the user in view and the robot not behind them:
+``literal`` (default) -(1 - A) x disengagement (Eq. 6), or ``product`` A x disengagement.
+Otherwise ``p2_failure_reward`` (default -1, below every success reward: see
+docs/simulation.md) and ``end_reason`` says why (``too_close``, ``too_far``, ``out_of_view``,
+``behind``).
+
+## Arguments
+As Approach-v0, plus ``navigator``. ``info``: ``end_reason``, ``activity``, ``distance``,
+``A``, ``disengagement``; after reset also ``distance`` at the handover.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from approach_rl.sim import core, rng
+from approach_rl.sim.config import SimConfig
+from approach_rl.sim.last_step import HandoverStates, apply_last_step, generate_handovers
+from approach_rl.sim.navigator import Navigator, resolve_navigator
+from approach_rl.sim.predictions import PredictionPools
+from approach_rl.sim.user_model import UserModel
+
+
+class LastStepEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(
+        self,
+        *,
+        config: SimConfig | None = None,
+        user_model: UserModel | str | Path | None = None,
+        predictions: PredictionPools | str | Path | None = None,
+        navigator: str | Navigator = "scripted",
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.world = core.World.build(config, user_model, predictions)
+        self.navigator = resolve_navigator(navigator, self.world.cfg)
+        self.render_mode = render_mode
+        self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
+        self.action_space = gym.spaces.Discrete(len(self.world.last_steps))
+        self._base: np.ndarray | None = None
+        self._episode = 0
+        self._state: HandoverStates | None = None
+        self._result: dict[str, np.ndarray] | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self._base, self._episode = rng.seed_key(seed), 0
+        elif self._base is None:
+            self._base, self._episode = rng.seed_key(int(self.np_random.integers(0, 2**63))), 0
+        else:
+            self._episode += 1
+        keys = rng.episode_keys(self._base, np.array([self._episode], dtype=np.uint64))
+        act = (options or {}).get("activity")
+        self._state = generate_handovers(self.world, keys, self.navigator, activity=act)
+        self._result = None
+        info = {"end_reason": "", "activity": int(self._state.activity[0]), "distance": float(self._state.distance[0])}
+        return self._state.obs[0].copy(), info
+
+    def step(self, action):
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        if self._result is not None:
+            raise RuntimeError("the episode has ended: call reset()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"action: expected 0..{self.action_space.n - 1}, got {action!r}")
+        out = apply_last_step(self._state, np.array([int(action)]), world=self.world)
+        self._result = out
+        info = {
+            "end_reason": core.END_REASONS[int(out["end_code"][0])],
+            "activity": int(self._state.activity[0]),
+            "distance": float(out["distance"][0]),
+            "A": float(out["A"][0]),
+            "disengagement": float(out["disengagement"][0]),
+        }
+        return out["obs"][0].copy(), float(out["reward"][0]), True, False, info
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self._state is None:
+            return None
+        from approach_rl.sim.render import figure_to_array, plot_handover
+
+        return figure_to_array(plot_handover(self.world, self._state, self._result))

@@ -1,0 +1,125 @@
+"""Per-activity pools of recognizer probability vectors, one pool set per modality.
+
+At each step the environment draws a window of the episode's activity from the recognizer in
+use (the wearable beyond ``wearable_above_m``, the camera otherwise, Sect. 3.3.1) and reads the
+probability vector that recognizer gave it out of fold. All rows live in one array sorted by
+(modality, activity), so a batch draw is one integer index computation and one gather.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from approach_rl import ACTIVITIES, seeding
+from approach_rl.errors import InputError, missing
+
+MODALITIES: tuple[str, str] = ("camera", "wearable")
+"""Pool order: index 0 = camera (d <= wearable_above_m), 1 = wearable."""
+
+STAND_IN_ROWS = 256
+"""Rows per activity and modality in the built-in stand-in recognizer."""
+STAND_IN_MARGIN = {"camera": 3.5, "wearable": 4.5}
+"""Logit bonus of the true class: about 93% / 97% top-1, the paper's camera / wearable accuracy."""
+
+
+@dataclass(frozen=True)
+class PredictionPools:
+    """Probability vectors grouped by (modality, activity)."""
+
+    proba: np.ndarray
+    """(M, 6) float32, rows sorted by modality then true activity."""
+    max_proba: np.ndarray
+    """(M,) float64, each row's max probability (A(t) before scaling)."""
+    start: np.ndarray
+    """(2, 6) int64: first row of each (modality, activity) pool."""
+    count: np.ndarray
+    """(2, 6) int64: rows in each pool (all >= 1)."""
+    source: str = "stand-in"
+
+    @property
+    def mean_max_proba(self) -> np.ndarray:
+        """(2, 6): each pool's mean max probability (the oracle's E[max p])."""
+        sums = np.add.reduceat(self.max_proba, self.start.ravel())
+        return (sums / self.count.ravel()).reshape(2, len(ACTIVITIES))
+
+    def draw(self, modality: np.ndarray, activity: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Row indices for uniforms ``u`` in [0, 1): a vectorised lookup, no Python loop."""
+        flat = modality * len(ACTIVITIES) + activity
+        return self.start.ravel()[flat] + (u * self.count.ravel()[flat]).astype(np.int64)
+
+    @classmethod
+    def from_arrays(cls, per_modality: dict[str, tuple[np.ndarray, np.ndarray]], *, source: str) -> PredictionPools:
+        """Pools from ``{"camera": (proba (N, 6), y (N,)), "wearable": ...}``."""
+        blocks, starts, counts, offset = [], [], [], 0
+        for m in MODALITIES:
+            proba, y = per_modality[m]
+            proba = np.asarray(proba, dtype=np.float32)
+            y = np.asarray(y).astype(np.int64)
+            if proba.ndim != 2 or proba.shape[1] != len(ACTIVITIES) or len(y) != len(proba):
+                raise InputError(
+                    f"{source}: {m}: expected proba (N, {len(ACTIVITIES)}) and y (N,), "
+                    f"got {proba.shape} and {y.shape}"
+                )
+            if len(y) and (y.min() < 0 or y.max() >= len(ACTIVITIES)):
+                raise InputError(f"{source}: {m}/y: expected labels 0..{len(ACTIVITIES) - 1}, got {y.min()}..{y.max()}")
+            if not np.isfinite(proba).all() or (proba < 0).any() or (proba > 1).any():
+                raise InputError(f"{source}: {m}/proba: expected probabilities in [0, 1], got values outside")
+            order = np.argsort(y, kind="stable")
+            n_k = np.bincount(y, minlength=len(ACTIVITIES))
+            empty = [ACTIVITIES[k] for k in range(len(ACTIVITIES)) if n_k[k] == 0]
+            if empty:
+                raise InputError(f"{source}: {m}: expected rows for every activity, got none for {', '.join(empty)}")
+            blocks.append(proba[order])
+            starts.append(offset + np.concatenate([[0], np.cumsum(n_k)[:-1]]))
+            counts.append(n_k)
+            offset += len(y)
+        proba = np.ascontiguousarray(np.concatenate(blocks))
+        return cls(
+            proba=proba,
+            max_proba=proba.max(axis=1).astype(np.float64),
+            start=np.array(starts, dtype=np.int64),
+            count=np.array(counts, dtype=np.int64),
+            source=source,
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> PredictionPools:
+        """Pools from ``ar_predictions.h5`` (groups ``wearable`` and ``camera``: ``proba``, ``y``)."""
+        import h5py
+
+        path = Path(path)
+        if not path.exists():
+            raise missing(path, "train-ar")
+        per = {}
+        with h5py.File(path, "r") as f:
+            for m in MODALITIES:
+                if m not in f or "proba" not in f[m] or "y" not in f[m]:
+                    raise InputError(f"{path}: expected group {m}/ with datasets proba and y, got {sorted(f)}")
+                per[m] = (f[m]["proba"][()], f[m]["y"][()])
+        return cls.from_arrays(per, source=str(path))
+
+    @classmethod
+    def stand_in(cls, seed: int = 0) -> PredictionPools:
+        """A built-in recognizer stand-in: softmax of noisy logits favouring the true class."""
+        per = {}
+        k = len(ACTIVITIES)
+        for m in MODALITIES:
+            g = seeding.rng(seed, "stand-in recognizer", m)
+            y = np.repeat(np.arange(k), STAND_IN_ROWS)
+            logits = g.normal(0.0, 1.0, size=(len(y), k))
+            logits[np.arange(len(y)), y] += STAND_IN_MARGIN[m]
+            p = np.exp(logits - logits.max(axis=1, keepdims=True))
+            per[m] = (p / p.sum(axis=1, keepdims=True), y)
+        return cls.from_arrays(per, source="stand-in")
+
+
+def resolve(predictions: PredictionPools | str | Path | None) -> PredictionPools:
+    """Pools from an object, an ``ar_predictions.h5`` path, or ``None`` (the stand-in)."""
+    if predictions is None:
+        return PredictionPools.stand_in()
+    if isinstance(predictions, PredictionPools):
+        return predictions
+    return PredictionPools.load(predictions)

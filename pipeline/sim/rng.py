@@ -1,0 +1,53 @@
+"""Counter-based randomness: every draw is a hash of (episode key, counter).
+
+The single environment and the vector twin compute the same hash for the same episode and
+step, so they agree exactly without sharing a generator, and a batch draw is a handful of
+vectorised integer operations with no per-env state to advance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_COUNTER = np.uint64(0xD1B54A32D192ED03)
+_S30, _S27, _S31, _S32 = (np.uint64(s) for s in (30, 27, 31, 32))
+_LOW32 = np.uint64(0xFFFFFFFF)
+_INV32 = 1.0 / 4294967296.0
+
+RESET_COUNTER = 1 << 40
+"""Counters at and above this are start-state draws; below, step t uses counter t."""
+NAV_COUNTER = 1 << 41
+"""LastStep: navigation attempt a of an episode has key mix(episode key, NAV_COUNTER + a)."""
+
+
+def splitmix64(x: np.ndarray) -> np.ndarray:
+    """The splitmix64 finaliser of a uint64 array (wrapping arithmetic)."""
+    z = x + _GOLDEN
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+def mix(key: np.ndarray, counter: np.ndarray | int) -> np.ndarray:
+    """A 64-bit hash of (key, counter), both uint64 (arrays broadcast)."""
+    return splitmix64(key + np.asarray(counter, dtype=np.uint64) * _COUNTER)
+
+
+def uniforms(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two independent uniforms in [0, 1) from one hash (its high and low 32 bits)."""
+    return (h >> _S32).astype(np.float64) * _INV32, (h & _LOW32).astype(np.float64) * _INV32
+
+
+def seed_key(seeds: int | list[int] | np.ndarray) -> np.ndarray:
+    """Base keys (uint64 array) of envs seeded with ``seeds`` (any ints, taken modulo 2**64)."""
+    flat = np.ravel(np.asarray(seeds, dtype=object))
+    arr = np.array([int(s) % (1 << 64) for s in flat], dtype=np.uint64)
+    return splitmix64(arr ^ np.uint64(0x5EED5EED5EED5EED))
+
+
+def episode_keys(base: np.ndarray, episode: np.ndarray) -> np.ndarray:
+    """The key of episode number ``episode`` of envs with base keys ``base``."""
+    return mix(base, episode)
