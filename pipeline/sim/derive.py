@@ -1,0 +1,114 @@
+"""``approach-rl derive-ranges``: disengagement scores -> ``data/processed/user_model.json``.
+
+Sect. 3.1 / 3.3.3: scale each video's Affectiva disengagement (0-100) to [0, 1], group by
+activity and recording distance (near / far), and keep each group's min and max. Thresholds
+(Table 1) and stopping ranges (Table 2) are not in the data: they come from the paper, and
+any ``[sim.user_model.<activity>]`` edit applies last. Without ``disengagement.csv`` the
+paper's published ranges are written.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import replace
+from pathlib import Path
+
+from approach_rl import ACTIVITIES, config, stages
+from approach_rl.console import info
+from approach_rl.errors import InputError
+from approach_rl.paths import Paths
+from approach_rl.sim.config import SimConfig
+from approach_rl.sim.user_model import UserModel
+
+HEADER = ("participant", "activity", "distance_m", "disengagement")
+SCORE_MAX = 100.0
+"""Affectiva disengagement is an integer 0..100 (Sect. 3.1)."""
+
+
+def _stage_config(cfg: SimConfig) -> dict:
+    """The part of [sim] the user model depends on (other sim values do not re-run it)."""
+    full = config.to_dict(cfg)
+    return {k: full[k] for k in ("near_recording_m", "far_recording_m", "user_model")}
+
+
+def spec(cfg: SimConfig | None, paths: Paths) -> stages.StageSpec:
+    cfg = cfg or SimConfig()
+    csv_path = paths.disengagement_csv
+    return stages.StageSpec(
+        "derive-ranges",
+        config=_stage_config(cfg),
+        inputs=[csv_path] if csv_path.exists() else [],
+        outputs=[paths.user_model],
+    )
+
+
+def run(
+    cfg: SimConfig | None = None,
+    *,
+    paths: Paths = Paths(),
+    force: bool = False,
+    config_file: str | Path | None = None,
+) -> UserModel:
+    """Write ``paths.user_model`` and return it (read back when nothing changed)."""
+    cfg = cfg or config.load(SimConfig, "sim", config_file)
+    s = spec(cfg, paths)
+    if stages.up_to_date(s, paths, force=force):
+        return UserModel.load(paths.user_model)
+    paper = UserModel.paper()
+    csv_path = paths.disengagement_csv
+    if csv_path.exists():
+        ranges = read_ranges(csv_path, cfg)
+        acts = {a: replace(paper.activities[a], near=ranges[a]["near"], far=ranges[a]["far"]) for a in ACTIVITIES}
+        model = replace(paper, activities=acts, source=str(csv_path))
+        where = f"ranges from {csv_path}, thresholds and stopping ranges from the paper"
+    else:
+        model = paper
+        where = f"the paper's Tables 1-2 ({csv_path} not found)"
+    model = replace(model.with_overrides(cfg.user_model), extra={"config": _stage_config(cfg)})
+    model.save(paths.user_model)
+    stages.record(s, paths)
+    info(f"derive-ranges: wrote {paths.user_model} ({where})")
+    return model
+
+
+def read_ranges(path: Path, cfg: SimConfig) -> dict[str, dict[str, tuple[float, float]]]:
+    """Per activity, the (min, max) scaled disengagement of the near and far recordings."""
+    split = 0.5 * (cfg.near_recording_m + cfg.far_recording_m)
+    groups: dict[tuple[str, str], list[float]] = {(a, g): [] for a in ACTIVITIES for g in ("near", "far")}
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if header is None or tuple(h.strip() for h in header) != HEADER:
+            raise InputError(f"{path}:1: expected header {','.join(HEADER)}, got {','.join(header or [])!r}")
+        for row in reader:
+            line = reader.line_num
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) != len(HEADER):
+                raise InputError(f"{path}:{line}: expected {len(HEADER)} fields, got {len(row)}")
+            _, activity, dist_s, score_s = (c.strip() for c in row)
+            if activity not in ACTIVITIES:
+                raise InputError(f"{path}:{line}: expected activity one of {', '.join(ACTIVITIES)}, got {activity!r}")
+            dist = _number(dist_s, path, line, "distance_m")
+            if dist <= 0:
+                raise InputError(f"{path}:{line}: expected distance_m > 0, got {dist_s!r}")
+            score = _number(score_s, path, line, "disengagement")
+            if not 0.0 <= score <= SCORE_MAX:
+                raise InputError(f"{path}:{line}: expected disengagement in 0-100, got {score_s!r}")
+            groups[(activity, "near" if dist < split else "far")].append(score / SCORE_MAX)
+    empty = [f"{a} {g} ({cfg.near_recording_m if g == 'near' else cfg.far_recording_m} m)"
+             for (a, g), v in groups.items() if not v]
+    if empty:
+        raise InputError(f"{path}: expected rows for every activity at both distances, got none for {', '.join(empty)}")
+    return {a: {g: (min(groups[(a, g)]), max(groups[(a, g)])) for g in ("near", "far")} for a in ACTIVITIES}
+
+
+def _number(text: str, path: Path, line: int, column: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{path}:{line}: expected a number for {column}, got {text!r}") from None
+    if not math.isfinite(value):
+        raise InputError(f"{path}:{line}: expected a finite number for {column}, got {text!r}")
+    return value
