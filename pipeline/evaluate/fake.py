@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-
 from approach_rl import ACTIVITIES, seeding
 from approach_rl.evaluate.schema import LAST_STEP_METHODS, ZONES_M, ls
 

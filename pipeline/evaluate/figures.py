@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
 from approach_rl import atomic
 from approach_rl.evaluate.schema import ZONES_M
 
@@ -43,7 +42,7 @@ def plot_fig4(fig4: pd.DataFrame, target: Path) -> Path:
         axes[1].bar(off, sub["mean_distance_m"], width, yerr=sub["sd_distance_m"].fillna(0),
                     capsize=2)
         axes[2].bar(off, sub["mean_pred_prob"], width)
-    for ax, title in zip(axes, ("Freq (%)", "Dist (m), mean +- sd", "Pred Prob (A)")):
+    for ax, title in zip(axes, ("Freq (%)", "Dist (m), mean +- sd", "Pred Prob (A)"), strict=True):
         ax.set_xticks(x, acts)
         ax.set_title(title)
     axes[0].legend(title="last step", fontsize=8)
@@ -74,4 +73,58 @@ def plot_proxemics(prox: pd.DataFrame, reasons: pd.DataFrame, target: Path) -> P
     axes[1].set_ylabel("episodes (%)")
     axes[1].legend(fontsize=8)
     axes[1].set_title("End reasons (P1+P2)")
+    return save(fig, target)
+
+
+def robot_path(actions: str, last_step_m: float, *, step_m: float, turn_deg: float) -> np.ndarray:
+    """(k, 2) robot positions from the origin, heading +x, replaying P1's letters and P2's step.
+
+    L turns counter-clockwise (toward a user at positive alpha), as in the simulation.
+    """
+    x = y = heading = 0.0
+    pts = [(x, y)]
+    turn = np.deg2rad(turn_deg)
+    for a in actions:
+        if a == "F":
+            x, y = x + step_m * np.cos(heading), y + step_m * np.sin(heading)
+            pts.append((x, y))
+        else:
+            heading += turn if a == "L" else -turn
+    if last_step_m > 0:
+        pts.append((x + last_step_m * np.cos(heading), y + last_step_m * np.sin(heading)))
+    return np.asarray(pts)
+
+
+def plot_trajectories(examples: list[dict], *, sim_cfg, user_model, target: Path) -> Path:
+    """Like the paper's Figs. 2-3: the robot's path, the user's shoulders and facing, and the
+    stopping-range annulus (success region) around the user."""
+    plt = _plt()
+    k = max(1, len(examples))
+    cols = min(3, k)
+    rows = int(np.ceil(k / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False)
+    for ax in axes.flat[k:]:
+        ax.axis("off")
+    for ax, ex in zip(axes.flat, examples, strict=False):
+        o = np.asarray(ex["start_obs"], dtype=float)
+        rs, lsh = o[2:4], o[4:6]
+        centre = (rs + lsh) / 2
+        step = 0.0 if ex["p2_action"] is None else float(sim_cfg.last_steps_m[ex["p2_action"]])
+        path = robot_path(ex["p1_actions"], step, step_m=sim_cfg.step_m, turn_deg=sim_cfg.turn_deg)
+        lo, hi = user_model.activities[ex["activity"]].stopping_range_m
+        theta = np.linspace(0, 2 * np.pi, 200)
+        ring = np.concatenate([np.c_[hi * np.cos(theta), hi * np.sin(theta)],
+                               np.c_[lo * np.cos(theta[::-1]), lo * np.sin(theta[::-1])]])
+        ax.fill(centre[0] + ring[:, 0], centre[1] + ring[:, 1], color="orange", alpha=0.3, lw=0,
+                label="stopping range")
+        ax.plot(path[:, 0], path[:, 1], "k--", marker=".", label="robot path")
+        ax.plot(*path[0], "bs", label="robot start")
+        ax.plot([rs[0], lsh[0]], [rs[1], lsh[1]], "r-", lw=3, label="shoulders")
+        side = lsh - rs
+        facing = np.array([side[1], -side[0]]) / max(np.linalg.norm(side), 1e-9)
+        ax.annotate("", centre + 0.5 * facing, centre, arrowprops={"arrowstyle": "->", "color": "r"})
+        ax.set_aspect("equal")
+        ax.set_title(f"{ex['activity']}: {ex['end_reason']}", fontsize=10)
+    axes.flat[0].legend(fontsize=7, loc="best")
+    fig.suptitle("Example test episodes (P1 then P2), robot starting at (0, 0) facing +x")
     return save(fig, target)

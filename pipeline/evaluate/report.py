@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-
 from approach_rl import __version__, atomic, stages
 from approach_rl.config import to_dict
 from approach_rl.evaluate import figures, paper, tables

@@ -1,0 +1,36 @@
+"""`approach-rl config`: write (or print) a commented approach-rl.toml with every default."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from approach_rl.cli._common import ForceOpt, friendly_errors
+from approach_rl.console import console, info
+
+COMMAND_KWARGS = {"epilog": "Every stage reads its own table; unknown keys are errors."}
+
+
+@friendly_errors
+def command(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Where to write the file.")] = Path(
+        "approach-rl.toml"
+    ),
+    show: Annotated[bool, typer.Option("--show", help="Print it instead of writing it.")] = False,
+    force: ForceOpt = False,
+) -> None:
+    """Write approach-rl.toml: every stage's settings at their defaults, each with its meaning.
+
+    Example: `approach-rl config` then edit `[sim]`'s `r2_form` and `approach-rl run` re-trains
+    only P2 and what follows; `approach-rl config --show | less` to read it.
+    """
+    from approach_rl import runner
+    from approach_rl.evaluate import configfile
+
+    text = runner.config_template()
+    if show:
+        console.print(text, markup=False, highlight=False, end="")
+        return
+    configfile.write(out, text, force=force)
+    info(f"wrote {out} ({len(runner.config_tables())} tables)")

@@ -1,0 +1,56 @@
+"""`approach-rl evaluate`: test the trained policies and write reports/ beside the paper."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+from approach_rl.cli._common import (
+    DEFAULT_PATHS,
+    ConfigOpt,
+    ForceOpt,
+    ModelsDir,
+    ProcessedDir,
+    RawDir,
+    ReportsDir,
+    SeedOpt,
+    friendly_errors,
+    make_paths,
+)
+
+COMMAND_KWARGS = {
+    "epilog": "Writes reports/report.md (+ .html), reports/tables/*.csv|json, reports/figures/."
+}
+
+
+@friendly_errors
+def command(
+    episodes: Annotated[
+        int | None,
+        typer.Option("--episodes", "-n", help="Test episodes (default 9,000 as in the paper).",
+                     show_default=False),
+    ] = None,
+    seed: SeedOpt = None,
+    confidence_level: Annotated[
+        float | None,
+        typer.Option("--confidence-level", help="Level of every interval (default 0.95).",
+                     show_default=False),
+    ] = None,
+    config: ConfigOpt = None,
+    force: ForceOpt = False,
+    raw_dir: RawDir = DEFAULT_PATHS.raw,
+    processed_dir: ProcessedDir = DEFAULT_PATHS.processed,
+    models_dir: ModelsDir = DEFAULT_PATHS.models,
+    reports_dir: ReportsDir = DEFAULT_PATHS.reports,
+) -> None:
+    """Play test episodes with P1 then P2 (and every baseline last step) and write Tables 3
+    and 4, Fig. 4, proxemics and end reasons beside the paper's numbers, with confidence
+    intervals.
+
+    Example: `approach-rl evaluate --episodes 2000`, then open reports/report.md.
+    """
+    from approach_rl import evaluate
+
+    paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
+    evaluate.run(paths=paths, force=force, config_file=config, episodes=episodes, seed=seed,
+                 confidence_level=confidence_level)

@@ -1,0 +1,52 @@
+"""`approach-rl run`: the whole pipeline, each stage cached, and a summary against the paper."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+from approach_rl.cli._common import (
+    DEFAULT_PATHS,
+    ConfigOpt,
+    ForceOpt,
+    ModelsDir,
+    ProcessedDir,
+    RawDir,
+    ReportsDir,
+    friendly_errors,
+    make_paths,
+)
+
+COMMAND_KWARGS = {
+    "epilog": "Stages: synth (only without your own data/raw/manifest.csv) -> ingest -> "
+    "train-ar -> derive-ranges -> train-policy p1 -> train-policy p2 -> evaluate."
+}
+
+
+@friendly_errors
+def command(
+    quick: Annotated[
+        bool,
+        typer.Option("--quick", help="Tiny data, few epochs and episodes, the same code paths "
+                     "(about 2 minutes on 2 cores; what CI runs)."),
+    ] = False,
+    until: Annotated[
+        str | None,
+        typer.Option("--until", help="Stop after this stage (e.g. train-ar).", show_default=False),
+    ] = None,
+    config: ConfigOpt = None,
+    force: ForceOpt = False,
+    raw_dir: RawDir = DEFAULT_PATHS.raw,
+    processed_dir: ProcessedDir = DEFAULT_PATHS.processed,
+    models_dir: ModelsDir = DEFAULT_PATHS.models,
+    reports_dir: ReportsDir = DEFAULT_PATHS.reports,
+) -> None:
+    """Run every stage that is not up to date, then print what ran and the headline numbers
+    next to the paper's. A second run does nothing and says so.
+
+    Example: `approach-rl run` (the demo, about 10 minutes on 2 cores), `approach-rl run --quick`.
+    """
+    from approach_rl import runner
+
+    paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
+    runner.run(paths=paths, force=force, config_file=config, quick=quick, until=until)

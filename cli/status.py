@@ -1,0 +1,48 @@
+"""`approach-rl status`: each stage, whether it is up to date, and what would re-run and why."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+from approach_rl.cli._common import (
+    DEFAULT_PATHS,
+    ConfigOpt,
+    ModelsDir,
+    ProcessedDir,
+    RawDir,
+    ReportsDir,
+    friendly_errors,
+    make_paths,
+)
+from approach_rl.console import console
+
+
+@friendly_errors
+def command(
+    config: ConfigOpt = None,
+    quick: Annotated[bool, typer.Option("--quick", help="As `run --quick` would see it.")] = False,
+    raw_dir: RawDir = DEFAULT_PATHS.raw,
+    processed_dir: ProcessedDir = DEFAULT_PATHS.processed,
+    models_dir: ModelsDir = DEFAULT_PATHS.models,
+    reports_dir: ReportsDir = DEFAULT_PATHS.reports,
+) -> None:
+    """List the stages, whether each is up to date, and what would re-run and why. Runs nothing.
+
+    Example: `approach-rl status` after editing approach-rl.toml.
+    """
+    from approach_rl import runner
+    from rich.table import Table
+
+    paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
+    rows = runner.status(paths=paths, config_file=config, quick=quick)
+    table = Table(title="approach-rl status", title_justify="left")
+    for col in ("stage", "state", "why", "command"):
+        table.add_column(col)
+    for r in rows:
+        state = ("[dim]skipped[/]" if r.skipped else "[green]up to date[/]" if r.up_to_date
+                 else "[yellow]would run[/]")
+        table.add_row(r.stage.name, state, r.reason, f"approach-rl {r.stage.command}")
+    console.print(table)
+    stale = [r.stage.name for r in rows if not r.up_to_date and not r.skipped]
+    console.print(f"would run: {', '.join(stale)}" if stale else "everything is up to date")
