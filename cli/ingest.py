@@ -1,0 +1,59 @@
+"""``approach-rl ingest``: raw recordings -> windowed datasets."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+from approach_rl import config, ingest
+
+from ._common import (
+    DEFAULT_PATHS,
+    ConfigOpt,
+    ForceOpt,
+    ProcessedDir,
+    RawDir,
+    friendly_errors,
+    make_paths,
+)
+
+COMMAND_KWARGS = {
+    "epilog": "Inputs: RAW/manifest.csv and the recordings it names (docs/data.md). "
+    "Outputs: PROCESSED/wearable.h5, PROCESSED/camera.h5."
+}
+
+
+@friendly_errors
+def command(
+    raw_dir: RawDir = DEFAULT_PATHS.raw,
+    processed_dir: ProcessedDir = DEFAULT_PATHS.processed,
+    wearable_stride: Annotated[
+        int | None,
+        typer.Option("--wearable-stride", help="Samples (32 Hz) between wearable windows [default: 256].", show_default=False),
+    ] = None,
+    camera_stride: Annotated[
+        int | None,
+        typer.Option("--camera-stride", help="Frames between camera windows [default: 20].", show_default=False),
+    ] = None,
+    bad_frame: Annotated[
+        str | None,
+        typer.Option("--bad-frame", help="Invalid OpenPose JSON frame: error or skip [default: error].", show_default=False),
+    ] = None,
+    config_file: ConfigOpt = None,
+    force: ForceOpt = False,
+) -> None:
+    """Cut every manifest segment into fixed windows: E4 ACC.csv into 1024 x (x, y, z) g at
+    32 Hz, OpenPose JSON into 100 frames x 18 COCO joints x (x, y), neck-centred and
+    torso-scaled. Cached: unchanged inputs and config do nothing.
+
+    Example: `approach-rl ingest --raw-dir data/raw --camera-stride 10`
+    """
+    cfg = config.load(
+        ingest.IngestConfig,
+        "ingest",
+        config_file,
+        wearable_stride_samples=wearable_stride,
+        camera_stride_frames=camera_stride,
+        bad_frame=bad_frame,
+    )
+    ingest.run(cfg, paths=make_paths(raw_dir=raw_dir, processed_dir=processed_dir), force=force)

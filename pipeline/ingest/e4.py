@@ -1,0 +1,116 @@
+"""Empatica E4 ``ACC.csv``: two header rows (start time, sample rate), then integers in 1/64 g."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from approach_rl.errors import InputError
+
+from .config import WEARABLE_RATE_HZ
+
+COUNTS_PER_G = 64.0
+"""E4 accelerometer resolution: 1/64 g per count (+-2 g range, clipped to -128..127)."""
+
+
+@dataclass(frozen=True)
+class Accelerometer:
+    start_unix_s: float
+    """Session start from header row 1 (unix time, UTC)."""
+    rate_hz: float
+    """Sample rate from header row 2, before resampling."""
+    xyz_g: np.ndarray
+    """(T, 3) float32 in g, at ``WEARABLE_RATE_HZ``."""
+
+
+def acc_file(recording: Path) -> Path:
+    return recording / "ACC.csv" if recording.is_dir() else recording
+
+
+def read_acc(path: Path) -> Accelerometer:
+    """Read and validate one ``ACC.csv``, resampled to 32 Hz."""
+    path = Path(path)
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        head = [f.readline(), f.readline()]
+    if not head[0].strip():
+        raise InputError(f"{path}:1: expected the E4 header row (session start time), got an empty file")
+    start = _header_row(path, 1, head[0], "session start time (unix s)")
+    if not head[1].strip():
+        raise InputError(f"{path}:2: expected the E4 sample-rate row, got nothing")
+    rate = _header_row(path, 2, head[1], "sample rate (Hz)")
+    if not rate > 0:
+        raise InputError(f"{path}:2: expected a sample rate > 0 Hz, got {rate:g}")
+    counts = _data_rows(path)
+    xyz = counts / COUNTS_PER_G
+    if rate != WEARABLE_RATE_HZ:
+        xyz = resample(xyz, rate, WEARABLE_RATE_HZ)
+    return Accelerometer(start, rate, xyz.astype(np.float32))
+
+
+def _header_row(path: Path, lineno: int, line: str, what: str) -> float:
+    """E4 repeats each header value once per column (``1680686620.000000, 1680686620.000000, ...``);
+    a data row in its place (``-34,-23,45``) means the header rows were stripped."""
+    fields = [c.strip() for c in line.strip().split(",")]
+    try:
+        values = [float(c) for c in fields]
+    except ValueError:
+        raise InputError(
+            f"{path}:{lineno}: expected the E4 header row ({what}, repeated per column), got {line.strip()!r}"
+        ) from None
+    if len(values) != 3 or len(set(values)) != 1 or not np.isfinite(values[0]):
+        raise InputError(
+            f"{path}:{lineno}: expected the E4 header row ({what}, repeated per column), got "
+            f"{line.strip()!r} (were the two header rows stripped?)"
+        )
+    return values[0]
+
+
+def _data_rows(path: Path) -> np.ndarray:
+    try:
+        df = pd.read_csv(path, header=None, skiprows=2, names=["x", "y", "z"], dtype=np.float64,
+                         skipinitialspace=True, engine="c")
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
+        df = None
+    if df is None or df.isna().to_numpy().any():
+        _find_bad_row(path)
+    if len(df) == 0:
+        raise InputError(f"{path}:3: expected accelerometer rows x,y,z after the header, got none")
+    return df.to_numpy()
+
+
+def _find_bad_row(path: Path) -> None:
+    """The fast parser failed: find the first offending line to name it."""
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        lines = f.read().splitlines()
+    if len(lines) <= 2:
+        raise InputError(f"{path}:3: expected accelerometer rows x,y,z after the header, got none")
+    for lineno, line in enumerate(lines[2:], start=3):
+        fields = [c.strip() for c in line.split(",")]
+        if len(fields) != 3:
+            raise InputError(f"{path}:{lineno}: expected 3 values x,y,z, got {len(fields)}: {line!r}")
+        try:
+            [float(c) for c in fields]
+        except ValueError:
+            raise InputError(f"{path}:{lineno}: expected 3 numbers x,y,z, got {line!r}") from None
+        if not all(fields):
+            raise InputError(f"{path}:{lineno}: expected 3 numbers x,y,z, got {line!r}")
+    raise InputError(f"{path}: expected rows of 3 numbers x,y,z, got an unparseable file")
+
+
+def resample(x: np.ndarray, rate_hz: float, target_hz: float) -> np.ndarray:
+    """Linear resampling; a box filter first when downsampling, so fast motion does not alias."""
+    n = x.shape[0]
+    if n == 0:
+        return x
+    if rate_hz > target_hz:
+        width = int(round(rate_hz / target_hz))
+        if width > 1:
+            kernel = np.ones(width) / width
+            padded = np.pad(x, ((width // 2, width - 1 - width // 2), (0, 0)), mode="edge")
+            x = np.stack([np.convolve(padded[:, k], kernel, mode="valid") for k in range(x.shape[1])], axis=1)
+    t_in = np.arange(n) / rate_hz
+    n_out = int(np.floor((n - 1) / rate_hz * target_hz)) + 1
+    t_out = np.arange(n_out) / target_hz
+    return np.stack([np.interp(t_out, t_in, x[:, k]) for k in range(x.shape[1])], axis=1)

@@ -1,0 +1,123 @@
+"""``manifest.csv``: one row per labelled segment of a recording (docs/data.md)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from approach_rl.errors import InputError, MissingArtifactError
+
+COLUMNS = ("recording", "modality", "participant", "activity", "start_s", "end_s", "fps")
+MODALITIES = ("wearable", "camera")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One manifest row, validated. Bounds are seconds from the recording's start."""
+
+    line: int
+    recording: str
+    modality: str
+    participant: str
+    activity: int
+    start_s: float
+    end_s: float | None
+    fps: float
+
+    def where(self, manifest: Path) -> str:
+        return f"{manifest}:{self.line}"
+
+
+def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: float) -> list[Segment]:
+    """Parse and validate the manifest: every problem stops with ``file:line: expected ...``."""
+    path = Path(path)
+    if not path.exists():
+        raise MissingArtifactError(
+            f"{path} not found: write one (docs/data.md) or run `approach-rl synth` first"
+        )
+    text = path.read_text(encoding="utf-8-sig")
+    rows = list(csv.reader(text.splitlines()))
+    if not rows or not any(c.strip() for c in rows[0]):
+        raise InputError(f"{path}:1: expected the header {','.join(COLUMNS)}, got an empty file")
+    header = [c.strip().lower() for c in rows[0]]
+    if tuple(header) != COLUMNS:
+        raise InputError(f"{path}:1: expected the header {','.join(COLUMNS)}, got {','.join(rows[0])}")
+    lookup = {a.lower(): i for i, a in enumerate(activities)}
+    segments: list[Segment] = []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not any(c.strip() for c in row):
+            continue
+        if len(row) != len(COLUMNS):
+            raise InputError(f"{path}:{lineno}: expected {len(COLUMNS)} fields, got {len(row)}")
+        segments.append(_row(path, lineno, [c.strip() for c in row], raw_root, lookup, activities, default_fps))
+    if not segments:
+        raise InputError(f"{path}:2: expected at least one segment row, got none")
+    _check_consistency(path, segments)
+    return segments
+
+
+def _row(path, lineno, row, raw_root, lookup, activities, default_fps) -> Segment:
+    rec, modality, participant, activity, start, end, fps = row
+    where = f"{path}:{lineno}"
+    if not rec:
+        raise InputError(f"{where}: expected a recording path, got an empty field")
+    modality = modality.lower()
+    if modality not in MODALITIES:
+        raise InputError(f"{where}: expected modality wearable or camera, got {modality!r}")
+    if not participant:
+        raise InputError(f"{where}: expected a participant id, got an empty field")
+    if activity.lower() not in lookup:
+        raise InputError(f"{where}: expected an activity in {', '.join(activities)}, got {activity!r}")
+    start_s = _number(where, "start_s", start) if start else 0.0
+    end_s = _number(where, "end_s", end) if end else None
+    if start_s < 0:
+        raise InputError(f"{where}: expected start_s >= 0, got {start_s}")
+    if end_s is not None and end_s <= start_s:
+        raise InputError(f"{where}: expected end_s > start_s, got {start_s} .. {end_s}")
+    rate = _number(where, "fps", fps) if fps else default_fps
+    if rate <= 0:
+        raise InputError(f"{where}: expected fps > 0, got {rate}")
+    target = raw_root / rec
+    if modality == "wearable":
+        acc = target / "ACC.csv" if target.is_dir() else target
+        if not acc.is_file():
+            raise InputError(f"{where}: expected an E4 export folder holding ACC.csv, got no {acc}")
+    elif not target.is_dir():
+        raise InputError(f"{where}: expected an OpenPose --write_json folder, got no folder {target}")
+    return Segment(lineno, rec, modality, participant, lookup[activity.lower()], start_s, end_s, rate)
+
+
+def _number(where: str, name: str, text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{where}: expected a number for {name}, got {text!r}") from None
+    if not math.isfinite(value):
+        raise InputError(f"{where}: expected a finite number for {name}, got {text!r}")
+    return value
+
+
+def _check_consistency(path: Path, segments: list[Segment]) -> None:
+    """One recording belongs to one participant and one modality; its segments never overlap,
+    so that no sample carries two labels."""
+    by_rec: dict[str, list[Segment]] = {}
+    for s in segments:
+        by_rec.setdefault(s.recording, []).append(s)
+    for rec, segs in by_rec.items():
+        first = segs[0]
+        for s in segs[1:]:
+            if s.participant != first.participant or s.modality != first.modality:
+                raise InputError(
+                    f"{path}:{s.line}: expected recording {rec!r} to keep participant "
+                    f"{first.participant!r} and modality {first.modality} (line {first.line}), "
+                    f"got {s.participant!r}, {s.modality}"
+                )
+        ordered = sorted(segs, key=lambda s: s.start_s)
+        for a, b in zip(ordered, ordered[1:], strict=False):
+            if a.end_s is None or a.end_s > b.start_s:
+                raise InputError(
+                    f"{path}:{b.line}: expected segments of {rec!r} not to overlap, "
+                    f"got an overlap with line {a.line}"
+                )

@@ -1,0 +1,158 @@
+"""From per-frame OpenPose people to one normalised COCO-18 skeleton track.
+
+Steps (docs/data.md, "Camera windows"): undo 0-1 coordinates, pick one person per frame,
+normalise each frame for position (neck) and scale (torso length), fill short gaps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+NECK, R_SHOULDER, L_SHOULDER, R_HIP, L_HIP = 1, 2, 5, 8, 11
+
+
+def to_isotropic(frames: list[list[np.ndarray]], aspect: float) -> list[list[np.ndarray]]:
+    """OpenPose's ``--keypoint_scale 3`` divides x by the width and y by the height; scaling x back
+    by width/height makes both axes share a unit, so the per-frame normalisation below gives the
+    same skeleton as pixel input. A recording is taken as 0-1 when no visible coordinate exceeds 1."""
+    vis = [p[p[:, 2] > 0, :2] for people in frames for p in people]
+    vis = [v for v in vis if v.size]
+    if not vis or np.concatenate(vis).max() > 1.0 + 1e-6:
+        return frames
+    out = []
+    for people in frames:
+        scaled = []
+        for p in people:
+            q = p.copy()
+            q[:, 0] *= aspect
+            scaled.append(q)
+        out.append(scaled)
+    return out
+
+
+def _torso(j: np.ndarray) -> float:
+    hip = np.nanmean(j[[R_HIP, L_HIP]], axis=0) if not np.isnan(j[[R_HIP, L_HIP], 0]).all() else None
+    if hip is None or np.isnan(j[NECK]).any():
+        return float("nan")
+    return float(np.hypot(*(j[NECK] - hip)))
+
+
+def _rough_scale(j: np.ndarray) -> float:
+    """Torso length, or a third of the visible joints' extent when the torso is not visible."""
+    t = _torso(j)
+    if np.isfinite(t) and t > 0:
+        return t
+    v = j[~np.isnan(j[:, 0])]
+    if len(v) < 2:
+        return float("nan")
+    return float(np.hypot(*(v.max(0) - v.min(0)))) / 3.0
+
+
+def select_people(
+    frames: list[list[np.ndarray]], min_conf: float, max_torso: float, max_gap: int
+) -> np.ndarray:
+    """One (T, 18, 2) track, NaN where a joint (or the whole frame) is missing.
+
+    Several people in a frame: the one whose visible joints moved least since the last chosen
+    person (mean displacement under ``max_torso`` torso lengths, looked back at most ``max_gap``
+    frames); otherwise the one with the highest summed confidence. OpenPose's ``person_id`` is
+    always -1, so continuity is the only tracking there is.
+    """
+    T = len(frames)
+    track = np.full((T, 18, 2), np.nan)
+    prev: np.ndarray | None = None
+    prev_t = -(10**9)
+    for t, people in enumerate(frames):
+        cands = []
+        for p in people:
+            j = p[:, :2].copy()
+            j[p[:, 2] <= min_conf] = np.nan
+            if (~np.isnan(j[:, 0])).any():
+                cands.append((float(p[p[:, 2] > min_conf, 2].sum()), j))
+        if not cands:
+            continue
+        choice = None
+        if prev is not None and len(cands) > 1 and t - prev_t <= max_gap + 1:
+            scale = _rough_scale(prev)
+            best = np.inf
+            for _, j in cands:
+                both = ~np.isnan(j[:, 0]) & ~np.isnan(prev[:, 0])
+                if both.any() and np.isfinite(scale) and scale > 0:
+                    d = float(np.hypot(*(j[both] - prev[both]).T).mean()) / scale
+                    if d < best:
+                        best, choice = d, j
+            if best >= max_torso:
+                choice = None
+        if choice is None:
+            choice = max(cands, key=lambda c: c[0])[1]
+        track[t] = choice
+        prev, prev_t = choice, t
+    return track
+
+
+def fill_gaps(a: np.ndarray, max_gap: int) -> np.ndarray:
+    """Linearly interpolate interior NaN runs of at most ``max_gap`` rows, column by column.
+
+    Runs touching either end stay NaN: there is nothing to interpolate towards.
+    """
+    a = np.array(a, dtype=np.float64, copy=True)
+    if max_gap <= 0 or a.shape[0] < 3:
+        return a
+    flat = a.reshape(a.shape[0], -1)
+    idx = np.arange(flat.shape[0])
+    for k in range(flat.shape[1]):
+        col = flat[:, k]
+        bad = np.isnan(col)
+        if not bad.any() or bad.all():
+            continue
+        good = ~bad
+        filled = np.interp(idx, idx[good], col[good])
+        # length of the NaN run each missing row belongs to, and whether it is interior
+        edges = np.diff(np.concatenate(([0], bad.astype(np.int8), [0])))
+        starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        for s, e in zip(starts, stops, strict=False):
+            if e - s <= max_gap and s > 0 and e < len(col):
+                col[s:e] = filled[s:e]
+    return flat.reshape(a.shape)
+
+
+def normalise(track: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]:
+    """Centre each frame on the neck (else mid-shoulders) and divide by the torso length
+    (neck to mid-hip); short gaps in centre, scale and joints are interpolated, and frames
+    whose torso is hidden take the segment's median torso length.
+
+    Returns the (T, 18, 2) normalised track (NaN where still missing) and a (T,) mask of
+    frames with a usable person (a known centre and scale).
+    """
+    track.shape[0]
+    centre = track[:, NECK].copy()
+    no_neck = np.isnan(centre[:, 0])
+    mid_sh = (track[:, R_SHOULDER] + track[:, L_SHOULDER]) / 2
+    centre[no_neck] = mid_sh[no_neck]
+    hips = track[:, [R_HIP, L_HIP]]
+    with np.errstate(invalid="ignore"), _quiet():
+        hip = np.nanmean(hips, axis=1)
+    scale = np.hypot(*(track[:, NECK] - hip).T)
+    scale[~(scale > 0)] = np.nan
+    centre = fill_gaps(centre, max_gap)
+    scale = fill_gaps(scale[:, None], max_gap)[:, 0]
+    have_centre = ~np.isnan(centre[:, 0])
+    if np.isfinite(scale).any():
+        scale[np.isnan(scale) & have_centre] = np.nanmedian(scale)
+    usable = have_centre & np.isfinite(scale)
+    out = (track - centre[:, None, :]) / scale[:, None, None]
+    return fill_gaps(out, max_gap), usable
+
+
+class _quiet:
+    """Silence numpy's 'mean of empty slice' for frames with both hips missing."""
+
+    def __enter__(self):
+        import warnings
+
+        self._w = warnings.catch_warnings()
+        self._w.__enter__()
+        warnings.simplefilter("ignore", category=RuntimeWarning)
+
+    def __exit__(self, *exc):
+        self._w.__exit__(*exc)

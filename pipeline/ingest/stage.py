@@ -1,0 +1,200 @@
+"""``approach-rl ingest``: manifest + raw recordings -> ``wearable.h5`` and ``camera.h5``."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+from approach_rl import atomic, config, stages
+from approach_rl.console import progress, warn
+from approach_rl.errors import InputError
+from approach_rl.paths import Paths
+
+from . import e4, manifest, openpose, pose, report
+from .config import (
+    CAMERA_WINDOW_FRAMES,
+    COCO_JOINTS,
+    WEARABLE_RATE_HZ,
+    WEARABLE_WINDOW_SAMPLES,
+    IngestConfig,
+)
+from .windows import segment_bounds, window_starts
+
+
+@dataclass
+class Windows:
+    """The windows of one modality, in manifest order, and what was dropped."""
+
+    modality: str
+    width: int
+    X: list[np.ndarray] = field(default_factory=list)
+    y: list[int] = field(default_factory=list)
+    participant: list[str] = field(default_factory=list)
+    recording: list[str] = field(default_factory=list)
+    start_s: list[float] = field(default_factory=list)
+    dropped: Counter = field(default_factory=Counter)
+    sources: dict[str, str] = field(default_factory=dict)
+
+    def add(self, x: np.ndarray, seg: manifest.Segment, start_s: float) -> None:
+        self.X.append(x.reshape(-1).astype(np.float32))
+        self.y.append(seg.activity)
+        self.participant.append(seg.participant)
+        self.recording.append(seg.recording)
+        self.start_s.append(start_s)
+
+    def __len__(self) -> int:
+        return len(self.y)
+
+
+@dataclass
+class IngestResult:
+    """What ``run`` produced; ``skipped`` when the cache said nothing changed."""
+
+    wearable: Path
+    camera: Path
+    skipped: bool
+    windows: dict[str, int] = field(default_factory=dict)
+    dropped: dict[str, dict[str, int]] = field(default_factory=dict)
+
+
+def _source(paths: Paths, seg: manifest.Segment) -> Path:
+    target = paths.raw / seg.recording
+    return e4.acc_file(target) if seg.modality == "wearable" else target
+
+
+def _segments(cfg: IngestConfig, paths: Paths) -> list[manifest.Segment]:
+    return manifest.read(paths.manifest, paths.raw, cfg.activities, cfg.default_fps)
+
+
+def spec(cfg: IngestConfig, paths: Paths) -> stages.StageSpec:
+    """Inputs: the manifest and every recording it names (ACC.csv files, OpenPose folders)."""
+    segs = _segments(cfg, paths)
+    sources = list(dict.fromkeys(_source(paths, s) for s in segs))
+    return stages.StageSpec(
+        "ingest",
+        config=config.to_dict(cfg),
+        inputs=[paths.manifest, *sources],
+        outputs=[paths.wearable_h5, paths.camera_h5],
+    )
+
+
+def run(
+    cfg: IngestConfig | None = None,
+    *,
+    paths: Paths = Paths(),
+    force: bool = False,
+    config_file: str | Path | None = None,
+) -> IngestResult:
+    """Window every manifest segment and write both datasets atomically (cached)."""
+    cfg = cfg or config.load(IngestConfig, "ingest", config_file)
+    st = spec(cfg, paths)
+    if stages.up_to_date(st, paths, force=force):
+        return IngestResult(paths.wearable_h5, paths.camera_h5, skipped=True)
+    segs = _segments(cfg, paths)
+    by_rec: dict[str, list[manifest.Segment]] = {}
+    for s in segs:
+        by_rec.setdefault(s.recording, []).append(s)
+    out = {
+        "wearable": Windows("wearable", WEARABLE_WINDOW_SAMPLES * 3),
+        "camera": Windows("camera", CAMERA_WINDOW_FRAMES * COCO_JOINTS * 2),
+    }
+    with progress() as bar:
+        task = bar.add_task("ingest: reading", total=len(by_rec), status="")
+        for rec, rec_segs in by_rec.items():
+            bar.update(task, status=rec)
+            w = out[rec_segs[0].modality]
+            src = _source(paths, rec_segs[0])
+            w.sources[rec] = stages.file_hash(src)
+            if w.modality == "wearable":
+                _wearable(cfg, paths, src, rec_segs, w)
+            else:
+                _camera(cfg, paths, src, rec_segs, w)
+            bar.update(task, advance=1)
+    for w in out.values():
+        if not len(w):
+            warn(f"ingest: no {w.modality} windows (the manifest has no usable {w.modality} segments)")
+        _write(paths.wearable_h5 if w.modality == "wearable" else paths.camera_h5, w, cfg)
+    stages.record(st, paths)
+    report.print_summary(out, cfg.activities)
+    return IngestResult(
+        paths.wearable_h5,
+        paths.camera_h5,
+        skipped=False,
+        windows={m: len(w) for m, w in out.items()},
+        dropped={m: dict(w.dropped) for m, w in out.items()},
+    )
+
+
+def _check_end(cfg: IngestConfig, paths: Paths, seg: manifest.Segment, duration_s: float) -> None:
+    if seg.end_s is not None and seg.end_s > duration_s + cfg.end_tolerance_s:
+        raise InputError(
+            f"{seg.where(paths.manifest)}: expected end_s within recording {seg.recording!r} "
+            f"({duration_s:.1f} s long), got {seg.end_s:g}"
+        )
+    if seg.start_s >= duration_s:
+        raise InputError(
+            f"{seg.where(paths.manifest)}: expected start_s within recording {seg.recording!r} "
+            f"({duration_s:.1f} s long), got {seg.start_s:g}"
+        )
+
+
+def _wearable(cfg, paths, src: Path, segs, w: Windows) -> None:
+    acc = e4.read_acc(src)
+    xyz = acc.xyz_g
+    n = xyz.shape[0]
+    for seg in segs:
+        _check_end(cfg, paths, seg, n / WEARABLE_RATE_HZ)
+        first, stop = segment_bounds(seg.start_s, seg.end_s, WEARABLE_RATE_HZ, n)
+        starts = window_starts(first, stop, WEARABLE_WINDOW_SAMPLES, cfg.wearable_stride_samples)
+        if not len(starts):
+            w.dropped["segment shorter than one window (segments)"] += 1
+        for s in starts:
+            w.add(xyz[s : s + WEARABLE_WINDOW_SAMPLES], seg, s / WEARABLE_RATE_HZ)
+
+
+def _camera(cfg, paths, src: Path, segs, w: Windows) -> None:
+    frames, _, skipped = openpose.read_recording(src, cfg.bad_frame)
+    if skipped:
+        w.dropped["unreadable JSON frames skipped (frames)"] += skipped
+    frames = pose.to_isotropic(frames, cfg.unit_coordinates_aspect)
+    n = len(frames)
+    for seg in segs:
+        _check_end(cfg, paths, seg, n / seg.fps)
+        max_gap = int(round(cfg.max_gap_s * seg.fps))
+        first, stop = segment_bounds(seg.start_s, seg.end_s, seg.fps, n)
+        track = pose.select_people(frames[first:stop], cfg.min_joint_confidence, cfg.continuity_max_torso, max_gap)
+        norm, usable = pose.normalise(track, max_gap)
+        starts = window_starts(0, stop - first, CAMERA_WINDOW_FRAMES, cfg.camera_stride_frames)
+        if not len(starts):
+            w.dropped["segment shorter than one window (segments)"] += 1
+        for s in starts:
+            sl = slice(s, s + CAMERA_WINDOW_FRAMES)
+            if 1.0 - usable[sl].mean() > cfg.max_empty_frame_fraction:
+                w.dropped["too many frames without a person (windows)"] += 1
+                continue
+            win = norm[sl]
+            if np.isnan(win[..., 0]).mean() > cfg.max_missing_joint_fraction:
+                w.dropped["too many missing joints (windows)"] += 1
+                continue
+            w.add(np.nan_to_num(win, nan=0.0), seg, (first + s) / seg.fps)
+
+
+def _write(path: Path, w: Windows, cfg: IngestConfig) -> None:
+    str_dt = h5py.string_dtype("utf-8")
+    X = np.stack(w.X) if w.X else np.zeros((0, w.width), np.float32)
+    with atomic.atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            f.create_dataset("X", data=X, dtype="float32")
+            f.create_dataset("y", data=np.asarray(w.y, dtype=np.int64))
+            f.create_dataset("participant", data=np.asarray(w.participant, dtype=object), dtype=str_dt)
+            f.create_dataset("recording", data=np.asarray(w.recording, dtype=object), dtype=str_dt)
+            f.create_dataset("start_s", data=np.asarray(w.start_s, dtype=np.float64))
+            f.attrs["activities"] = list(cfg.activities)
+            f.attrs["config"] = json.dumps(config.to_dict(cfg), sort_keys=True)
+            f.attrs["source_hashes"] = json.dumps(w.sources, sort_keys=True)
+            f.attrs["modality"] = w.modality
+            f.attrs["dropped"] = json.dumps(dict(w.dropped), sort_keys=True)
