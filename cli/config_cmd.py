@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 from approach_rl.cli._common import ForceOpt, friendly_errors
-from approach_rl.console import console, info
+from approach_rl.console import info
 
 COMMAND_KWARGS = {"epilog": "Every stage reads its own table; unknown keys are errors."}
 
@@ -30,7 +30,7 @@ def command(
 
     text = runner.config_template()
     if show:
-        console.print(text, markup=False, highlight=False, end="")
+        typer.echo(text, nl=False)  # plain: rich would wrap long comment lines
         return
     configfile.write(out, text, force=force)
     info(f"wrote {out} ({len(runner.config_tables())} tables)")

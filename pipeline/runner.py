@@ -24,7 +24,7 @@ from typing import Any
 
 from approach_rl import config, stages
 from approach_rl.console import console, info
-from approach_rl.errors import ApproachRLError
+from approach_rl.errors import ApproachRLError, InputError, MissingArtifactError
 from approach_rl.paths import Paths
 
 
@@ -90,7 +90,8 @@ STAGES: tuple[Stage, ...] = (
 """The pipeline in order. ``synth`` runs only for generated data (see :func:`wants_synth`)."""
 
 QUICK: dict[str, dict[str, Any]] = {
-    "synth": {"participants": 4, "minutes": 1.0},
+    # 2 min at a 0.25 clip share: 30 s camera clips, so every clip yields 100-frame windows
+    "synth": {"participants": 4, "minutes": 2.0, "camera_clip_fraction": 0.25},
     "ar": {"epochs_max": 2, "patience_epochs": 1, "folds": 2, "split_kinds": ["grouped"],
            "batch_size": 128},
     "policy": {
@@ -199,6 +200,12 @@ def _status(doc: dict[str, Any], paths: Paths, stage_file: Path | None) -> list[
         except (ImportError, AttributeError) as exc:
             out.append(StageState(stage, False, f"not available in this build ({exc})"))
             continue
+        except MissingArtifactError as exc:  # its inputs come from a stage that has not run
+            out.append(StageState(stage, False, f"waits for an earlier stage: {exc}"))
+            continue
+        except InputError as exc:  # e.g. a malformed manifest: the stage would fail on it
+            out.append(StageState(stage, False, f"would fail: {exc}"))
+            continue
         st = stages.status(spec, paths)
         reason = st.reason
         upstream = sorted({stale_outputs[k] for k in map(_key, spec.inputs)
@@ -267,10 +274,10 @@ def run(
                                              f"{paths.manifest} holds your own data"))
                 continue
             cfg = stage.load_config(doc)
-            st = stages.status(stage.spec(cfg, paths, stage_file), paths)
             console.rule(f"[bold]{stage.name}")
             t0 = time.perf_counter()
             try:
+                st = stages.status(stage.spec(cfg, paths, stage_file), paths)
                 result = stage.run(cfg, paths=paths, force=force, config_file=stage_file)
             except ApproachRLError as exc:
                 outcomes.append(StageOutcome(stage.name, "failed", str(exc),
@@ -317,7 +324,10 @@ def _summary(outcomes: list[StageOutcome], headline: dict[str, Any] | None, seco
             h.add_row(label, _num(headline.get(ours), d), _num(headline.get(ref), 2))
         h.add_row("P2 share of random-to-oracle gap", _num(headline.get("p2_gap_closed"), 3), "")
         console.print(h)
-    if outcomes and all(o.action in ("up to date", "skipped") for o in outcomes):
+    failed = [o.stage for o in outcomes if o.action == "failed"]
+    if failed:
+        info(f"Stopped at {failed[0]} after {seconds:.1f} s (the error follows).")
+    elif outcomes and all(o.action in ("up to date", "skipped") for o in outcomes):
         info(f"Nothing to do: every stage is up to date ({seconds:.1f} s).")
     else:
         info(f"Done in {seconds:.1f} s; the report is {paths.reports / 'report.md'}.")

@@ -32,20 +32,17 @@ class Rollout:
 
 def _oracle_actions(states: Any, world: Any) -> np.ndarray:
     """Arg-max of the exact expected last-step reward under the user model."""
-    try:  # the simulation's own, when it ships one
-        from approach_rl.sim import oracle
-    except ImportError:
-        from approach_rl.evaluate import oracle
+    from approach_rl.sim import oracle
 
     expected = oracle.expected_last_step_rewards(states, world=world)
     return np.asarray(expected).argmax(axis=1).astype(np.int64)
 
 
 def _last_step_actions(method: str, states: Any, world: Any, p2: Any, cfg: EvaluateConfig,
-                       n_actions: int) -> np.ndarray:
+                       random_actions: np.ndarray) -> np.ndarray:
     m = len(states)
     if method == "Random":
-        return seeding.rng(cfg.seed, "evaluate", "random-last-step").integers(0, n_actions, m)
+        return random_actions
     if method.isdigit():
         return np.full(m, int(method), dtype=np.int64)
     if method == "P2":
@@ -122,6 +119,9 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
 
     sim_cfg = world.sim_config
     frames, examples = [], []
+    # one draw per test episode, so the batch size never changes which step Random takes
+    random_actions = seeding.rng(cfg.seed, "evaluate", "random-last-step").integers(
+        0, len(sim_cfg.last_steps_m), cfg.episodes)
     done = 0
     while done < cfg.episodes:
         n = min(cfg.batch_episodes, cfg.episodes - done)
@@ -136,9 +136,9 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
         if handed.size:
             pos = {row: k for k, row in enumerate(r["state_rows"])}
             states = r["states"].take(np.array([pos[i] for i in handed]))
-            n_actions = len(sim_cfg.last_steps_m)
             for method in LAST_STEP_METHODS:
-                actions = _last_step_actions(method, states, env.world, p2, cfg, n_actions)
+                actions = _last_step_actions(method, states, env.world, p2, cfg,
+                                             random_actions[done + handed])
                 res = apply_last_step(states, actions, world=env.world)
                 cols = {"action": actions, "end_reason": np.asarray(END_REASONS, dtype=object)[
                     np.asarray(res["end_code"])], "success": res["success"],

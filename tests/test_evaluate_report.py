@@ -1,0 +1,85 @@
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+from approach_rl import ACTIVITIES, PAPER_CITATION, config
+from approach_rl.errors import ConfigError
+from approach_rl.evaluate import report
+from approach_rl.evaluate.config import EvaluateConfig
+from approach_rl.evaluate.fake import fake_episodes
+from approach_rl.evaluate.markdown import md_table
+from approach_rl.paths import Paths
+
+
+@pytest.fixture
+def paths(tmp_path) -> Paths:
+    return Paths(raw=tmp_path / "raw", processed=tmp_path / "processed",
+                 models=tmp_path / "models", reports=tmp_path / "reports")
+
+
+def _first_column(path):
+    with open(path, newline="") as f:
+        return [row[0] for row in csv.reader(f)]
+
+
+def test_every_table_as_csv_and_json_with_paper_labels(paths):
+    cfg = EvaluateConfig(figures=("fig4", "proxemics"), html=True)
+    rep = report.write_report(fake_episodes(300), cfg=cfg, paths=paths)
+    tdir = paths.reports / "tables"
+    for name in report.TABLES:
+        assert (tdir / f"{name}.csv").exists() and (tdir / f"{name}.json").exists()
+    assert _first_column(tdir / "table3.csv") == ["activity", "All", *ACTIVITIES]
+    assert _first_column(tdir / "table4.csv") == ["last_step", "Random", "0", "1", "2", "3",
+                                                   "P2", "Oracle"]
+    rows = json.loads((tdir / "table3.json").read_text())
+    assert rows[0]["activity"] == "All" and rows[0]["paper_p1_success_rate_pct"] == 82.11
+    episodes = list(csv.DictReader(open(tdir / "episodes.csv")))
+    assert len(episodes) == 300
+    assert {"activity", "start_d_m", "p1_actions", "p1_end_reason", "ls_p2_distance_m",
+            "ls_p2_disengagement", "ls_p2_A"} <= set(episodes[0])
+    head = json.loads((tdir / "headline.json").read_text())
+    assert head["episodes"] == 300 == rep.headline["episodes"]
+    md = (paths.reports / "report.md").read_text()
+    for section in ("## Table 3", "## Table 4", "## Fig. 4", "## Fig. 3", "## Proxemics",
+                    "## End reasons", "## Configuration"):
+        assert section in md
+    assert PAPER_CITATION in md
+    assert "figures/fig4.png" in md and (paths.reports / "figures" / "fig4.png").exists()
+    assert "<table>" in (paths.reports / "report.html").read_text()
+
+
+def test_report_links_other_stages_figures(paths):
+    (paths.reports / "policy").mkdir(parents=True)
+    (paths.reports / "policy" / "p1_curves.png").write_bytes(b"png")
+    (paths.reports / "ar").mkdir(parents=True)
+    (paths.reports / "ar" / "confusion_wearable_grouped.png").write_bytes(b"png")
+    (paths.reports / "ar" / "metrics.json").write_text(json.dumps(
+        {"wearable": {"grouped": {"accuracy_mean": 0.95, "accuracy_std": 0.01, "macro_f1": 0.9,
+                                  "n_windows": 100, "n_participants": 4}}}))
+    report.write_report(fake_episodes(50), cfg=EvaluateConfig(figures=(), html=False),
+                        paths=paths)
+    md = (paths.reports / "report.md").read_text()
+    assert "(policy/p1_curves.png)" not in md  # training_curves not selected
+    report.write_report(fake_episodes(50), cfg=EvaluateConfig(html=False), paths=paths)
+    md = (paths.reports / "report.md").read_text()
+    assert "(policy/p1_curves.png)" in md and "(ar/confusion_wearable_grouped.png)" in md
+    assert "| wearable | grouped | 95.00 +- 1.00 |" in md
+    assert not (paths.reports / "report.html").exists()
+
+
+def test_md_table_merges_intervals_and_signs_differences():
+    import pandas as pd
+
+    df = pd.DataFrame({"activity": ["All"], "x_pct": [80.0], "x_pct_lo": [70.0],
+                       "x_pct_hi": [90.0], "paper_x_pct": [82.11], "diff_x_pct": [-2.11]})
+    text = md_table(df)
+    assert "| All | 80.0 [70.0, 90.0] | 82.11 | -2.1 |" in text
+
+
+def test_config_validation():
+    with pytest.raises(ConfigError, match="figures: unknown nope"):
+        config.build(EvaluateConfig, {"figures": ["nope"]}, where="evaluate")
+    with pytest.raises(ConfigError, match="confidence_level"):
+        config.build(EvaluateConfig, {"confidence_level": 1.5}, where="evaluate")

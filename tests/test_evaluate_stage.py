@@ -1,0 +1,103 @@
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pandas as pd
+import pytest
+from approach_rl import ACTIVITIES
+from approach_rl.cli.main import app
+from approach_rl.evaluate import rollout
+from approach_rl.evaluate.config import EvaluateConfig
+from approach_rl.paths import Paths
+from typer.testing import CliRunner
+
+runner = CliRunner()
+
+
+class Scripted:
+    """The simulation's scripted navigator behind a policy's ``act``."""
+
+    def act(self, obs, greedy=True, rng=None):
+        from approach_rl.sim.navigator import scripted_actions
+
+        return scripted_actions(obs)
+
+
+class Always:
+    def __init__(self, action: int) -> None:
+        self.action = action
+
+    def act(self, obs, greedy=True, rng=None):
+        return np.full(len(obs), self.action, dtype=np.int64)
+
+
+@pytest.fixture
+def world():
+    from approach_rl.policy.world import load_world
+    from approach_rl.sim.user_model import UserModel
+
+    def make(paths: Paths):
+        paths.processed.mkdir(parents=True, exist_ok=True)
+        UserModel.paper().save(paths.user_model)
+        return load_world(paths, quiet=True)
+
+    return make
+
+
+def test_each_slot_plays_one_episode_and_batches_do_not_matter(tmp_path, world):
+    w = world(Paths(processed=tmp_path))
+    a = rollout.play(EvaluateConfig(episodes=300, batch_episodes=300), world=w, p1=Scripted(),
+                     p2=Always(1)).episodes
+    b = rollout.play(EvaluateConfig(episodes=300, batch_episodes=70), world=w, p1=Scripted(),
+                     p2=Always(1)).episodes
+    assert list(a["episode"]) == list(range(300))
+    pd.testing.assert_frame_equal(a, b)
+    assert a["p1_success"].mean() > 0.9  # the scripted navigator almost always arrives
+    ok = a["p1_success"]
+    assert (a.loc[ok, "ls_p2_action"] == 1).all() and a.loc[~ok, "ls_p2_action"].isna().all()
+    # common random numbers: the "1" baseline and a P2 that always picks 1 agree exactly
+    assert np.allclose(a.loc[ok, "ls_a1_reward"], a.loc[ok, "ls_p2_reward"])
+    assert (a.loc[ok, "ls_oracle_reward"] >= a.loc[ok, "ls_a3_reward"] - 1.0).all()
+    assert a["p1_actions"].str.len().equals(a["p1_steps"])
+    zones = a[["steps_intimate", "steps_personal", "steps_social", "steps_public"]].sum(axis=1)
+    assert (zones == a["p1_steps"] + ok.astype(int)).all()
+    assert set(a["activity"]) <= set(ACTIVITIES)
+
+
+def _fake_models(paths: Paths, monkeypatch) -> None:
+    """Policy files that exist (for the stage's inputs); loading them gives scripted actors."""
+    import approach_rl.policy.net as net
+
+    paths.models.mkdir(parents=True, exist_ok=True)
+    for which, k in (("p1", 3), ("p2", 4)):
+        net.save_policy(net.PolicyNet(k, 12), paths.policy_model(which), {"which": which})
+    monkeypatch.setattr(net, "load_policy",
+                        lambda p: Scripted() if "p1" in str(p) else Always(2))
+
+
+def test_evaluate_cli_writes_tables_and_caches(in_tmp, world, monkeypatch):
+    paths = Paths()
+    world(paths)
+    _fake_models(paths, monkeypatch)
+    result = runner.invoke(app, ["evaluate", "--episodes", "200"])
+    assert result.exit_code == 0, result.output
+    rows = [r[0] for r in csv.reader(open("reports/tables/table3.csv"))]
+    assert rows == ["activity", "All", *ACTIVITIES]
+    t4 = pd.read_csv("reports/tables/table4.csv", dtype={"last_step": str})
+    assert list(t4["last_step"]) == ["Random", "0", "1", "2", "3", "P2", "Oracle"]
+    assert list(t4["paper_success_rate_pct"][:6]) == [72.76, 84.19, 79.71, 71.02, 58.04, 77.41]
+    assert len(pd.read_csv("reports/tables/episodes.csv")) == 200
+    assert (in_tmp / "reports" / "figures" / "trajectories.png").exists()
+    again = runner.invoke(app, ["evaluate", "--episodes", "200"])
+    assert again.exit_code == 0 and "evaluate: up to date (nothing changed)" in again.output
+    other = runner.invoke(app, ["evaluate", "--episodes", "150"])
+    assert "up to date" not in other.output
+    assert len(pd.read_csv("reports/tables/episodes.csv")) == 150
+
+
+def test_missing_policy_names_the_command(in_tmp, world):
+    world(Paths())
+    result = runner.invoke(app, ["evaluate", "--episodes", "10"])
+    assert result.exit_code == 3
+    assert "models/p1.pt not found: run `approach-rl train-policy p1` first" in result.output

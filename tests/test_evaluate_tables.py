@@ -1,0 +1,126 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from approach_rl import ACTIVITIES, PAPER_CITATION
+from approach_rl.evaluate import paper, stats, tables
+from approach_rl.evaluate.fake import fake_episodes
+from approach_rl.evaluate.schema import LAST_STEP_METHODS, ls, required_columns
+
+
+@pytest.fixture(scope="module")
+def episodes() -> pd.DataFrame:
+    return fake_episodes(400, seed=3)
+
+
+def test_paper_numbers_carry_the_package_citation():
+    assert paper.citation() == PAPER_CITATION
+    t3 = paper.table_rows("table3")
+    assert list(t3) == ["All", *ACTIVITIES]
+    assert t3["All"]["p1_success_rate_pct"] == 82.11
+    assert t3["PC"]["impact_pct"] == 69.37
+    assert list(paper.table_rows("table4")) == ["Random", "0", "1", "2", "3", "P2"]
+    assert paper.load()["text"]["test_episodes"] == 9000
+
+
+def test_t_quantile_matches_tables():
+    assert stats.t_quantile(0.95, 10) == pytest.approx(2.228139, abs=1e-5)
+    assert stats.t_quantile(0.95, 1) == pytest.approx(12.7062, abs=1e-3)
+    assert stats.t_quantile(0.99, 30) == pytest.approx(2.749996, abs=1e-5)
+    assert stats.t_quantile(0.95, 5000) == pytest.approx(1.959964, abs=1e-5)
+
+
+def test_wilson_interval():
+    lo, hi = stats.wilson(82, 100)
+    assert lo == pytest.approx(0.7333, abs=1e-4) and hi == pytest.approx(0.8830, abs=1e-4)
+    assert stats.wilson(0, 10)[0] == pytest.approx(0.0, abs=1e-12)
+    assert stats.wilson(10, 10)[1] == pytest.approx(1.0)
+    assert all(math.isnan(v) for v in stats.wilson(0, 0))
+
+
+def test_mean_ci_needs_two_values():
+    m, lo, hi = stats.mean_ci(np.array([1.0, 2.0, 3.0]))
+    assert m == 2.0 and lo == pytest.approx(2 - 4.302653 / math.sqrt(3), abs=1e-5)
+    assert math.isnan(stats.mean_ci(np.array([1.0]))[1])
+
+
+def test_fake_episodes_follow_the_schema(episodes):
+    assert set(required_columns()) <= set(episodes.columns)
+
+
+def test_table3_rows_columns_and_paper(episodes):
+    t = tables.table3(episodes)
+    assert list(t.columns[:2]) == ["activity", "episodes"]
+    assert list(t["activity"]) == ["All", *ACTIVITIES]
+    ref = paper.table_rows("table3")
+    for m in tables.TABLE3_METRICS:
+        for col in (m.name, f"{m.name}_lo", f"{m.name}_hi", f"paper_{m.name}", f"diff_{m.name}"):
+            assert col in t.columns
+        assert list(t[f"paper_{m.name}"]) == [ref[a][m.name] for a in t["activity"]]
+        assert np.allclose(t[f"diff_{m.name}"], t[m.name] - t[f"paper_{m.name}"])
+        assert (t[f"{m.name}_lo"] <= t[m.name] + 1e-12).all()
+        assert (t[m.name] <= t[f"{m.name}_hi"] + 1e-12).all()
+    all_row = t.iloc[0]
+    assert all_row["episodes"] == len(episodes)
+    assert all_row["p1_success_rate_pct"] == pytest.approx(100 * episodes["p1_success"].mean())
+
+
+def test_table3_definitions_by_hand():
+    df = fake_episodes(50, seed=1)
+    ok = df["p1_success"].to_numpy() & df[ls("P2", "success")].to_numpy(bool)
+    final = np.where(df["p1_success"], df[ls("P2", "distance_m")], df["p1_distance_m"])
+    t = tables.table3(df).set_index("activity").loc["All"]
+    assert t["p1p2_success_rate_pct"] == pytest.approx(100 * ok.mean())
+    assert t["p1p2_mean_distance_m"] == pytest.approx(final.mean())
+    assert t["p1p2_success_distance_m"] == pytest.approx(final[ok].mean())
+    moved = df[ls("P2", "action")].to_numpy(float)[ok] > 0
+    assert t["impact_pct"] == pytest.approx(100 * moved.mean())
+
+
+def test_table4_rows_in_paper_order(episodes):
+    t = tables.table4(episodes)
+    assert list(t["last_step"]) == list(LAST_STEP_METHODS)
+    assert t.columns[0] == "last_step"
+    for col in ("mean_distance_m", "mean_disengagement", "success_rate_pct", "mean_reward",
+                "paper_success_rate_pct", "diff_mean_distance_m"):
+        assert col in t.columns
+    assert "paper_mean_reward" not in t.columns  # the paper has no such column
+    t = t.set_index("last_step")
+    assert math.isnan(t.loc["Oracle", "paper_success_rate_pct"])
+    assert t.loc["0", "paper_success_rate_pct"] == 84.19
+    handed = episodes["p1_success"].to_numpy()
+    assert t.loc["3", "mean_distance_m"] == pytest.approx(
+        episodes[ls("3", "distance_m")][handed].mean())
+
+
+def test_several_seeds_add_an_over_seeds_interval():
+    t = tables.table3(fake_episodes(100, seeds=3))
+    assert {"p1_success_rate_pct_seeds_lo", "p1_success_rate_pct_seeds_hi"} <= set(t.columns)
+    assert (t["p1_success_rate_pct_seeds_hi"] <= 100).all()
+    assert "p1_success_rate_pct_seeds_lo" not in tables.table3(fake_episodes(100)).columns
+
+
+def test_fig4_proxemics_and_end_reasons(episodes):
+    f = tables.fig4(episodes)
+    assert list(f.columns[:2]) == ["activity", "action"]
+    assert len(f) == 4 * (1 + len(ACTIVITIES))
+    for _, g in f.groupby("activity"):
+        assert g["freq_pct"].sum() == pytest.approx(100.0)
+    p = tables.proxemics(episodes)
+    shares = p[[f"share_{z}_pct" for z in ("intimate", "personal", "social", "public")]]
+    assert np.allclose(shares.sum(axis=1), 100.0)
+    assert {"path_length_m", "steps_to_stop"} <= set(p.columns)
+    e = tables.end_reasons(episodes)
+    assert set(e["system"]) == {"P1", "P1+P2"}
+    reasons = [f"{r}_pct" for r in tables.END_REASONS]
+    assert np.allclose(e[reasons].sum(axis=1), 100.0)
+
+
+def test_headline(episodes):
+    h = tables.headline(episodes)
+    assert h["paper_p1_success_rate_pct"] == 82.11
+    assert h["oracle_mean_reward"] >= h["random_mean_reward"]
+    assert 0 <= h["handovers"] <= h["episodes"] == len(episodes)

@@ -1,0 +1,35 @@
+from __future__ import annotations
+
+from approach_rl import runner
+from approach_rl.cli.main import app
+from typer.testing import CliRunner
+
+cli = CliRunner()
+
+
+def test_status_on_an_empty_project_lists_every_stage(in_tmp):
+    rows = runner.status()
+    assert [r.stage.name for r in rows] == [s.name for s in runner.STAGES]
+    assert rows[0].stage.name == "synth" and not rows[0].skipped
+    assert all(not r.up_to_date for r in rows)
+    assert rows[1].reason.startswith("waits for an earlier stage") and "synth" in rows[1].reason
+    result = cli.invoke(app, ["status"])
+    assert result.exit_code == 0, result.output
+    for name in ("synth", "ingest", "train-ar", "derive-ranges", "evaluate"):
+        assert name in result.output
+    assert "would run:" in result.output
+
+
+def test_status_skips_synth_for_the_users_own_data(in_tmp):
+    (in_tmp / "data" / "raw").mkdir(parents=True)
+    (in_tmp / "data" / "raw" / "manifest.csv").write_text(
+        "recording,modality,participant,activity,start_s,end_s,fps\n")
+    rows = runner.status()
+    assert rows[0].skipped and "your own data" in rows[0].reason
+    assert "expected at least one segment row" in rows[1].reason
+
+
+def test_status_reads_the_config_file(in_tmp):
+    (in_tmp / "c.toml").write_text("[evaluate]\nepisods = 3\n")
+    result = cli.invoke(app, ["status", "--config", "c.toml"])
+    assert result.exit_code == 2 and "unknown key(s) episods" in result.output
