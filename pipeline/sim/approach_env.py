@@ -81,7 +81,7 @@ class ApproachEnv(gym.Env):
         self._base: np.ndarray | None = None
         self._episode = 0
         self._batch: core.Batch | None = None
-        self._obs = np.zeros((1, core.OBS_DIM), dtype=np.float32)
+        self._user: tuple[complex, complex] = (0j, 1 + 0j)
         self._path: list[tuple[float, float, float]] = []
         self._end_reason = ""
 
@@ -95,10 +95,13 @@ class ApproachEnv(gym.Env):
             self._episode += 1
         act = (options or {}).get("activity")
         keys = rng.episode_keys(self._base, np.array([self._episode], dtype=np.uint64))
-        self._batch, self._obs, a, dis = core.start(self.world, keys, act)
-        self._path = [self._pose()]
+        self._batch, obs, a, dis = core.start(self.world, keys, act)
+        # at the start the robot's frame is the world frame: keep the user there for pictures
+        b = self._batch
+        self._user = (complex(b.x[0], b.y[0]), complex(b.fx[0], b.fy[0]))
+        self._path = [(0.0, 0.0, 0.0)]
         self._end_reason = ""
-        return self._obs[0].copy(), self._info(a, dis)
+        return obs[0], self._info(a, dis)
 
     def step(self, action):
         if self._batch is None:
@@ -107,24 +110,29 @@ class ApproachEnv(gym.Env):
             raise RuntimeError("the episode has ended: call reset()")
         if not self.action_space.contains(action):
             raise ValueError(f"action: expected 0 (FWD), 1 (L) or 2 (R), got {action!r}")
-        reward, code, a, dis = core.step(self.world, self._batch, np.array([int(action)]), self._obs)
-        self._path.append(self._pose())
+        obs, reward, code, a, dis = core.step(self.world, self._batch, np.array([int(action)]))
+        self._path.append(self._pose(int(action)))
         c = int(code[0])
         self._end_reason = core.END_REASONS[c]
         truncated = c == core.TIMEOUT
         info = self._info(a, dis)
-        return self._obs[0].copy(), float(reward[0]), c != 0 and not truncated, truncated, info
+        return obs[0], float(reward[0]), c != 0 and not truncated, truncated, info
 
-    def _pose(self) -> tuple[float, float, float]:
-        g = self._batch.geo[:, 0]
-        return float(g[core.RX]), float(g[core.RY]), float(np.arctan2(g[core.SH], g[core.CH]))
+    def _pose(self, action: int) -> tuple[float, float, float]:
+        """The robot's world pose after ``action`` (for pictures only)."""
+        x, y, th = self._path[-1]
+        if action == 0:
+            step = self.world.cfg.step_m
+            return x + step * np.cos(th), y + step * np.sin(th), th
+        turn = np.deg2rad(self.world.cfg.turn_deg)
+        return x, y, th + (turn if action == 1 else -turn)
 
     def _info(self, a: np.ndarray, dis: np.ndarray) -> dict[str, Any]:
         b = self._batch
         return {
             "end_reason": self._end_reason,
             "activity": int(b.activity[0]),
-            "distance": float(b.geo[core.D, 0]),
+            "distance": float(b.d[0]),
             "A": float(a[0]),
             "disengagement": float(dis[0]),
             "steps": int(b.t[0]),
@@ -132,12 +140,12 @@ class ApproachEnv(gym.Env):
 
     def episode(self) -> dict[str, Any]:
         """The current episode for :func:`approach_rl.sim.render.plot_episode`."""
-        g = self._batch.geo[:, 0]
+        z, f = self._user
         act = int(self._batch.activity[0])
         return {
             "path": np.array(self._path),
-            "user": (float(g[core.CX]), float(g[core.CY])),
-            "facing": (float(g[core.FX]), float(g[core.FY])),
+            "user": (z.real, z.imag),
+            "facing": (f.real, f.imag),
             "stopping_range_m": (float(self.world.stop_lo[act]), float(self.world.stop_hi[act])),
             "activity": act,
             "end_reason": self._end_reason,

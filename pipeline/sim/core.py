@@ -1,15 +1,18 @@
 """The batch kernel both environments run: start states, observations and P1 steps.
 
-The user stands still in a world frame; the robot starts at its origin heading along +x. The
-robot's position and heading change, so distances stay exactly unchanged by a turn (no
-rounding makes a turn look like a retreat). Every function works on a :class:`Batch` of any
-length, including 1: the single environment is this kernel at batch size 1, which is why it
-and the vector twin agree exactly.
+The state is the user in the robot's own frame (the robot always sits at the origin facing
++x, Sect. 3.3.2): the shoulder centre (x, y) and the unit vector (fx, fy) the user faces. FWD
+subtracts step_m from x; a turn rotates both vectors. Every function works on a
+:class:`Batch` of any length, including 1: the single environment is this kernel at batch
+size 1, which is why it and the vector twin agree exactly. For that the kernel uses only
++, -, *, / and sqrt (correctly rounded in numpy's SIMD and scalar loops alike) plus arctan2
+and cos/sin; numpy's complex multiply is not used because its SIMD loop rounds differently
+from its scalar one.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -26,10 +29,9 @@ SUCCESS, TOO_FAR, TOO_CLOSE, OUT_OF_VIEW, BEHIND, TIMEOUT = range(1, 7)
 
 OBS_DIM = 12
 N_ACT = len(ACTIVITIES)
-# geometry rows of Batch.geo
-RX, RY, CH, SH, CX, CY, FX, FY, D = range(9)
-# rows of Batch.rel: the user in the robot's frame
-XR, YR, FXR, FYR, ALPHA = range(5)
+NO_CHANGE_M = 1e-9
+"""r1 treats |d(t) - d(t-1)| below this as "did not increase": a turn rotates z and may move
+its modulus by one rounding step."""
 
 
 @dataclass(frozen=True)
@@ -48,7 +50,11 @@ class World:
     move: np.ndarray
     """(3,) forward move of each P1 action."""
     rot_c: np.ndarray
+    """(3,) cos of the angle each P1 action turns the robot."""
     rot_s: np.ndarray
+    """(3,) sin of it (> 0 for L)."""
+    obs_rows: np.ndarray
+    """(M, 12) float32: pool row i's probabilities in columns 6-11, zeros before."""
     last_steps: np.ndarray
     half_fov: float
     cos_behind: float
@@ -74,6 +80,8 @@ class World:
         lo = np.stack([near[:, 0], far[:, 0]], axis=1).ravel()
         hi = np.stack([near[:, 1], far[:, 1]], axis=1).ravel()
         turn = np.deg2rad(cfg.turn_deg)
+        rows = np.zeros((len(pools.proba), OBS_DIM), dtype=np.float32)
+        rows[:, 6:] = pools.proba
         return cls(
             cfg=cfg,
             user_model=um,
@@ -86,6 +94,7 @@ class World:
             move=np.array([cfg.step_m, 0.0, 0.0]),
             rot_c=np.array([1.0, np.cos(turn), np.cos(turn)]),
             rot_s=np.array([0.0, np.sin(turn), -np.sin(turn)]),
+            obs_rows=rows,
             last_steps=np.asarray(cfg.last_steps_m, dtype=np.float64),
             half_fov=float(np.deg2rad(cfg.fov_deg) / 2),
             cos_behind=float(np.cos(np.deg2rad(cfg.behind_limit_deg))),
@@ -103,17 +112,20 @@ class World:
         return np.concatenate([[0.0], -high[1:6], np.zeros(N_ACT)]).astype(np.float32)
 
     # -- the user's reaction, shared with the last step ------------------------------------
-    def recognition(self, d: np.ndarray, activity: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pool rows drawn at distance ``d`` and A(t) of Eq. 7 / Sect. 4.1."""
+    def recognition(self, d: np.ndarray, activity: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pool rows drawn (from the high bits of hashes ``h``) at distance ``d``, and A(t) of
+        Eq. 7 (camera: max p x (1 - d/10)) or Sect. 4.1 (wearable: max p x 0.75)."""
         wear = d > self.cfg.wearable_above_m
-        rows = self.pools.draw(wear.view(np.int8).astype(np.int64), activity, u)
-        scale = np.where(wear, self.cfg.wearable_scale, 1.0 - d / self.cfg.camera_falloff_m)
-        return rows, self.pools.max_proba[rows] * scale
+        rows = self.pools.draw(activity + wear * N_ACT, h)
+        scale = np.where(wear, self.cfg.wearable_scale, 1.0 - d * (1.0 / self.cfg.camera_falloff_m))
+        scale *= np.take(self.pools.max_proba, rows)
+        return rows, scale
 
-    def disengagement(self, d: np.ndarray, activity: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Uniform in the near range below the activity's threshold, else in the far range."""
-        idx = activity * 2 + (d >= self.threshold[activity])
-        return self.dis_lo[idx] + u * self.dis_span[idx]
+    def disengagement(self, d: np.ndarray, activity2: np.ndarray, threshold: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Uniform (from the low bits of ``h``) in the near range below the activity's
+        threshold, else in the far range (``activity2`` = 2 x activity, ``threshold`` per row)."""
+        idx = activity2 + (d >= threshold)
+        return np.take(self.dis_lo, idx) + rng.low_uniform(h) * np.take(self.dis_span, idx)
 
     def behind(self, x: np.ndarray, y: np.ndarray, fx: np.ndarray, fy: np.ndarray, d: np.ndarray) -> np.ndarray:
         """Robot behind the user: with the user at (x, y) facing (fx, fy) and the robot at 0."""
@@ -122,7 +134,7 @@ class World:
 
 @dataclass
 class Batch:
-    """The state of a batch of episodes (robot and user in the world frame)."""
+    """The state of a batch of episodes, the user in the robot's frame (equal-length arrays)."""
 
     key: np.ndarray
     """uint64 episode keys: every random draw is a hash of (key, counter)."""
@@ -130,28 +142,43 @@ class Batch:
     """uint64 steps taken in the episode."""
     activity: np.ndarray
     """int64 target activity."""
-    geo: np.ndarray
-    """(9, n) float64: robot x, y, cos/sin heading, user centre x, y, facing x, y, distance."""
-    rel: np.ndarray
-    """(5, n) float64: the user centre and facing in the robot's frame, and alpha."""
+    activity2: np.ndarray
+    """2 x activity (the disengagement table index), cached per row."""
+    threshold: np.ndarray
+    stop_lo: np.ndarray
+    stop_hi: np.ndarray
+    x: np.ndarray
+    """Shoulder centre ahead of the robot (m)."""
+    y: np.ndarray
+    """Shoulder centre to the robot's left (m)."""
+    fx: np.ndarray
+    """Unit vector the user faces, robot frame."""
+    fy: np.ndarray
+    d: np.ndarray
+    """Distance to the shoulder centre (m)."""
+    alpha: np.ndarray
+    """Bearing arctan2(y, x) (rad)."""
 
     def __len__(self) -> int:
         return len(self.key)
 
     def take(self, idx: np.ndarray) -> Batch:
-        return Batch(self.key[idx], self.t[idx], self.activity[idx], self.geo[:, idx], self.rel[:, idx])
+        return Batch(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
     def put(self, idx: np.ndarray, other: Batch) -> None:
-        self.key[idx] = other.key
-        self.t[idx] = other.t
-        self.activity[idx] = other.activity
-        self.geo[:, idx] = other.geo
-        self.rel[:, idx] = other.rel
+        for f in fields(self):
+            getattr(self, f.name)[idx] = getattr(other, f.name)
+
+
+def distance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """sqrt(x^2 + y^2) from correctly rounded operations (bit-identical at any batch size)."""
+    return np.sqrt(x * x + y * y)
 
 
 def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = None) -> tuple[Batch, np.ndarray, np.ndarray, np.ndarray]:
     """New episodes for ``keys``: the batch, its first observations, A(0) and disengagement(0)."""
     cfg = world.cfg
+    keys = np.asarray(keys, dtype=np.uint64)
     n = len(keys)
     u_act, u_gap = rng.uniforms(rng.mix(keys, rng.RESET_COUNTER))
     u_bear, u_face = rng.uniforms(rng.mix(keys, rng.RESET_COUNTER + 1))
@@ -165,78 +192,85 @@ def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = No
     d0 = world.stop_hi[act] + gap_lo + u_gap * (gap_hi - gap_lo)
     bearing = (2.0 * u_bear - 1.0) * np.deg2rad(cfg.start_bearing_deg)
     facing = bearing + np.pi + (2.0 * u_face - 1.0) * np.deg2rad(cfg.start_facing_spread_deg)
-    geo = np.zeros((9, n))
-    geo[CH] = 1.0
-    geo[CX] = d0 * np.cos(bearing)
-    geo[CY] = d0 * np.sin(bearing)
-    geo[FX] = np.cos(facing)
-    geo[FY] = np.sin(facing)
-    b = Batch(keys.astype(np.uint64, copy=True), np.zeros(n, np.uint64), act, geo, np.empty((5, n)))
-    obs = np.empty((n, OBS_DIM), dtype=np.float32)
-    a, dis = observe(world, b, obs)
+    x = d0 * np.cos(bearing)
+    y = d0 * np.sin(bearing)
+    b = Batch(
+        key=keys.copy(),
+        t=np.zeros(n, np.uint64),
+        activity=act,
+        activity2=act * 2,
+        threshold=world.threshold[act],
+        stop_lo=world.stop_lo[act],
+        stop_hi=world.stop_hi[act],
+        x=x,
+        y=y,
+        fx=np.cos(facing),
+        fy=np.sin(facing),
+        d=distance(x, y),
+        alpha=np.arctan2(y, x),
+    )
+    obs, a, dis = observe(world, b)
     return b, obs, a, dis
 
 
-def observe(world: World, b: Batch, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Write the observation of every row into ``obs``; return A(t) and disengagement(t)."""
-    g, r = b.geo, b.rel
-    dx = g[CX] - g[RX]
-    dy = g[CY] - g[RY]
-    np.hypot(dx, dy, out=g[D])
-    ch, sh = g[CH], g[SH]
-    x = np.multiply(ch, dx, out=r[XR])
-    x += sh * dy
-    y = np.multiply(ch, dy, out=r[YR])
-    y -= sh * dx
-    fx = np.multiply(ch, g[FX], out=r[FXR])
-    fx += sh * g[FY]
-    fy = np.multiply(ch, g[FY], out=r[FYR])
-    fy -= sh * g[FX]
-    np.arctan2(y, x, out=r[ALPHA])
+def observe(world: World, b: Batch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A fresh (n, 12) float32 observation of every row, A(t) and disengagement(t)."""
+    d = b.d
+    h = rng.mix(b.key, b.t)
+    rows, a = world.recognition(d, b.activity, h)
+    obs = np.take(world.obs_rows, rows, axis=0)
     hw = 0.5 * world.cfg.shoulder_width_m
-    obs[:, 0] = g[D]
-    obs[:, 1] = r[ALPHA]
-    # the user's left is +90 deg from their facing: L = c + hw * (-fy, fx), R = c - hw * (-fy, fx)
-    obs[:, 2] = x + hw * fy
-    obs[:, 3] = y - hw * fx
-    obs[:, 4] = x - hw * fy
-    obs[:, 5] = y + hw * fx
-    u_pool, u_dis = rng.uniforms(rng.mix(b.key, b.t))
-    rows, a = world.recognition(g[D], b.activity, u_pool)
-    obs[:, 6:] = world.pools.proba[rows]
-    return a, world.disengagement(g[D], b.activity, u_dis)
+    # the user's left is +90 deg from their facing: L = c + hw (-fy, fx), R = c - hw (-fy, fx)
+    gx = b.fx * hw
+    gy = b.fy * hw
+    obs[:, 0] = d
+    obs[:, 1] = b.alpha
+    obs[:, 2] = b.x + gy
+    obs[:, 3] = b.y - gx
+    obs[:, 4] = b.x - gy
+    obs[:, 5] = b.y + gx
+    return obs, a, world.disengagement(d, b.activity2, b.threshold, h)
 
 
-def step(world: World, b: Batch, actions: np.ndarray, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One P1 step of every row, in place: (r1, end_code, A(t), disengagement(t))."""
+def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One P1 step of every row, in place: (obs, r1, end_code, A(t), disengagement(t))."""
     cfg = world.cfg
-    g = b.geo
-    mv = world.move[actions]
-    c = world.rot_c[actions]
-    s = world.rot_s[actions]
-    g[RX] += mv * g[CH]
-    g[RY] += mv * g[SH]
-    ch = g[CH] * c - g[SH] * s
-    g[SH] = g[SH] * c + g[CH] * s
-    g[CH] = ch
+    c = np.take(world.rot_c, actions)
+    s = np.take(world.rot_s, actions)
+    x = b.x - np.take(world.move, actions)
+    y = b.y
+    # the robot turning by +theta turns the world by -theta in its frame
+    b.x = c * x + s * y
+    b.y = c * y - s * x
+    fx, fy = b.fx, b.fy
+    b.fx = c * fx + s * fy
+    b.fy = c * fy - s * fx
     b.t += np.uint64(1)
-    d_prev = g[D].copy()
-    a, dis = observe(world, b, obs)
-    d = g[D]
-    r = b.rel
-    in_range = (d >= world.stop_lo[b.activity]) & (d <= world.stop_hi[b.activity])
-    code = np.where(
-        np.abs(r[ALPHA]) > world.half_fov,
-        OUT_OF_VIEW,
-        np.where(world.behind(r[XR], r[YR], r[FXR], r[FYR], d), BEHIND, SUCCESS),
-    ).astype(np.int64)
-    code *= in_range
-    code += (d > cfg.too_far_m) * TOO_FAR
-    code += ((code == 0) & (b.t >= cfg.max_steps)) * TIMEOUT
+    d_prev = b.d
+    d = b.d = distance(b.x, b.y)
+    b.alpha = np.arctan2(b.y, b.x)
+    obs, a, dis = observe(world, b)
     delta = d - d_prev
-    if cfg.r1_distance_term == "magnitude":
-        shaping = np.where(delta > 0, -a - delta, 0.0)
-    else:  # the printed D(t) = d(t-1) - d(t)
-        shaping = np.where(delta > 0, -a + delta, 0.0)
-    reward = np.where(code == 0, shaping, np.where(code == SUCCESS, cfg.r1_success, cfg.r1_failure))
-    return reward, code, a, dis
+    penalty = a + delta if cfg.r1_distance_term == "magnitude" else a - delta
+    reward = np.where(delta > NO_CHANGE_M, -penalty, 0.0)
+    in_range = (d >= b.stop_lo) & (d <= b.stop_hi)
+    too_far = d > cfg.too_far_m
+    done = in_range | too_far | (b.t >= np.uint64(cfg.max_steps))
+    code = np.zeros(len(d), dtype=np.int64)
+    if done.any():
+        idx = np.flatnonzero(done)
+        code[idx] = terminal_codes(world, b, idx, in_range[idx], too_far[idx])
+        reward[idx] = np.where(code[idx] == SUCCESS, cfg.r1_success, cfg.r1_failure)
+    return obs, reward, code, a, dis
+
+
+def terminal_codes(world: World, b: Batch, idx: np.ndarray, in_range: np.ndarray, too_far: np.ndarray) -> np.ndarray:
+    """End codes of the ended rows ``idx``: in the stopping range, out_of_view before behind."""
+    code = np.where(too_far, TOO_FAR, TIMEOUT)
+    ir = idx[in_range]
+    if ir.size:
+        behind = world.behind(b.x[ir], b.y[ir], b.fx[ir], b.fy[ir], b.d[ir])
+        code[in_range] = np.where(
+            np.abs(b.alpha[ir]) > world.half_fov, OUT_OF_VIEW, np.where(behind, BEHIND, SUCCESS)
+        )
+    return code

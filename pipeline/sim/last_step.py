@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from approach_rl.errors import ApproachRLError
-from approach_rl.sim import core, rng
+from approach_rl.sim import core
+from approach_rl.sim import rng as _rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.predictions import PredictionPools
 from approach_rl.sim.user_model import UserModel
@@ -47,12 +48,11 @@ class HandoverStates:
 
     @property
     def distance(self) -> np.ndarray:
-        return np.hypot(self.x, self.y)
+        return core.distance(self.x, self.y)
 
     @classmethod
     def from_batch(cls, b: core.Batch, obs: np.ndarray) -> HandoverStates:
-        r = b.rel
-        return cls(obs, r[core.XR].copy(), r[core.YR].copy(), r[core.FXR].copy(), r[core.FYR].copy(),
+        return cls(obs, b.x.copy(), b.y.copy(), b.fx.copy(), b.fy.copy(),
                    b.activity.copy(), b.key.copy(), b.t.copy())
 
     def take(self, idx: np.ndarray) -> HandoverStates:
@@ -93,15 +93,16 @@ def apply_last_step(
     step_m = w.last_steps[actions]
     x = states.x - step_m
     y = states.y
-    d = np.hypot(x, y)
+    d = core.distance(x, y)
     alpha = np.arctan2(y, x)
     code = end_codes(w, x, y, states.fx, states.fy, d, alpha, states.activity)
     if rng is None:
-        u_pool, u_dis = _uniforms(states.key, states.t + np.uint64(1))
+        h = _rng.mix(states.key, states.t + np.uint64(1))
     else:
-        u_pool, u_dis = rng.random(len(x)), rng.random(len(x))
-    rows, a = w.recognition(d, states.activity, u_pool)
-    dis = w.disengagement(d, states.activity, u_dis)
+        h = _rng.random_hashes(rng, len(x))
+    act = states.activity
+    rows, a = w.recognition(d, act, h)
+    dis = w.disengagement(d, act * 2, w.threshold[act], h)
     success = code == core.SUCCESS
     reward = np.where(success, r2(cfg, a, dis), cfg.p2_failure_reward)
     obs = states.obs.copy()
@@ -112,10 +113,6 @@ def apply_last_step(
     obs[:, 6:] = w.pools.proba[rows]
     return {"reward": reward, "success": success, "end_code": code, "distance": d,
             "disengagement": dis, "A": a, "obs": obs, "step_m": step_m}
-
-
-def _uniforms(key: np.ndarray, counter: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return rng.uniforms(rng.mix(key, counter))
 
 
 def r2(cfg: SimConfig, a: np.ndarray, dis: np.ndarray) -> np.ndarray:
@@ -155,13 +152,13 @@ def generate_handovers(
     act = None if activity is None else np.broadcast_to(np.asarray(activity, dtype=np.int64), (n,)).copy()
     attempt = np.zeros(n, dtype=np.uint64)
     pending = np.arange(n)
-    b, obs, _, _ = core.start(world, rng.mix(keys, np.uint64(rng.NAV_COUNTER)), act)
+    b, obs, _, _ = core.start(world, _rng.mix(keys, np.uint64(_rng.NAV_COUNTER)), act)
     parts: list[HandoverStates] = []
     rows: list[np.ndarray] = []
     limit = world.cfg.navigator_max_attempts
     while pending.size:
         actions = np.asarray(navigator(obs.copy()), dtype=np.int64).reshape(-1)
-        _, code, _, _ = core.step(world, b, actions, obs)
+        obs, _, code, _, _ = core.step(world, b, actions)
         done = code != 0
         if not done.any():
             continue
@@ -179,7 +176,7 @@ def generate_handovers(
                     "stopping range (check the navigator or [sim] navigator_max_attempts)"
                 )
             nb, nobs, _, _ = core.start(
-                world, rng.mix(keys[who], np.uint64(rng.NAV_COUNTER) + attempt[who]), None if act is None else act[who]
+                world, _rng.mix(keys[who], np.uint64(_rng.NAV_COUNTER) + attempt[who]), None if act is None else act[who]
             )
             b.put(fail, nb)
             obs[fail] = nobs

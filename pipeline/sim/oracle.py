@@ -33,7 +33,7 @@ def expected_last_step_rewards(
     act = states.activity
     for j, step_m in enumerate(w.last_steps):  # a loop over the 4 actions, not over states
         x = states.x - step_m
-        d = np.hypot(x, states.y)
+        d = core.distance(x, states.y)
         code = end_codes(w, x, states.y, states.fx, states.fy, d, np.arctan2(states.y, x), act)
         wear = d > cfg.wearable_above_m
         scale = np.where(wear, cfg.wearable_scale, 1.0 - d / cfg.camera_falloff_m)

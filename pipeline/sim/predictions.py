@@ -9,12 +9,14 @@ probability vector that recognizer gave it out of fold. All rows live in one arr
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
 from approach_rl import ACTIVITIES, seeding
 from approach_rl.errors import InputError, missing
+from approach_rl.sim import rng
 
 MODALITIES: tuple[str, str] = ("camera", "wearable")
 """Pool order: index 0 = camera (d <= wearable_above_m), 1 = wearable."""
@@ -45,10 +47,20 @@ class PredictionPools:
         sums = np.add.reduceat(self.max_proba, self.start.ravel())
         return (sums / self.count.ravel()).reshape(2, len(ACTIVITIES))
 
-    def draw(self, modality: np.ndarray, activity: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Row indices for uniforms ``u`` in [0, 1): a vectorised lookup, no Python loop."""
-        flat = modality * len(ACTIVITIES) + activity
-        return self.start.ravel()[flat] + (u * self.count.ravel()[flat]).astype(np.int64)
+    def draw(self, pool: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Row indices (uint64) from pools ``modality * 6 + activity`` for 64-bit hashes ``h``:
+        a vectorised lookup, no Python loop."""
+        rows = rng.below(h, np.take(self._flat_count, pool))
+        rows += np.take(self._flat_start, pool)
+        return rows
+
+    @cached_property
+    def _flat_start(self) -> np.ndarray:
+        return self.start.reshape(-1).astype(np.uint64)
+
+    @cached_property
+    def _flat_count(self) -> np.ndarray:
+        return self.count.reshape(-1).astype(np.uint64)
 
     @classmethod
     def from_arrays(cls, per_modality: dict[str, tuple[np.ndarray, np.ndarray]], *, source: str) -> PredictionPools:

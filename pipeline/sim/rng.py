@@ -26,9 +26,15 @@ NAV_COUNTER = 1 << 41
 def splitmix64(x: np.ndarray) -> np.ndarray:
     """The splitmix64 finaliser of a uint64 array (wrapping arithmetic)."""
     z = x + _GOLDEN
-    z = (z ^ (z >> _S30)) * _M1
-    z = (z ^ (z >> _S27)) * _M2
-    return z ^ (z >> _S31)
+    tmp = z >> _S30
+    z ^= tmp
+    z *= _M1
+    np.right_shift(z, _S27, out=tmp)
+    z ^= tmp
+    z *= _M2
+    np.right_shift(z, _S31, out=tmp)
+    z ^= tmp
+    return z
 
 
 def mix(key: np.ndarray, counter: np.ndarray | int) -> np.ndarray:
@@ -36,9 +42,28 @@ def mix(key: np.ndarray, counter: np.ndarray | int) -> np.ndarray:
     return splitmix64(key + np.asarray(counter, dtype=np.uint64) * _COUNTER)
 
 
+def below(h: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Integers uniform in [0, count) from the high 32 bits of ``h`` (multiply-shift); count
+    is uint64 below 2**32."""
+    r = h >> _S32
+    r *= count
+    r >>= _S32
+    return r
+
+
+def low_uniform(h: np.ndarray) -> np.ndarray:
+    """A uniform in [0, 1) from the low 32 bits of ``h`` (independent of :func:`below`)."""
+    return (h & _LOW32).astype(np.float64) * _INV32
+
+
 def uniforms(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two independent uniforms in [0, 1) from one hash (its high and low 32 bits)."""
     return (h >> _S32).astype(np.float64) * _INV32, (h & _LOW32).astype(np.float64) * _INV32
+
+
+def random_hashes(g: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` uniform 64-bit words from a numpy Generator, in place of counter-based hashes."""
+    return g.integers(0, np.iinfo(np.uint64).max, size=n, dtype=np.uint64, endpoint=True)
 
 
 def seed_key(seeds: int | list[int] | np.ndarray) -> np.ndarray:

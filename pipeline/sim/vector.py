@@ -98,36 +98,30 @@ class ApproachVectorEnv(_Base):
             num_envs, config=config, user_model=user_model, predictions=predictions, n_actions=3, render_mode=render_mode
         )
         self._batch: core.Batch | None = None
-        self._obs = np.zeros((self.num_envs, core.OBS_DIM), dtype=np.float32)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         keys = self._reset_keys(seed, options)
-        self._batch, self._obs, a, dis = core.start(self.world, keys, self._fixed())
+        self._batch, obs, a, dis = core.start(self.world, keys, self._fixed())
         b = self._batch
-        info = {
-            "activity": b.activity.copy(),
-            "distance": b.geo[core.D].copy(),
-            "A": a,
-            "disengagement": dis,
-        }
-        return self._obs.copy(), info
+        return obs, {"activity": b.activity.copy(), "distance": b.d.copy(), "A": a, "disengagement": dis}
 
     def step(self, actions):
-        if self._batch is None:
+        b = self._batch
+        if b is None:
             raise RuntimeError("call reset() before step()")
-        actions = np.asarray(actions, dtype=np.int64)
-        b, obs = self._batch, self._obs
-        reward, code, a, dis = core.step(self.world, b, actions, obs)
+        obs, reward, code, a, dis = core.step(self.world, b, np.asarray(actions, dtype=np.int64))
+        done = code != 0
         info: dict[str, Any] = {
             "end_code": code,
             "activity": b.activity.copy(),
-            "distance": b.geo[core.D].copy(),
+            "distance": b.d,
             "A": a,
             "disengagement": dis,
             "steps": b.t.astype(np.int64),
         }
-        done = code != 0
         if done.any():
+            # b.d is replaced (not written) by the next step; only the reset below writes it
+            info["distance"] = b.d.copy()
             idx = np.flatnonzero(done)
             info["final_obs"] = obs.copy()
             info["final_state"] = HandoverStates.from_batch(b, info["final_obs"])
@@ -135,7 +129,7 @@ class ApproachVectorEnv(_Base):
             b.put(idx, nb)
             obs[idx] = nobs
         truncated = code == core.TIMEOUT
-        return obs.copy(), reward, done & ~truncated, truncated, info
+        return obs, reward, done & ~truncated, truncated, info
 
 
 class LastStepVectorEnv(_Base):
