@@ -1,0 +1,58 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from approach_rl.sim import core, rng
+from approach_rl.sim.config import SimConfig
+from approach_rl.sim.last_step import apply_last_step, generate_handovers
+from approach_rl.sim.navigator import resolve_navigator
+from approach_rl.sim.oracle import expected_last_step_rewards, oracle_actions
+
+
+def _states(world: core.World, n: int, seed: int = 0):
+    keys = rng.episode_keys(rng.seed_key(np.arange(seed, seed + n)), np.zeros(n, np.uint64))
+    return generate_handovers(world, keys, resolve_navigator("scripted", world.cfg))
+
+
+@pytest.mark.parametrize("form", ["literal", "product"])
+def test_oracle_matches_monte_carlo(form):
+    world = core.World.build(SimConfig(r2_form=form))
+    states = _states(world, 300)
+    expected = expected_last_step_rewards(states, world=world)
+    assert expected.shape == (300, 4)
+    g = np.random.default_rng(0)
+    for k in range(4):
+        draws = [apply_last_step(states, np.full(300, k), rng=g, world=world)["reward"] for _ in range(200)]
+        mc = np.mean(draws, axis=0)
+        assert np.abs(mc - expected[:, k]).max() < 0.05
+        assert abs(mc.mean() - expected[:, k].mean()) < 0.005
+
+
+def test_default_failure_reward_keeps_the_oracle_from_failing():
+    world = core.World.build(SimConfig())
+    states = _states(world, 2000)
+    out = apply_last_step(states, oracle_actions(states, world=world), world=world)
+    assert out["success"].all()
+    moved = oracle_actions(states, world=world) > 0
+    assert 0.3 < moved.mean() < 1.0  # it does step closer, often
+
+
+def test_zero_failure_reward_teaches_failure():
+    """Under Eq. 6 every success earns [-1, 0]: a failure worth 0 beats all of them."""
+    world = core.World.build(SimConfig(p2_failure_reward=0.0))
+    states = _states(world, 2000)
+    out = apply_last_step(states, oracle_actions(states, world=world), world=world)
+    assert 1.0 - out["success"].mean() > 0.2
+
+
+def test_last_step_is_a_pure_function_of_the_states():
+    world = core.World.build()
+    states = _states(world, 50)
+    a = apply_last_step(states, np.full(50, 2), world=world)
+    b = apply_last_step(states, np.full(50, 2), world=world)
+    assert np.array_equal(a["reward"], b["reward"])
+    with pytest.raises(ValueError, match="expected 50 actions"):
+        apply_last_step(states, np.zeros(3, int), world=world)
+    with pytest.raises(ValueError, match="must be in 0..3"):
+        apply_last_step(states, np.full(50, 7), world=world)
