@@ -36,31 +36,31 @@ class Mode:
 
 MODES: dict[str, list[tuple[float, Mode]]] = {
     "PC": [
-        (0.55, Mode((0.05, 0.15, 0.98), 0.04, jitter_g=0.035)),  # typing
+        (0.60, Mode((0.05, 0.15, 0.98), 0.04, jitter_g=0.035)),  # typing
         (0.30, Mode((0.10, 0.40, 0.90), 0.06, burst_rate_hz=0.6, burst_g=0.06, jitter_g=0.01)),  # mouse
-        (0.15, Mode((0.25, 0.20, 0.93), 0.03, jitter_g=0.004)),  # reading, hand still
+        (0.10, Mode((0.25, 0.20, 0.93), 0.03, jitter_g=0.004)),  # reading, hand still
     ],
     "Phone": [
-        (0.75, Mode((0.85, 0.35, 0.35), 0.05, period_hz=0.25, period_g=0.03, jitter_g=0.012)),  # at the ear
-        (0.25, Mode((0.45, 0.15, 0.85), 0.08, burst_rate_hz=0.2, burst_g=0.08, jitter_g=0.01)),  # looking at it
+        (0.85, Mode((0.85, 0.35, 0.35), 0.05, period_hz=0.25, period_g=0.03, jitter_g=0.012)),  # at the ear
+        (0.15, Mode((0.45, 0.15, 0.85), 0.08, burst_rate_hz=0.2, burst_g=0.08, jitter_g=0.01)),  # looking at it
     ],
     "TV": [
-        (0.55, Mode((0.10, -0.70, 0.70), 0.02, jitter_g=0.003)),  # on the armrest
+        (0.60, Mode((0.10, -0.70, 0.70), 0.02, jitter_g=0.003)),  # on the armrest
         (0.35, Mode((-0.20, 0.45, 0.85), 0.02, jitter_g=0.003)),  # on the lap
-        (0.10, Mode((0.30, 0.20, 0.92), 0.05, burst_rate_hz=0.3, burst_g=0.08, jitter_g=0.01)),  # remote
+        (0.05, Mode((0.30, 0.20, 0.92), 0.05, burst_rate_hz=0.3, burst_g=0.08, jitter_g=0.01)),  # remote
     ],
     "Coffee": [
-        (0.50, Mode((0.30, 0.40, 0.85), 0.20, burst_rate_hz=0.9, burst_g=0.22, jitter_g=0.02)),  # reach, handle
+        (0.55, Mode((0.30, 0.40, 0.85), 0.20, burst_rate_hz=0.9, burst_g=0.22, jitter_g=0.02)),  # reach, handle
         (0.30, Mode((0.10, 0.30, 0.95), 0.08, period_hz=1.8, period_g=0.14, period_axis=(0.0, 0.7, 0.7), jitter_g=0.01)),  # stir
-        (0.20, Mode((0.60, 0.50, 0.62), 0.06, burst_rate_hz=0.1, burst_g=0.06, jitter_g=0.01)),  # hold the cup
+        (0.15, Mode((0.60, 0.50, 0.62), 0.06, burst_rate_hz=0.1, burst_g=0.06, jitter_g=0.01)),  # hold the cup
     ],
     "Iron": [
         (0.80, Mode((0.00, 0.25, 0.97), 0.08, period_hz=0.75, period_g=0.32, period_axis=(1.0, 0.2, 0.0), jitter_g=0.02)),  # sweep
         (0.20, Mode((0.20, 0.35, 0.90), 0.18, burst_rate_hz=0.6, burst_g=0.18, jitter_g=0.015)),  # arrange cloth
     ],
     "Couch": [
-        (0.70, Mode((0.45, -0.35, 0.82), 0.12, burst_rate_hz=0.8, burst_g=0.16, jitter_g=0.01)),  # gesturing
-        (0.30, Mode((0.25, -0.45, 0.85), 0.03, jitter_g=0.004)),  # listening, hand still
+        (0.80, Mode((0.45, -0.35, 0.82), 0.12, burst_rate_hz=0.8, burst_g=0.16, jitter_g=0.01)),  # gesturing
+        (0.20, Mode((0.25, -0.45, 0.85), 0.03, jitter_g=0.004)),  # listening, hand still
     ],
 }
 
@@ -81,13 +81,13 @@ class Wearer:
 def wearer(rng: np.random.Generator, noise_g: float) -> Wearer:
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
-    angle = np.deg2rad(rng.normal(0, 10))
+    angle = np.deg2rad(rng.normal(0, 6))
     K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     R = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
     return Wearer(
-        left_handed=bool(rng.random() < 0.15),
-        amplitude=float(np.exp(rng.normal(0, 0.2))),
-        tempo=float(np.exp(rng.normal(0, 0.12))),
+        left_handed=bool(rng.random() < 0.1),
+        amplitude=float(np.exp(rng.normal(0, 0.15))),
+        tempo=float(np.exp(rng.normal(0, 0.1))),
         rotation=R,
         noise_g=noise_g * rng.uniform(0.7, 1.3),
     )

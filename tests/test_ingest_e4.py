@@ -1,0 +1,63 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from approach_rl.errors import InputError
+from approach_rl.ingest import e4
+
+HEADER = "1680686620.000000, 1680686620.000000, 1680686620.000000\n32.000000, 32.000000, 32.000000\n"
+
+
+def _acc(tmp_path, text: str):
+    p = tmp_path / "ACC.csv"
+    p.write_text(text)
+    return p
+
+
+def test_real_exports(e4_fixtures):
+    flirt = e4.read_acc(e4_fixtures / "flirt-2019" / "ACC.csv")
+    assert flirt.start_unix_s == 1560279825.0 and flirt.rate_hz == 32.0
+    assert flirt.xyz_g.shape == (9998, 3) and flirt.xyz_g.dtype == np.float32
+    np.testing.assert_allclose(flirt.xyz_g[0], np.array([-61, 25, 6]) / 64)
+    msr = e4.read_acc(e4_fixtures / "msr2023" / "ACC.csv")
+    assert msr.start_unix_s == 1680686620.0 and msr.xyz_g.shape == (117156, 3)
+    assert np.abs(msr.xyz_g).max() <= 2.0  # +-2 g, 1/64 g per count
+
+
+def test_reads_folder_or_file(tmp_path):
+    _acc(tmp_path, HEADER + "1,2,3\n-4,-5,-6\n")
+    assert e4.acc_file(tmp_path) == tmp_path / "ACC.csv"
+    acc = e4.read_acc(e4.acc_file(tmp_path))
+    np.testing.assert_allclose(acc.xyz_g, np.array([[1, 2, 3], [-4, -5, -6]]) / 64)
+
+
+@pytest.mark.parametrize("rate, n_out", [(64.0, 640), (16.0, 639)])
+def test_resampled_to_32_hz(tmp_path, rate, n_out):
+    t = np.arange(int(rate * 20)) / rate
+    x = np.round(40 * np.sin(2 * np.pi * 0.5 * t)).astype(int)
+    head = f"1.000000, 1.000000, 1.000000\n{rate:.6f}, {rate:.6f}, {rate:.6f}\n"
+    _acc(tmp_path, head + "".join(f"{v},0,64\n" for v in x))
+    acc = e4.read_acc(tmp_path / "ACC.csv")
+    assert acc.rate_hz == rate and acc.xyz_g.shape == (n_out, 3)
+    t32 = np.arange(n_out) / 32
+    np.testing.assert_allclose(acc.xyz_g[:, 0], 40 / 64 * np.sin(2 * np.pi * 0.5 * t32), atol=0.05)
+    np.testing.assert_allclose(acc.xyz_g[:, 2], 1.0)
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("", r"ACC.csv:1: expected the E4 header row .* got an empty file"),
+        ("-34,-23,45\n-38,-21,47\n1,2,3\n", r"ACC.csv:1: expected the E4 header row .*were the two header rows stripped"),
+        ("1680686620.000000, 1680686620.000000, 1680686620.000000\n", r"ACC.csv:2: expected the E4 sample-rate row"),
+        ("1.000000, 1.000000, 1.000000\n0.000000, 0.000000, 0.000000\n1,2,3\n", r"ACC.csv:2: expected a sample rate > 0 Hz, got 0"),
+        ("1.0, 1.0, 1.0\nrate, rate, rate\n1,2,3\n", r"ACC.csv:2: expected the E4 header row \(sample rate"),
+        (HEADER, r"ACC.csv:3: expected accelerometer rows x,y,z after the header, got none"),
+        (HEADER + "1,2,3\n4,x,6\n", r"ACC.csv:4: expected 3 numbers x,y,z, got '4,x,6'"),
+        (HEADER + "1,2,3\n4,5\n7,8,9\n", r"ACC.csv:4: expected 3 values x,y,z, got 2"),
+        (HEADER + "1,2,3\n4,5,6\n7,8,9,10\n", r"ACC.csv:5: expected 3 values x,y,z, got 4"),
+    ],
+)
+def test_bad_acc_files(tmp_path, text, match):
+    with pytest.raises(InputError, match=match):
+        e4.read_acc(_acc(tmp_path, text))

@@ -1,0 +1,58 @@
+from __future__ import annotations
+
+import pytest
+from approach_rl import ACTIVITIES
+from approach_rl.errors import InputError, MissingArtifactError
+from approach_rl.ingest import manifest
+
+HEAD = "recording,modality,participant,activity,start_s,end_s,fps\n"
+
+
+@pytest.fixture
+def raw(tmp_path):
+    (tmp_path / "e4 P1").mkdir()
+    (tmp_path / "e4 P1" / "ACC.csv").write_text("x")
+    (tmp_path / "cam").mkdir()
+    return tmp_path
+
+
+def _read(raw, body: str, head: str = HEAD):
+    (raw / "manifest.csv").write_text(head + body)
+    return manifest.read(raw / "manifest.csv", raw, ACTIVITIES, 30.0)
+
+
+def test_valid_rows(raw):
+    segs = _read(raw, "e4 P1,wearable,P1,coffee,0,60,\ne4 P1,Wearable,P1,IRON,60,,\ncam,camera,P1,TV,,,15\n\n")
+    assert [s.activity for s in segs] == [3, 4, 2]
+    assert segs[0].end_s == 60.0 and segs[1].end_s is None and segs[1].start_s == 60.0
+    assert segs[2].fps == 15.0 and segs[0].fps == 30.0 and segs[2].line == 4
+
+
+def test_missing_manifest(tmp_path):
+    with pytest.raises(MissingArtifactError, match=r"manifest.csv not found: .*approach-rl synth"):
+        manifest.read(tmp_path / "manifest.csv", tmp_path, ACTIVITIES, 30.0)
+
+
+@pytest.mark.parametrize(
+    "body, head, match",
+    [
+        ("", "", r"manifest.csv:1: expected the header recording,modality,.*got an empty file"),
+        ("e4 P1,wearable,P1,PC,0,60,\n", "recording,participant,activity\n", r"manifest.csv:1: expected the header"),
+        ("", HEAD, r"manifest.csv:2: expected at least one segment row, got none"),
+        ("e4 P1,wearable,P1,PC,0,60\n", HEAD, r"manifest.csv:2: expected 7 fields, got 6"),
+        ("e4 P1,wearable,P1,Sleep,0,60,\n", HEAD, r"manifest.csv:2: expected an activity in PC, Phone, TV, Coffee, Iron, Couch, got 'Sleep'"),
+        ("e4 P1,imu,P1,PC,0,60,\n", HEAD, r"manifest.csv:2: expected modality wearable or camera, got 'imu'"),
+        ("e4 P1,wearable,,PC,0,60,\n", HEAD, r"manifest.csv:2: expected a participant id"),
+        ("e4 P1,wearable,P1,PC,zero,60,\n", HEAD, r"manifest.csv:2: expected a number for start_s, got 'zero'"),
+        ("e4 P1,wearable,P1,PC,60,10,\n", HEAD, r"manifest.csv:2: expected end_s > start_s, got 60.0 .. 10.0"),
+        ("cam,camera,P1,PC,,,0\n", HEAD, r"manifest.csv:2: expected fps > 0, got 0.0"),
+        ("nope,wearable,P1,PC,,,\n", HEAD, r"manifest.csv:2: expected an E4 export folder holding ACC.csv, got no .*nope"),
+        ("e4 P1,wearable,P1,PC,,,\nmissing cam,camera,P1,PC,,,\n", HEAD, r"manifest.csv:3: expected an OpenPose --write_json folder, got no folder .*missing cam"),
+        ("e4 P1,wearable,P1,PC,0,60,\ne4 P1,wearable,P1,TV,50,90,\n", HEAD, r"manifest.csv:3: expected segments of 'e4 P1' not to overlap, got an overlap with line 2"),
+        ("e4 P1,wearable,P1,PC,0,,\ne4 P1,wearable,P1,TV,50,90,\n", HEAD, r"manifest.csv:3: expected segments of 'e4 P1' not to overlap"),
+        ("e4 P1,wearable,P1,PC,0,60,\ne4 P1,wearable,P2,TV,60,90,\n", HEAD, r"manifest.csv:3: expected recording 'e4 P1' to keep participant 'P1'"),
+    ],
+)
+def test_malformed_manifest(raw, body, head, match):
+    with pytest.raises(InputError, match=match):
+        _read(raw, body, head)

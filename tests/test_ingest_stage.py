@@ -1,0 +1,115 @@
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from approach_rl import ACTIVITIES, ingest
+from approach_rl.cli.main import app
+from approach_rl.errors import InputError
+from approach_rl.paths import Paths
+from typer.testing import CliRunner
+
+FIX = Path(__file__).parent / "fixtures" / "openpose"
+runner = CliRunner()
+
+
+@pytest.fixture
+def raw(tmp_path) -> Path:
+    """One E4 session cut into two segments, three camera clips (one with a long dropout)."""
+    root = tmp_path / "data" / "raw"
+    (root / "e4 P1").mkdir(parents=True)
+    t = np.arange(3000) / 32
+    rows = np.stack([np.round(30 * np.sin(t)), np.round(10 * np.cos(3 * t)), np.full_like(t, 64)], 1).astype(int)
+    head = "1600000000.000000, 1600000000.000000, 1600000000.000000\n32.000000, 32.000000, 32.000000\n"
+    (root / "e4 P1" / "ACC.csv").write_text(head + "".join(f"{a},{b},{c}\n" for a, b, c in rows))
+    shutil.copytree(FIX / "body25 pixels", root / "cam P1")
+    shutil.copytree(FIX / "body25 unit", root / "cam P2")
+    shutil.copytree(FIX / "body25 pixels", root / "cam P3")
+    for f in sorted((root / "cam P3").iterdir())[:30]:
+        f.write_text(json.dumps({"version": 1.3, "people": []}))
+    (root / "manifest.csv").write_text(
+        "recording,modality,participant,activity,start_s,end_s,fps\n"
+        "e4 P1,wearable,P1,PC,0,40,\n"
+        "e4 P1,wearable,P1,phone,45,93.75,\n"
+        "cam P1,camera,P1,TV,,,10\n"
+        "cam P2,camera,P2,TV,,,10\n"
+        "cam P3,camera,P3,Couch,,,10\n"
+    )
+    return root
+
+
+def _paths(raw: Path) -> Paths:
+    return Paths(raw=raw, processed=raw.parent / "processed")
+
+
+def test_windows_shapes_and_attributes(raw):
+    res = ingest.run(paths=_paths(raw))
+    assert res.windows == {"wearable": 5, "camera": 5}
+    assert res.dropped["camera"] == {"too many frames without a person (windows)": 1}
+    with h5py.File(res.wearable) as f:
+        assert f["X"].shape == (5, 3072) and f["X"].dtype == np.float32
+        assert f["y"].dtype == np.int64 and list(f["y"][:]) == [0, 0, 1, 1, 1]
+        assert list(f["participant"].asstr()[:]) == ["P1"] * 5
+        assert list(f["recording"].asstr()[:]) == ["e4 P1"] * 5
+        np.testing.assert_allclose(f["start_s"][:], [0, 8, 45, 53, 61])
+        assert list(f.attrs["activities"]) == list(ACTIVITIES)
+        assert json.loads(f.attrs["config"])["wearable_stride_samples"] == 256
+        assert set(json.loads(f.attrs["source_hashes"])) == {"e4 P1"}
+        x = f["X"][2].reshape(1024, 3)
+        np.testing.assert_allclose(x[:, 2], 1.0)  # 64 counts = 1 g, sample-major x, y, z
+        np.testing.assert_allclose(x[0, 0], np.round(30 * np.sin(45.0)) / 64)
+    with h5py.File(res.camera) as f:
+        assert f["X"].shape == (5, 3600) and f["X"].dtype == np.float32
+        assert list(f["participant"].asstr()[:]) == ["P1", "P1", "P2", "P2", "P3"]
+        np.testing.assert_allclose(f["start_s"][:], [0, 2, 0, 2, 2])
+        X = f["X"][:]
+        np.testing.assert_allclose(X[0], X[2], atol=1e-3)  # pixel and 0-1 coordinates agree
+        frame = X[0].reshape(100, 18, 2)[0]
+        np.testing.assert_allclose(frame[1], 0.0, atol=1e-6)  # neck-centred
+
+
+def test_cached_rerun_and_force(raw, in_tmp):
+    shutil.move(str(raw.parent), in_tmp / "data")
+    first = runner.invoke(app, ["ingest"])
+    assert first.exit_code == 0, first.output
+    assert "wearable: 5 windows" in first.output and "too many frames without a person" in first.output
+    again = runner.invoke(app, ["ingest"])
+    assert again.exit_code == 0 and "ingest: up to date (nothing changed)" in again.output
+    forced = runner.invoke(app, ["ingest", "--force", "--camera-stride", "10"])
+    assert forced.exit_code == 0 and "camera: 8 windows" in forced.output
+
+
+def test_bad_input_stops_without_partial_artifacts(raw):
+    (raw / "e4 P1" / "ACC.csv").write_text("-34,-23,45\n-38,-21,47\n")
+    with pytest.raises(InputError, match=r"ACC.csv:1: expected the E4 header row"):
+        ingest.run(paths=_paths(raw))
+    processed = raw.parent / "processed"
+    assert not processed.exists() or not any(processed.glob("*.h5*"))
+
+
+def test_end_past_the_recording(raw):
+    m = raw / "manifest.csv"
+    m.write_text(m.read_text().replace("45,93.75", "45,200"))
+    with pytest.raises(InputError, match=r"manifest.csv:3: expected end_s within recording 'e4 P1' \(93.8 s long\), got 200"):
+        ingest.run(paths=_paths(raw))
+
+
+def test_cli_error_is_one_line(raw):
+    m = raw / "manifest.csv"
+    m.write_text(m.read_text().replace("Couch", "Sleep"))
+    res = runner.invoke(app, ["ingest", "--raw-dir", str(raw), "--processed-dir", str(raw.parent / "p")])
+    assert res.exit_code == 2
+    assert "manifest.csv:6: expected an activity in" in res.output and "Traceback" not in res.output
+
+
+def test_truncated_frame_skip_option(raw):
+    f = sorted((raw / "cam P1").iterdir())[50]
+    f.write_text(f.read_text()[:40])
+    res = runner.invoke(app, ["ingest", "--raw-dir", str(raw), "--processed-dir", str(raw.parent / "p")])
+    assert res.exit_code == 2 and "expected OpenPose JSON, got invalid or truncated JSON" in res.output
+    res = runner.invoke(app, ["ingest", "--raw-dir", str(raw), "--processed-dir", str(raw.parent / "p"), "--bad-frame", "skip"])
+    assert res.exit_code == 0 and "unreadable JSON frames skipped" in res.output
