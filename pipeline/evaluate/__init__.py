@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import approach_rl.config as configlib  # not `config`: that name is our submodule
+import pandas as pd
 from approach_rl import errors, stages
 from approach_rl.console import info
 from approach_rl.evaluate.config import EvaluateConfig
@@ -48,7 +49,10 @@ def spec(cfg: EvaluateConfig | None = None, paths: Paths = Paths(), *,
     """Inputs: both policies, the user model, the prediction cache when there is one; the
     ``[sim]`` table is part of the config (a changed world re-runs the evaluation)."""
     cfg = cfg or configlib.load(EvaluateConfig, "evaluate", config_file)
-    inputs = [paths.policy_model("p1"), paths.policy_model("p2"), paths.user_model]
+    from approach_rl.evaluate.seeds import policy_pairs
+
+    pairs = policy_pairs(paths, all_seeds=cfg.all_seeds)
+    inputs = [p for _, p1, p2 in pairs for p in (p1, p2)] + [paths.user_model]
     if paths.ar_predictions.exists():
         inputs.append(paths.ar_predictions)
     conf = {"evaluate": configlib.to_dict(cfg), "sim": configlib.to_dict(_sim_config(config_file))}
@@ -71,13 +75,22 @@ def run(cfg: EvaluateConfig | None = None, *, paths: Paths = Paths(), force: boo
         if not paths.policy_model(which).exists():
             raise errors.missing(paths.policy_model(which), f"train-policy {which}")
     from approach_rl.evaluate import figures, rollout
+    from approach_rl.evaluate.seeds import policy_pairs
     from approach_rl.policy.net import load_policy
     from approach_rl.policy.world import load_world
 
     world = load_world(paths, config_file=config_file, sim_cfg=_sim_config(config_file))
-    p1, p2 = load_policy(paths.policy_model("p1")), load_policy(paths.policy_model("p2"))
-    info(f"evaluate: {cfg.episodes:,} test episodes (seed {cfg.seed})")
-    played = rollout.play(cfg, world=world, p1=p1, p2=p2)
+    pairs = policy_pairs(paths, all_seeds=cfg.all_seeds)
+    info(f"evaluate: {cfg.episodes:,} test episodes (seed {cfg.seed})"
+         + (f" for each of {len(pairs)} policy seeds" if len(pairs) > 1 else ""))
+    runs = []
+    for seed, p1_path, p2_path in pairs:
+        one = rollout.play(cfg, world=world, p1=load_policy(p1_path), p2=load_policy(p2_path))
+        one.episodes["seed"] = seed
+        runs.append(one)
+    # every seed plays the same test episodes, so the spread over seeds is training variance
+    played = rollout.Rollout(pd.concat([r.episodes for r in runs], ignore_index=True),
+                             runs[0].examples)
     traj = None
     if "trajectories" in cfg.figures and played.examples:
         traj = figures.plot_trajectories(played.examples, sim_cfg=world.sim_config,

@@ -32,6 +32,9 @@ class EvaluateConfig:
     """Example trajectories in the Fig. 3 panel (one per activity while activities last)."""
     html: bool = True
     """Also write reports/report.html (cheap: the same markdown, rendered)."""
+    all_seeds: bool = True
+    """Also test the extra policy seeds of ``train-policy --seeds K`` (models/p1_seed<s>.pt),
+    each on the same test episodes, and add intervals over seeds to every table."""
     max_steps: int = 1000
     """Safety bound on P1 steps per test episode, above the environment's own step limit; an
     episode still running then is counted as a timeout."""
