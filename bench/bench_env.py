@@ -14,7 +14,6 @@ import argparse
 import time
 
 import numpy as np
-
 from approach_rl import seeding
 from approach_rl.sim.approach_env import ApproachEnv
 from approach_rl.sim.vector import ApproachVectorEnv, LastStepVectorEnv

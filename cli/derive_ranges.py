@@ -6,7 +6,15 @@ from approach_rl import config
 from approach_rl.sim import derive
 from approach_rl.sim.config import SimConfig
 
-from ._common import DEFAULT_PATHS, ConfigOpt, ForceOpt, ProcessedDir, RawDir, friendly_errors, make_paths
+from ._common import (
+    DEFAULT_PATHS,
+    ConfigOpt,
+    ForceOpt,
+    ProcessedDir,
+    RawDir,
+    friendly_errors,
+    make_paths,
+)
 
 COMMAND_KWARGS = {
     "epilog": "Input: RAW/disengagement.csv (participant,activity,distance_m,disengagement; "

@@ -3,14 +3,13 @@ from __future__ import annotations
 import json
 
 import pytest
-from typer.testing import CliRunner
-
 from approach_rl import ACTIVITIES
 from approach_rl.cli.main import app
 from approach_rl.errors import InputError
 from approach_rl.paths import Paths
 from approach_rl.sim import derive
 from approach_rl.sim.user_model import UserModel
+from typer.testing import CliRunner
 
 runner = CliRunner()
 

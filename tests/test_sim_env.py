@@ -2,12 +2,10 @@ from __future__ import annotations
 
 import warnings
 
+import approach_rl  # noqa: F401  (registers the envs)
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
-
-import approach_rl  # noqa: F401  (registers the envs)
 from approach_rl import ACTIVITIES
 from approach_rl.sim import END_REASONS
 from approach_rl.sim.approach_env import ApproachEnv
@@ -16,6 +14,7 @@ from approach_rl.sim.last_step_env import LastStepEnv
 from approach_rl.sim.navigator import scripted_actions
 from approach_rl.sim.render import plot_episode
 from approach_rl.sim.vector import ApproachVectorEnv, LastStepVectorEnv
+from gymnasium.utils.env_checker import check_env
 
 IDS = ["approach_rl/Approach-v0", "approach_rl/LastStep-v0"]
 

@@ -2,7 +2,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from approach_rl import ACTIVITIES
 from approach_rl.errors import ApproachRLError
 from approach_rl.sim import END_REASONS

@@ -2,7 +2,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import apply_last_step, generate_handovers

@@ -3,7 +3,6 @@ from __future__ import annotations
 import h5py
 import numpy as np
 import pytest
-
 from approach_rl.errors import InputError, MissingArtifactError
 from approach_rl.sim.approach_env import ApproachEnv
 from approach_rl.sim.predictions import PredictionPools

@@ -8,7 +8,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from approach_rl.sim.approach_env import ApproachEnv
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step_env import LastStepEnv

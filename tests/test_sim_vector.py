@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 import numpy as np
-
 from approach_rl.sim import END_REASONS
 from approach_rl.sim.approach_env import ApproachEnv
 from approach_rl.sim.last_step import HandoverStates, apply_last_step

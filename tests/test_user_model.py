@@ -3,7 +3,6 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from approach_rl import ACTIVITIES
 from approach_rl.config import load
 from approach_rl.errors import InputError

@@ -54,7 +54,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
 from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.predictions import PredictionPools

@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
-
 from approach_rl import ACTIVITIES
 from approach_rl.errors import ConfigError
 from approach_rl.sim import predictions as _pred

@@ -14,7 +14,6 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
-
 from approach_rl.errors import ApproachRLError
 from approach_rl.sim import core
 from approach_rl.sim import rng as _rng

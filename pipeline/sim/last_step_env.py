@@ -32,7 +32,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
 from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import HandoverStates, apply_last_step, generate_handovers

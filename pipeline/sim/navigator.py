@@ -6,7 +6,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-
 from approach_rl.sim.config import SimConfig
 
 Navigator = Callable[[np.ndarray], np.ndarray]

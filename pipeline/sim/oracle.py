@@ -9,7 +9,6 @@ distance factor of Eq. 7) and E[disengagement] (the midpoint of the range in use
 from __future__ import annotations
 
 import numpy as np
-
 from approach_rl.sim import core
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import HandoverStates, end_codes

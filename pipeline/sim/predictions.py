@@ -13,7 +13,6 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-
 from approach_rl import ACTIVITIES, seeding
 from approach_rl.errors import InputError, missing
 from approach_rl.sim import rng

@@ -13,15 +13,14 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
-
 from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import HandoverStates, apply_last_step, generate_handovers
 from approach_rl.sim.navigator import Navigator, resolve_navigator
 from approach_rl.sim.predictions import PredictionPools
 from approach_rl.sim.user_model import UserModel
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 
 
 class _Base(VectorEnv):
