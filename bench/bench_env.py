@@ -1,9 +1,13 @@
 """Env-steps per second: the single env, the vector twin at N = 1, 64, 4096, and the bound.
 
 The bound is a minimal numpy move-and-rotate kernel of the same batch size: the robot-pose
-update alone (forward move along the heading, rotation of the heading by the action's turn),
-with nothing else the environment does. Targets (issue 4, 2 CPU cores): at N = 4096, at
-least 2 million env-steps/s and within 3x of the bound.
+update alone, with nothing else the environment does, in two spellings: ``recurrence``
+(heading kept as cos/sin and rotated by the action's turn: no trigonometry, 13 numpy calls)
+and ``trig`` (heading angle, then cos and sin of it). Targets (issue 4, 2 CPU cores): at
+N = 4096, at least 2 million env-steps/s and within 3x of the bound.
+
+Times are CPU time of this process (``time.process_time``), best of 5 runs: the machine is
+shared, and wall time would also count other processes' turns on the cores.
 
 Run: `.venv/bin/python bench/bench_env.py [--seconds 1.0]`
 """
@@ -38,8 +42,8 @@ def _rate(step, n: int, seconds: float) -> float:
     i = 0
     for _ in range(REPEATS):
         steps = 0
-        t0 = time.perf_counter()
-        while (elapsed := time.perf_counter() - t0) < seconds / REPEATS:
+        t0 = time.process_time()
+        while (elapsed := time.process_time() - t0) < seconds / REPEATS:
             for _ in range(20):
                 step(i % ACTION_TABLE)
                 i += 1
@@ -75,6 +79,22 @@ def bench_last_step(n: int, seconds: float) -> float:
     return _rate(lambda i: env.step(acts[i]), n, seconds)
 
 
+def bench_bound_trig(n: int, seconds: float) -> float:
+    move = np.array([0.4, 0.0, 0.0])
+    turn = np.array([0.0, np.pi / 6, -np.pi / 6])
+    x, y, th = np.zeros(n), np.zeros(n), np.zeros(n)
+    acts = _actions(n)
+
+    def step(i: int) -> None:
+        a = acts[i]
+        th.__iadd__(turn[a])
+        mv = move[a]
+        x.__iadd__(mv * np.cos(th))
+        y.__iadd__(mv * np.sin(th))
+
+    return _rate(step, n, seconds)
+
+
 def bench_bound(n: int, seconds: float) -> float:
     move = np.array([0.4, 0.0, 0.0])
     c_tab = np.array([1.0, np.cos(np.pi / 6), np.cos(np.pi / 6)])
@@ -98,14 +118,16 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
     args = p.parse_args()
     s = args.seconds
-    print(f"{'what':<34}{'env-steps/s':>14}")
-    print(f"{'ApproachEnv (single)':<34}{bench_single(s):>14,.0f}")
+    print(f"{'what':<40}{'env-steps/s':>14}")
+    print(f"{'ApproachEnv (single)':<40}{bench_single(s):>14,.0f}")
     for n in (1, 64, 4096):
         vec = bench_vector(n, s)
-        bound = bench_bound(n, s)
-        print(f"{f'ApproachVectorEnv N={n}':<34}{vec:>14,.0f}")
-        print(f"{f'move-and-rotate bound N={n}':<34}{bound:>14,.0f}   ratio bound/vector {bound / vec:.2f}x")
-    print(f"{'LastStepVectorEnv N=4096':<34}{bench_last_step(4096, s):>14,.0f}   (each step re-runs the navigator)")
+        print(f"{f'ApproachVectorEnv N={n}':<40}{vec:>14,.0f}")
+        for name, fn in (("recurrence", bench_bound), ("trig", bench_bound_trig)):
+            bound = fn(n, s)
+            label = f"bound ({name}) N={n}"
+            print(f"{label:<40}{bound:>14,.0f}   bound / vector {bound / vec:.1f}x")
+    print(f"{'LastStepVectorEnv N=4096':<40}{bench_last_step(4096, s):>14,.0f}   (each step re-runs the navigator)")
 
 
 if __name__ == "__main__":

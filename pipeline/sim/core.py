@@ -179,8 +179,7 @@ def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = No
     cfg = world.cfg
     keys = np.asarray(keys, dtype=np.uint64)
     n = len(keys)
-    u_act, u_gap = rng.uniforms(rng.mix(keys, rng.RESET_COUNTER))
-    u_bear, u_face = rng.uniforms(rng.mix(keys, rng.RESET_COUNTER + 1))
+    u_act, u_gap, u_bear, u_face = rng.uniforms16(rng.mix(keys, rng.RESET_COUNTER))
     if activity is None:
         act = np.minimum((u_act * N_ACT).astype(np.int64), N_ACT - 1)
     else:
@@ -224,10 +223,10 @@ def observe(world: World, b: Batch) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     gy = b.fy * hw
     obs[:, 0] = d
     obs[:, 1] = b.alpha
-    obs[:, 2] = b.x + gy
-    obs[:, 3] = b.y - gx
-    obs[:, 4] = b.x - gy
-    obs[:, 5] = b.y + gx
+    np.add(b.x, gy, out=obs[:, 2], casting="same_kind")
+    np.subtract(b.y, gx, out=obs[:, 3], casting="same_kind")
+    np.subtract(b.x, gy, out=obs[:, 4], casting="same_kind")
+    np.add(b.y, gx, out=obs[:, 5], casting="same_kind")
     return obs, a, world.disengagement(d, b.activity2, b.threshold, h)
 
 

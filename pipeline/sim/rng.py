@@ -66,6 +66,12 @@ def random_hashes(g: np.random.Generator, n: int) -> np.ndarray:
     return g.integers(0, np.iinfo(np.uint64).max, size=n, dtype=np.uint64, endpoint=True)
 
 
+def uniforms16(h: np.ndarray) -> np.ndarray:
+    """Four uniforms in [0, 1) of 16-bit resolution from one hash: rows of a (4, n) array
+    (enough for a start state; one hash instead of two)."""
+    return (h.view(np.uint16).reshape(-1, 4).T.astype(np.float64) + 0.5) * (1.0 / 65536.0)
+
+
 def seed_key(seeds: int | list[int] | np.ndarray) -> np.ndarray:
     """Base keys (uint64 array) of envs seeded with ``seeds`` (any ints, taken modulo 2**64)."""
     flat = np.ravel(np.asarray(seeds, dtype=object))
