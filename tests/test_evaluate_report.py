@@ -62,7 +62,8 @@ def test_report_links_other_stages_figures(paths):
                         paths=paths)
     md = (paths.reports / "report.md").read_text()
     assert "(policy/p1_curves.png)" not in md  # training_curves not selected
-    report.write_report(fake_episodes(50), cfg=EvaluateConfig(html=False), paths=paths)
+    report.write_report(fake_episodes(50), paths=paths,
+                        cfg=EvaluateConfig(figures=("training_curves", "confusion"), html=False))
     md = (paths.reports / "report.md").read_text()
     assert "(policy/p1_curves.png)" in md and "(ar/confusion_wearable_grouped.png)" in md
     assert "| wearable | grouped | 95.00 +- 1.00 |" in md

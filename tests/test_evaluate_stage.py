@@ -80,6 +80,8 @@ def test_evaluate_cli_writes_tables_and_caches(in_tmp, world, monkeypatch):
     paths = Paths()
     world(paths)
     _fake_models(paths, monkeypatch)
+    # figures are tested once, here; the report's own test covers the rest
+    (in_tmp / "approach-rl.toml").write_text('[evaluate]\nfigures = ["trajectories"]\n')
     result = runner.invoke(app, ["evaluate", "--episodes", "200"])
     assert result.exit_code == 0, result.output
     rows = [r[0] for r in csv.reader(open("reports/tables/table3.csv"))]
@@ -118,6 +120,7 @@ def test_extra_policy_seeds_are_tested_and_get_intervals(in_tmp, world, monkeypa
         summary = paths.reports / "policy" / f"{which}_seeds.json"
         summary.parent.mkdir(parents=True, exist_ok=True)
         summary.write_text(json.dumps({"seeds": [0, 5]}))
+    (in_tmp / "approach-rl.toml").write_text("[evaluate]\nfigures = []\nhtml = false\n")
     assert [s for s, _, _ in policy_pairs(paths)] == [0, 5]
     result = runner.invoke(app, ["evaluate", "--episodes", "60"])
     assert result.exit_code == 0, result.output
