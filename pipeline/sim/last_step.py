@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import Any
 
 import numpy as np
 from approach_rl.errors import ApproachRLError
@@ -185,12 +184,3 @@ def generate_handovers(
     out = HandoverStates.concat(parts)
     order = np.argsort(np.concatenate(rows), kind="stable")
     return out.take(order)
-
-
-def describe(out: dict[str, Any]) -> dict[str, float]:
-    """Summary numbers of an ``apply_last_step`` result (for logs)."""
-    return {
-        "success_rate": float(np.mean(out["success"])),
-        "mean_reward": float(np.mean(out["reward"])),
-        "mean_distance": float(np.mean(out["distance"])),
-    }

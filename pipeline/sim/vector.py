@@ -108,7 +108,10 @@ class ApproachVectorEnv(_Base):
         b = self._batch
         if b is None:
             raise RuntimeError("call reset() before step()")
-        obs, reward, code, a, dis = core.step(self.world, b, np.asarray(actions, dtype=np.int64))
+        actions = np.asarray(actions, dtype=np.int64)
+        if actions.shape != (self.num_envs,) or actions.min() < 0 or actions.max() > 2:
+            raise ValueError(f"actions: expected {self.num_envs} values in 0 (FWD), 1 (L), 2 (R), got {actions!r}")
+        obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
         info: dict[str, Any] = {
             "end_code": code,
