@@ -158,3 +158,18 @@ def test_rendering():
     last.reset(seed=0)
     last.step(1)
     assert last.render().shape[2] == 3
+
+
+def test_config_errors_name_the_key(tmp_path):
+    from approach_rl.config import load
+    from approach_rl.errors import ConfigError
+
+    toml = tmp_path / "c.toml"
+    toml.write_text("[sim]\nturn_deg = 200\n")
+    with pytest.raises(ConfigError, match=r"\[sim\]: turn_deg must be in \(0, 180\), got 200"):
+        load(SimConfig, "sim", toml)
+    toml.write_text("[sim]\nfov = 50\n")
+    with pytest.raises(ConfigError, match="unknown key"):
+        load(SimConfig, "sim", toml)
+    with pytest.raises(ConfigError, match="too_far_m must exceed the farthest start"):
+        ApproachEnv(config=SimConfig(too_far_m=5.0))

@@ -94,6 +94,13 @@ class SimConfig:
             (0 < self.fov_deg <= 360, f"fov_deg must be in (0, 360], got {self.fov_deg}"),
             (self.shoulder_width_m >= 0, "shoulder_width_m must be >= 0"),
             (len(self.last_steps_m) >= 1, "last_steps_m must not be empty"),
+            (min(self.last_steps_m, default=0.0) >= 0, f"last_steps_m must be >= 0, got {list(self.last_steps_m)}"),
+            (0 < self.turn_deg < 180, f"turn_deg must be in (0, 180), got {self.turn_deg}"),
+            (0 <= self.start_bearing_deg <= 180, f"start_bearing_deg must be in [0, 180], got {self.start_bearing_deg}"),
+            (0 <= self.start_facing_spread_deg <= 180, "start_facing_spread_deg must be in [0, 180]"),
+            (0 < self.behind_limit_deg <= 180, f"behind_limit_deg must be in (0, 180], got {self.behind_limit_deg}"),
+            (0 < self.wearable_scale <= 1, f"wearable_scale must be in (0, 1], got {self.wearable_scale}"),
+            (self.navigator_max_attempts >= 1, "navigator_max_attempts must be >= 1"),
             (
                 0 < self.start_gap_m[0] <= self.start_gap_m[1],
                 f"start_gap_m must be 0 < lo <= hi, got {list(self.start_gap_m)}",
