@@ -88,9 +88,10 @@ def test_unchanged_stage_is_skipped_and_force_reruns(trained, capsys):
 
 
 def test_same_seed_same_metrics_and_cache(tmp_path):
-    cfg = tiny_config(modalities=("wearable",), final_fit=False)
+    """Also across fold_workers: folds trained side by side give the same numbers."""
     runs = []
-    for name in ("a", "b"):
+    for name, workers in (("a", 1), ("b", 2)):
+        cfg = tiny_config(modalities=("wearable",), final_fit=False, fold_workers=workers)
         paths = _paths(tmp_path / name)
         write_windows(paths.wearable_h5, "wearable")
         res = ar.run(cfg, paths=paths)

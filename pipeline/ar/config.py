@@ -28,10 +28,10 @@ class ArConfig:
     step holds 100 / steps consecutive frames. 100 is one frame a step."""
     modalities: tuple[str, ...] = MODALITIES
     """Which recognizers to train: any of wearable, camera."""
-    epochs_max: int = 30
+    epochs_max: int = 40
     """Upper bound on training epochs per fit; early stopping usually ends sooner. The paper's
     runs converged at about 50 (wearable) and 120 (camera) epochs on 80k and 60k windows."""
-    patience_epochs: int = 4
+    patience_epochs: int = 6
     """Early stopping: epochs without a lower validation error rate before training stops (the
     best epoch's weights are kept)."""
     batch_size: int = 64
@@ -61,9 +61,17 @@ class ArConfig:
     """Seed of fold assignment, weight initialisation and shuffling."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where to train: auto is cuda when available, else cpu."""
-    cpu_threads: int = 0
-    """torch threads on CPU; 0 uses all cores up to 8 (an LSTM this small gains nothing past
-    that). Fixed per run, so a seed gives the same numbers on one machine."""
+    cpu_threads: int = 1
+    """torch threads on CPU (0: all cores, up to 8). One: a second thread gains this small LSTM
+    little and loses badly when the cores are shared (docs/activity_recognition.md). Fixed per
+    run, so a seed gives the same numbers on one machine."""
+    fold_workers: int = 0
+    """Cross-validation folds trained at once on CPU, each on its own thread (0: one per core,
+    at most ``folds``). Results do not depend on it."""
+    autocast_bf16: bool = False
+    """Train under bfloat16 autocast (weights stay float32; validation and inference run in
+    float32). On this CPU it trains the 1024-step reading about 5x faster but the 100-step
+    camera reading about 25x slower, so it is off by default."""
     grid: bool = False
     """Also run the paper's grid search over both layers' units (long: 121 pairs x folds)."""
     grid_units: tuple[int, int, int] = (40, 100, 6)
@@ -101,6 +109,8 @@ class ArConfig:
         lo, hi, step = self.grid_units
         if lo < 1 or hi < lo or step < 1:
             raise ValueError(f"grid_units: expected (first, last, step) with 1 <= first <= last, got {self.grid_units}")
+        if self.fold_workers < 0:
+            raise ValueError(f"fold_workers: expected >= 0, got {self.fold_workers}")
         if self.cpu_threads < 0:
             raise ValueError(f"cpu_threads: expected >= 0, got {self.cpu_threads}")
 

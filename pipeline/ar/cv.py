@@ -15,7 +15,7 @@ from approach_rl.ar.config import ArConfig
 from approach_rl.ar.data import Windows
 from approach_rl.ar.metrics import summarise
 from approach_rl.ar.model import predict_logits, softmax
-from approach_rl.ar.train import fit
+from approach_rl.ar.train import FitResult, fit, fold_workers, parallel_map
 
 Progress = Callable[[str, int, int, dict[str, float]], None]
 """(label, epoch, epochs planned, stats) after each epoch; epoch 0 with no stats after a fit."""
@@ -66,26 +66,29 @@ def cross_validate(
     proba = np.full((len(w), n_classes), np.nan, dtype=np.float32)
     result = CvResult(kind=kind, proba=proba, fold=fold)
     tag = f"{w.modality} {kind}"
-    for f in range(cfg.folds):
-        test = np.flatnonzero(fold == f)
+    planned = cfg.epochs_max if fixed_epochs is None else fixed_epochs
+
+    def one_fold(f: int) -> FitResult:
         train = np.flatnonzero(fold != f)
         stream = ("ar", w.modality, kind, f, *(units or ()))
+        X_val = y_val = None
         if fixed_epochs is None:
             rng = seeding.rng(cfg.seed, *stream, "validation")
             train, val = foldlib.validation_split(train, w.y, w.participant, kind, cfg.validation_fraction, rng)
             X_val, y_val = seqs[val], w.y[val]
-        else:
-            X_val = y_val = None
-        planned = cfg.epochs_max if fixed_epochs is None else fixed_epochs
         label = f"{tag} fold {f + 1}/{cfg.folds}"
-        on_epoch = None if progress is None else (lambda e, s, label=label, planned=planned: progress(label, e, planned, s))
+        on_epoch = None if progress is None else (lambda e, s: progress(label, e, planned, s))
         res = fit(seqs[train], w.y[train], n_classes, cfg, stream=stream, device=device, units=units,
                   X_val=X_val, y_val=y_val, epochs=fixed_epochs, on_epoch=on_epoch)
+        test = np.flatnonzero(fold == f)
         proba[test] = softmax(predict_logits(res.net, seqs[test], device))
-        result.best_epochs.append(res.best_epoch)
-        result.histories.append(res.history)
         if progress is not None:
             progress(label, 0, planned, {})
+        return res
+
+    for res in parallel_map(one_fold, range(cfg.folds), fold_workers(cfg, device)):
+        result.best_epochs.append(res.best_epoch)
+        result.histories.append(res.history)
     result.metrics = summarise(w.y, proba, fold, w.participant, w.activities)
     result.metrics["best_epochs"] = list(result.best_epochs)
     result.metrics["epochs_trained"] = [len(h["train_loss"]) for h in result.histories]

@@ -4,6 +4,7 @@ save the final models, write reports/ar/."""
 from __future__ import annotations
 
 import json
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -61,29 +62,30 @@ def spec(cfg: ArConfig, paths: Paths) -> stages.StageSpec:
 
 
 class _Bar:
-    """One progress task per modality and split kind, advanced per epoch."""
+    """One progress task per modality and split kind, advanced per epoch of any fold (folds may
+    run side by side, so each fold's epochs are counted separately)."""
 
     def __init__(self, bar: Any) -> None:
         self.bar = bar
-        self.tasks: dict[str, tuple[int, int]] = {}
+        self.tasks: dict[str, int] = {}
+        self.done: dict[str, dict[str, int]] = {}
+        self.lock = threading.Lock()
 
     def start(self, label: str, total: int) -> None:
-        self.tasks[label] = (self.bar.add_task(label, total=total, status=""), 0)
+        self.tasks[label] = self.bar.add_task(label, total=total, status="")
+        self.done[label] = {}
 
     def __call__(self, label: str, epoch: int, planned: int, stats: dict[str, float]) -> None:
-        task_label = label.rsplit(" fold ", 1)[0]
-        task, done = self.tasks[task_label]
-        if epoch == 0:  # a fit ended, maybe early: jump to the next fold's share
-            done += planned
-            self.bar.update(task, completed=done)
-            self.tasks[task_label] = (task, done)
-            return
-        status = f"{label.rsplit(' ', 2)[-2]} {label.rsplit(' ', 1)[-1]} epoch {epoch}"
-        if "val_acc" in stats:
-            status += f"  val acc {stats['val_acc']:.3f}"
-        else:
-            status += f"  train acc {stats['train_acc']:.3f}"
-        self.bar.update(task, completed=done + epoch, status=status)
+        task_label, fold = label.rsplit(" fold ", 1)
+        with self.lock:
+            done = self.done[task_label]
+            # epoch 0: the fit ended, maybe early; count its whole share
+            done[fold] = planned if epoch == 0 else epoch
+            update: dict[str, Any] = {"completed": sum(done.values())}
+            if epoch:
+                acc = f"val acc {stats['val_acc']:.3f}" if "val_acc" in stats else f"train acc {stats['train_acc']:.3f}"
+                update["status"] = f"fold {fold} epoch {epoch}  {acc}"
+            self.bar.update(self.tasks[task_label], **update)
 
 
 def _kinds_in_order(cfg: ArConfig) -> list[str]:

@@ -5,8 +5,10 @@ from __future__ import annotations
 import contextlib
 import copy
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 import torch
@@ -15,6 +17,8 @@ from torch import nn
 from approach_rl import seeding
 from approach_rl.ar.config import ArConfig
 from approach_rl.ar.model import ArNet, predict_logits
+
+T = TypeVar("T")
 
 EpochCallback = Callable[[int, dict[str, float]], None]
 """Called after every epoch with (epoch starting at 1, {"train_loss", "train_acc", "val_acc"?})."""
@@ -57,6 +61,26 @@ def deterministic(device: torch.device, threads: int) -> Iterator[None]:
     finally:
         torch.set_num_threads(old_threads)
         torch.use_deterministic_algorithms(old_det)
+
+
+def fold_workers(cfg: ArConfig, device: torch.device) -> int:
+    """Folds trained side by side. Each fit runs single-threaded in its own Python thread:
+    torch releases the GIL inside the LSTM kernels, and a small LSTM scales far better across
+    folds than across intra-op threads. On CUDA one at a time (the GPU serialises them anyway)."""
+    if device.type != "cpu":
+        return 1
+    n = cfg.fold_workers or (os.cpu_count() or 1)
+    return max(1, min(n, cfg.folds))
+
+
+def parallel_map(fn: Callable[[int], T], items: Iterable[int], workers: int) -> list[T]:
+    """``[fn(i) for i in items]``, on ``workers`` threads; results in input order, so the
+    numbers do not depend on the worker count (every fit draws from its own seeded stream)."""
+    items = list(items)
+    if workers <= 1:
+        return [fn(i) for i in items]
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="ar-fold") as pool:
+        return list(pool.map(fn, items))
 
 
 def standardisation(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -118,8 +142,9 @@ def fit(
             idx = order[start : start + cfg.batch_size]
             xb, yb = Xt[idx].to(device, non_blocking=True), yt[idx].to(device, non_blocking=True)
             opt.zero_grad(set_to_none=True)
-            logits = net(xb)
-            loss = loss_fn(logits, yb)
+            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.autocast_bf16):
+                logits = net(xb)
+            loss = loss_fn(logits.float(), yb)
             loss.backward()
             opt.step()
             # Accumulated on the device: no host sync per batch on CUDA.
