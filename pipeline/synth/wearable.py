@@ -50,12 +50,12 @@ MODES: dict[str, list[tuple[float, Mode]]] = {
         (0.05, Mode((0.30, 0.20, 0.92), 0.05, burst_rate_hz=0.3, burst_g=0.08, jitter_g=0.01)),  # remote
     ],
     "Coffee": [
-        (0.55, Mode((0.30, 0.40, 0.85), 0.20, burst_rate_hz=0.9, burst_g=0.22, jitter_g=0.02)),  # reach, handle
-        (0.30, Mode((0.10, 0.30, 0.95), 0.08, period_hz=1.8, period_g=0.14, period_axis=(0.0, 0.7, 0.7), jitter_g=0.01)),  # stir
+        (0.55, Mode((0.50, 0.45, 0.72), 0.20, burst_rate_hz=0.9, burst_g=0.22, jitter_g=0.02)),  # reach, handle
+        (0.30, Mode((0.20, 0.60, 0.78), 0.08, period_hz=1.8, period_g=0.14, period_axis=(0.0, 0.7, 0.7), jitter_g=0.01)),  # stir
         (0.15, Mode((0.60, 0.50, 0.62), 0.06, burst_rate_hz=0.1, burst_g=0.06, jitter_g=0.01)),  # hold the cup
     ],
     "Iron": [
-        (0.80, Mode((0.00, 0.25, 0.97), 0.08, period_hz=0.75, period_g=0.32, period_axis=(1.0, 0.2, 0.0), jitter_g=0.02)),  # sweep
+        (0.80, Mode((0.15, 0.75, 0.65), 0.08, period_hz=0.75, period_g=0.32, period_axis=(1.0, 0.2, 0.0), jitter_g=0.02)),  # sweep, hand on the handle thumb-up
         (0.20, Mode((0.20, 0.35, 0.90), 0.18, burst_rate_hz=0.6, burst_g=0.18, jitter_g=0.015)),  # arrange cloth
     ],
     "Couch": [
