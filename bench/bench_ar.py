@@ -22,8 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch import nn
-
 from approach_rl import ACTIVITIES
 from approach_rl.ar import ArConfig, run
 from approach_rl.ar.cv import cross_validate
@@ -31,6 +29,7 @@ from approach_rl.ar.data import as_sequence, load_windows, reading
 from approach_rl.ar.model import ArNet, predict_logits
 from approach_rl.ar.train import deterministic
 from approach_rl.paths import Paths
+from torch import nn
 
 READINGS = {"wearable": [1024, 256, 128, 64, 32], "camera": [100, 50, 25]}
 """Time steps per reading benchmarked, per modality."""

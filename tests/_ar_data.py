@@ -7,7 +7,6 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-
 from approach_rl import ACTIVITIES
 from approach_rl.ar.config import ArConfig
 from approach_rl.ar.data import SHAPE

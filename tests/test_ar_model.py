@@ -3,7 +3,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from approach_rl import ACTIVITIES, errors
 from approach_rl.ar.data import as_sequence, reading
 from approach_rl.ar.model import ArNet, Recognizer, load_recognizer

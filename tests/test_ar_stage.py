@@ -5,12 +5,11 @@ import json
 import h5py
 import numpy as np
 import pytest
-from typer.testing import CliRunner
-
 from _ar_data import tiny_config, write_both, write_windows
 from approach_rl import ACTIVITIES, ar, errors
 from approach_rl.cli.main import app
 from approach_rl.paths import Paths
+from typer.testing import CliRunner
 
 runner = CliRunner()
 
@@ -131,3 +130,14 @@ def test_cli_runs_and_reports_errors(in_tmp):
     assert "wearable grouped folds: accuracy" in result.output
     result = runner.invoke(app, ["train-ar", "--folds", "3", "--wearable-steps", "7"])
     assert result.exit_code == 2 and "wearable_steps: expected a divisor of 1024" in result.output
+
+
+def test_grid_search_writes_a_table(tmp_path):
+    paths = _paths(tmp_path)
+    write_windows(paths.wearable_h5, "wearable")
+    cfg = tiny_config(modalities=("wearable",), split_kinds=("grouped",), final_fit=False, grid=True,
+                      grid_units=(4, 6, 2), epochs_max=1)
+    ar.run(cfg, paths=paths)
+    lines = (paths.reports / "ar" / "grid_wearable.csv").read_text().splitlines()
+    assert lines[0] == "units1,units2,accuracy_mean,accuracy_std,macro_f1"
+    assert sorted(tuple(map(int, row.split(",")[:2])) for row in lines[1:]) == [(4, 4), (4, 6), (6, 4), (6, 6)]

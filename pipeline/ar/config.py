@@ -19,13 +19,14 @@ class ArConfig:
 
     units: tuple[int, int] = (52, 46)
     """LSTM units of the first and second layer: the paper's grid-search winner (Sect. 3.3.1)."""
-    wearable_steps: int = 128
+    wearable_steps: int = 32
     """Time steps the 3072 wearable floats (1024 samples x 3 axes) are read as; each step holds
-    1024 / steps consecutive samples. 1024 is the literal reading; 128 (8 samples, 24 values a
-    step) is as accurate on the demo data and about 40x faster to train on a CPU."""
-    camera_steps: int = 100
+    1024 / steps consecutive samples. 32 (one second of E4 data, 96 values a step) was the most
+    accurate reading on the demo data's grouped folds and the fastest; 1024 is the literal one."""
+    camera_steps: int = 50
     """Time steps the 3600 camera floats (100 frames x 36 joint coordinates) are read as; each
-    step holds 100 / steps consecutive frames. 100 is one frame a step."""
+    step holds 100 / steps consecutive frames. 50 (two frames a step) was as accurate as one
+    frame a step on the demo data and 4x faster."""
     modalities: tuple[str, ...] = MODALITIES
     """Which recognizers to train: any of wearable, camera."""
     epochs_max: int = 40

@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 import torch
-
 from approach_rl import seeding
 from approach_rl.ar import folds as foldlib
 from approach_rl.ar.config import ArConfig

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-
 from approach_rl import errors
 
 SHAPE: dict[str, tuple[int, int]] = {"wearable": (1024, 3), "camera": (100, 36)}

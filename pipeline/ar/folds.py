@@ -4,7 +4,6 @@ validation split inside a training fold. Every draw comes from a generator passe
 from __future__ import annotations
 
 import numpy as np
-
 from approach_rl import errors
 
 

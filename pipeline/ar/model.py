@@ -8,10 +8,9 @@ from typing import Any
 
 import numpy as np
 import torch
-from torch import nn
-
 from approach_rl import atomic, errors
 from approach_rl.ar.data import as_sequence, input_floats
+from torch import nn
 
 FORMAT = "approach-rl/ar-recognizer"
 VERSION = 1

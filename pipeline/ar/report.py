@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from approach_rl import atomic
 from approach_rl.ar.cv import CvResult
 

@@ -12,7 +12,6 @@ from typing import Any
 import h5py
 import numpy as np
 import torch
-
 from approach_rl import atomic, config, errors, stages
 from approach_rl.ar.config import ArConfig
 from approach_rl.ar.cv import CvResult, cross_validate

@@ -12,11 +12,10 @@ from typing import TypeVar
 
 import numpy as np
 import torch
-from torch import nn
-
 from approach_rl import seeding
 from approach_rl.ar.config import ArConfig
 from approach_rl.ar.model import ArNet, predict_logits
+from torch import nn
 
 T = TypeVar("T")
 
@@ -88,10 +87,12 @@ def standardisation(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     (the test fold must not inform it)."""
     flat = X.reshape(-1, X.shape[-1])
     # Chunked float64 sums: a (N*steps, F) float64 copy of 80k windows would not fit in memory.
-    total = np.zeros(flat.shape[1]); sq = np.zeros(flat.shape[1])
+    total = np.zeros(flat.shape[1])
+    sq = np.zeros(flat.shape[1])
     for start in range(0, len(flat), 1 << 18):
         chunk = flat[start : start + (1 << 18)].astype(np.float64)
-        total += chunk.sum(axis=0); sq += (chunk * chunk).sum(axis=0)
+        total += chunk.sum(axis=0)
+        sq += (chunk * chunk).sum(axis=0)
     mean = total / len(flat)
     return mean, np.sqrt(np.maximum(sq / len(flat) - mean**2, 0.0))
 
