@@ -96,7 +96,9 @@ def run(cfg: EvaluateConfig | None = None, *, paths: Paths = Paths(), force: boo
         traj = figures.plot_trajectories(played.examples, sim_cfg=world.sim_config,
                                          user_model=world.user_model,
                                          target=figures_dir(paths) / "trajectories.png")
-    rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj)
+    ranges = {a: tuple(m.stopping_range_m) for a, m in world.user_model.activities.items()}
+    rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj,
+                       ranges_m=ranges)
     stages.record(st, paths)
     h = rep.headline
     info(f"evaluate: P1 success {h['p1_success_rate_pct']:.1f}% (paper 82.11), P1+P2 "

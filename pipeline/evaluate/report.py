@@ -48,9 +48,10 @@ class Report:
     files: list[Path] = field(default_factory=list)
 
 
-def build_tables(episodes: pd.DataFrame, level: float) -> dict[str, pd.DataFrame]:
+def build_tables(episodes: pd.DataFrame, level: float,
+                 ranges_m: dict[str, tuple[float, float]] | None = None) -> dict[str, pd.DataFrame]:
     return {
-        "table3": tables.table3(episodes, level),
+        "table3": tables.table3(episodes, level, ranges_m),
         "table4": tables.table4(episodes, level),
         "fig4": tables.fig4(episodes, level),
         "proxemics": tables.proxemics(episodes, level),
@@ -81,10 +82,12 @@ def write_report(
     cfg: EvaluateConfig,
     paths: Paths,
     trajectory_figure: Path | None = None,
+    ranges_m: dict[str, tuple[float, float]] | None = None,
 ) -> Report:
-    """All of reports/ that evaluate owns, from the per-episode table."""
+    """All of reports/ that evaluate owns, from the per-episode table (``ranges_m``: each
+    activity's stopping range, for Table 3's range column)."""
     level = cfg.confidence_level
-    built = build_tables(episodes, level)
+    built = build_tables(episodes, level, ranges_m)
     files: list[Path] = []
     for name, df in built.items():
         files += _write_frame(df, tables_dir(paths) / name)

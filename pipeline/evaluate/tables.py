@@ -162,12 +162,20 @@ TABLE3_METRICS: list[Metric] = [
 ]
 
 
-def table3(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
-    """Table 3: P1 alone against P1+P2, for all episodes and per activity."""
-    return build_table(
+def table3(df: pd.DataFrame, level: float = 0.95,
+           ranges_m: dict[str, tuple[float, float]] | None = None) -> pd.DataFrame:
+    """Table 3: P1 alone against P1+P2, for all episodes and per activity.
+
+    ``ranges_m`` (activity -> stopping range) adds the paper's "Range (m)" column.
+    """
+    t = build_table(
         by_activity(df), TABLE3_METRICS, label="activity", level=level,
         paper_rows=paper.table_rows("table3"),
     )
+    if ranges_m:
+        t.insert(1, "range_m", [f"{ranges_m[a][0]:g}-{ranges_m[a][1]:g}" if a in ranges_m else ""
+                                for a in t["activity"]])
+    return t
 
 
 def _table4_metrics(method: str) -> list[Metric]:
