@@ -33,24 +33,27 @@ segments = st.lists(
 @settings(max_examples=200, deadline=None)
 @given(recordings=segments, length=st.integers(1, 1024), stride=st.integers(1, 300), rate=st.sampled_from([10.0, 30.0, 32.0]))
 def test_a_window_never_spans_two_segments_participants_or_recordings(recordings, length, stride, rate):
-    owner = {}  # (recording, sample) -> (participant, segment)
-    windows = []
+    """Lay the recordings end to end on one sample axis, label every sample with its
+    (recording, participant, segment), and check each window's samples carry one label."""
+    labels, windows, offset, n_labels = [], [], 0, 0
+    participants = {}
     for rec, (participant, gaps) in enumerate(recordings):
-        t, n = 0.0, 0
-        bounds = []
+        t, bounds = 0.0, []
         for gap_s, dur in gaps:
             start_s = t + gap_s / rate
-            end_s = start_s + dur / rate
-            bounds.append((start_s, end_s))
-            t = end_s
+            bounds.append((start_s, start_s + dur / rate))
+            t = start_s + dur / rate
         n = int(np.ceil(t * rate)) + 1
-        for k, (a, b) in enumerate(bounds):
+        owner = np.full(n, -1)
+        for a, b in bounds:
             first, stop = segment_bounds(a, b, rate, n)
-            for i in range(first, stop):
-                assert (rec, i) not in owner, "segments of one recording overlap"
-                owner[(rec, i)] = (participant, k)
-            for s in window_starts(first, stop, length, stride):
-                windows.append((rec, participant, k, int(s)))
-    for rec, participant, k, s in windows:
-        labels = {owner.get((rec, i)) for i in range(s, s + length)}
-        assert labels == {(participant, k)}
+            assert (owner[first:stop] == -1).all(), "segments of one recording overlap"
+            owner[first:stop] = n_labels
+            participants[n_labels] = (rec, participant)
+            windows += [(offset + int(s), n_labels) for s in window_starts(first, stop, length, stride)]
+            n_labels += 1
+        labels.append(owner)
+        offset += n
+    axis = np.concatenate(labels)
+    for s, k in windows:
+        assert (axis[s : s + length] == k).all(), (s, k, participants[k])

@@ -35,7 +35,7 @@ ARMS = {
     "counter": ((1.05, 0.50, 0.25), (0.70, 0.70, 0.55)),
     "mouth": ((1.10, 0.40, 0.30), (0.20, -0.25, 0.25)),
     "sweep": ((1.10, 0.50, 0.25), (0.80, 0.80, 0.55)),
-    "board": ((1.00, 0.55, 0.25), (0.40, 0.85, 0.50)),
+    "board": ((1.00, 0.60, 0.25), (0.35, 1.00, 0.50)),
     "gesture": ((1.05, 0.45, 0.25), (0.80, 0.45, 0.40)),
 }
 
@@ -59,10 +59,10 @@ class Pose:
 
 POSES: dict[str, list[tuple[float, Pose]]] = {
     "PC": [(0.8, Pose(True, "desk", "desk", motion=0.04, jitter=0.04)), (0.2, Pose(True, "desk", "lap", motion=0.02))],
-    "Phone": [(0.9, Pose(False, "ear", "down", motion=0.03, head_turn=0.2)), (0.1, Pose(False, "front", "down", motion=0.05))],
-    "TV": [(0.85, Pose(True, "lap", "lap", motion=0.01)), (0.15, Pose(True, "front", "lap", motion=0.03))],
+    "Phone": [(0.95, Pose(False, "ear", "down", motion=0.03, head_turn=0.2)), (0.05, Pose(False, "front", "down", motion=0.05))],
+    "TV": [(0.92, Pose(True, "lap", "lap", motion=0.01)), (0.08, Pose(True, "front", "lap", motion=0.03))],
     "Coffee": [(0.93, Pose(False, "counter", "counter", motion=0.22, yaw_spread=0.45)), (0.07, Pose(False, "mouth", "counter", motion=0.04))],
-    "Iron": [(0.85, Pose(False, "sweep", "board", sweep=0.45, motion=0.05)), (0.15, Pose(False, "board", "board", motion=0.15))],
+    "Iron": [(0.85, Pose(False, "sweep", "board", sweep=0.5, motion=0.05)), (0.15, Pose(False, "board", "board", motion=0.15))],
     "Couch": [(0.9, Pose(True, "gesture", "lap", motion=0.3, head_turn=0.5, yaw_spread=0.3)), (0.1, Pose(True, "lap", "lap", motion=0.02, head_turn=0.3))],
 }
 

@@ -4,7 +4,8 @@ Each activity is a mixture of *modes* (typing, mouse, pausing; phone at the ear,
 ...), each a wrist orientation (the gravity direction the sensor reads) plus movement:
 a periodic sweep, Poisson bursts of gestures, fine jitter. A few modes look like another
 activity's (a still hand on the couch is a still hand in front of the TV), which is what keeps
-recognition below 100%.
+recognition below 100%. Orientations are placed so that no activity's mirror image (the same
+movement on a left wrist flips the sensor's y axis) lands on another activity's.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ MODES: dict[str, list[tuple[float, Mode]]] = {
         (0.15, Mode((0.45, 0.15, 0.85), 0.08, burst_rate_hz=0.2, burst_g=0.08, jitter_g=0.01)),  # looking at it
     ],
     "TV": [
-        (0.60, Mode((0.10, -0.70, 0.70), 0.02, jitter_g=0.003)),  # on the armrest
+        (0.60, Mode((-0.30, 0.10, 0.95), 0.02, jitter_g=0.003)),  # on the armrest, hand over its end
         (0.35, Mode((-0.20, 0.45, 0.85), 0.02, jitter_g=0.003)),  # on the lap
         (0.05, Mode((0.30, 0.20, 0.92), 0.05, burst_rate_hz=0.3, burst_g=0.08, jitter_g=0.01)),  # remote
     ],
@@ -59,8 +60,8 @@ MODES: dict[str, list[tuple[float, Mode]]] = {
         (0.20, Mode((0.20, 0.35, 0.90), 0.18, burst_rate_hz=0.6, burst_g=0.18, jitter_g=0.015)),  # arrange cloth
     ],
     "Couch": [
-        (0.80, Mode((0.45, -0.35, 0.82), 0.12, burst_rate_hz=0.8, burst_g=0.16, jitter_g=0.01)),  # gesturing
-        (0.20, Mode((0.25, -0.45, 0.85), 0.03, jitter_g=0.004)),  # listening, hand still
+        (0.80, Mode((0.60, -0.10, 0.80), 0.12, burst_rate_hz=0.8, burst_g=0.16, jitter_g=0.01)),  # gesturing
+        (0.20, Mode((0.00, -0.45, 0.89), 0.03, jitter_g=0.004)),  # listening, hand still
     ],
 }
 
