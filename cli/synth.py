@@ -19,8 +19,8 @@ from ._common import (
 )
 
 COMMAND_KWARGS = {
-    "epilog": "Writes OUT/manifest.csv, OUT/disengagement.csv, OUT/wearable/<participant>/ACC.csv "
-    "and OUT/camera/<participant>/<activity> <distance>m/*_keypoints.json (docs/data.md)."
+    "epilog": "Writes OUT/manifest.csv, OUT/disengagement.csv, OUT/wearable/P01/ACC.csv, ... and "
+    "OUT/camera/P01/PC 2.5m/P01 PC 2.5m_000000000000_keypoints.json, ... (docs/data.md)."
 }
 
 
