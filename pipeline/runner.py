@@ -94,11 +94,15 @@ QUICK: dict[str, dict[str, Any]] = {
     "synth": {"participants": 4, "minutes": 2.0, "camera_clip_fraction": 0.25},
     "ar": {"epochs_max": 2, "patience_epochs": 1, "folds": 2, "split_kinds": ["grouped"],
            "batch_size": 128},
+    # small batches and a higher rate: 32 quick updates bring P1 near 100% success (measured over
+    # seeds 0-1), so P2's hand-overs (P1 must succeed first) stay cheap to generate
     "policy": {
-        "p1": {"episodes": 8192, "episodes_per_update": 1024, "epsilon_decay_episodes": 4096,
-               "test_episodes": 1000, "stop_min_episodes": 0, "checkpoint_every_updates": 0},
-        "p2": {"episodes": 8192, "episodes_per_update": 2048, "epsilon_decay_episodes": 4096,
-               "test_episodes": 1000, "stop_min_episodes": 0, "checkpoint_every_updates": 0},
+        "p1": {"episodes": 8192, "episodes_per_update": 256, "lr": 0.01,
+               "epsilon_decay_episodes": 2048, "test_episodes": 1000, "stop_min_episodes": 0,
+               "checkpoint_every_updates": 0},
+        "p2": {"episodes": 8192, "episodes_per_update": 1024, "lr": 0.01,
+               "epsilon_decay_episodes": 2048, "test_episodes": 1000, "stop_min_episodes": 0,
+               "checkpoint_every_updates": 0},
     },
     "evaluate": {"episodes": 1000, "batch_episodes": 1000},
 }
