@@ -23,11 +23,16 @@ class PolicyConfig:
     """Adam learning rate."""
     gamma: float = 0.99
     """Discount factor of the return R_t weighting each log-probability (Eq. 4)."""
-    returns: Literal["normalize", "baseline", "none"] = "normalize"
+    returns: Literal["normalize", "baseline", "value", "none"] = "normalize"
     """How returns are centred before weighting: ``normalize`` (minus the batch mean, over the
-    batch std), ``baseline`` (minus the batch mean only), ``none`` (raw returns, as in Eq. 4)."""
+    batch std), ``baseline`` (minus the batch mean only), ``value`` (minus a learned state-value
+    baseline V(s), over the std: REINFORCE with baseline), ``none`` (raw returns, as in Eq. 4)."""
     entropy_coef: float = 0.0
     """Weight of an entropy bonus in the loss (0 = the paper's plain loss)."""
+    normalize_obs: bool = True
+    """Standardise the 12 inputs with the mean and std of the first training batch's start
+    observations (stored in the model). Without it the softmax policy collapses onto one action
+    before it learns what depends on the state (docs/policy.md)."""
     epsilon_start: float = 0.2
     """Exploration probability at the start of training (epsilon-decreasing, Sect. 3.2)."""
     epsilon_end: float = 0.0
@@ -61,16 +66,19 @@ class PolicyConfig:
 
 @dataclass(frozen=True)
 class P2Config(PolicyConfig):
-    """REINFORCE settings for P2. One-step episodes: the discount is irrelevant, and a batch of
-    one-step episodes is cheap, so P2 trains on fewer, larger updates than P1."""
+    """REINFORCE settings for P2: one-step episodes, a state-dependent choice with small reward
+    differences, so a higher learning rate and an entropy bonus (docs/policy.md)."""
 
-    episodes: int = 60_000
+    episodes: int = 200_000
     """Training episodes at most (the paper does not say how many P2 ran)."""
-    episodes_per_update: int = 4_096
-    """Episodes per gradient step; also the width of the vector env."""
+    lr: float = 1e-2
+    """Adam learning rate."""
     gamma: float = 1.0
     """Discount factor (P2's episodes have one step, so it has no effect)."""
-    epsilon_decay_episodes: int = 20_000
+    entropy_coef: float = 0.01
+    """Weight of an entropy bonus: keeps the softmax from going deterministic before it has
+    learned which step suits which state (docs/policy.md)."""
+    epsilon_decay_episodes: int = 50_000
     """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
     stop_min_episodes: int = 10_000
     """The stopping rule is not checked before this many episodes."""

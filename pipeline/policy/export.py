@@ -116,6 +116,8 @@ def export(
             "(or use --format torchscript)"
         )
     module = ProbsModule(net).eval()
+    for param in module.parameters():
+        param.requires_grad_(False)  # an inference graph: outputs need no autograd on the robot
     files: dict[str, str] = {}
     written: list[Path] = []
     if fmt in ("auto", "torchscript", "all"):

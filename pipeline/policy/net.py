@@ -41,6 +41,10 @@ ACTIONS: dict[str, tuple[str, ...]] = {
 HIDDEN = (64, 32)
 """Hidden layer widths, the paper's grid-search result."""
 
+STD_FLOOR = 0.05
+"""Smallest std used to standardise an input: a feature nearly constant in training (e.g. alpha
+at a hand-over) must not be blown up at test time."""
+
 
 class PolicyNet(nn.Module):
     """pi(a | s): logits from 12 inputs through 64 tanh and 32 sigmoid units.
@@ -56,10 +60,21 @@ class PolicyNet(nn.Module):
         self.l1 = nn.Linear(obs_size, HIDDEN[0])
         self.l2 = nn.Linear(HIDDEN[0], HIDDEN[1])
         self.l3 = nn.Linear(HIDDEN[1], n_actions)
+        # A fixed input standardisation (identity until set_normalization): part of the model,
+        # so exports and load_policy apply it too.
+        self.register_buffer("obs_mean", torch.zeros(obs_size))
+        self.register_buffer("obs_scale", torch.ones(obs_size))
         self.meta: dict[str, Any] = {}
 
+    def set_normalization(self, obs: np.ndarray, min_std: float = STD_FLOOR) -> None:
+        """Standardise inputs with the mean and std of an observation sample (N, 12)."""
+        x = torch.as_tensor(np.asarray(obs, dtype=np.float32)).reshape(-1, self.obs_size)
+        self.obs_mean.copy_(x.mean(0))
+        self.obs_scale.copy_(1.0 / x.std(0).clamp_min(min_std))
+
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.l3(torch.sigmoid(self.l2(torch.tanh(self.l1(obs)))))
+        x = (obs - self.obs_mean) * self.obs_scale
+        return self.l3(torch.sigmoid(self.l2(torch.tanh(self.l1(x)))))
 
     @torch.no_grad()
     def probs(self, obs: np.ndarray) -> np.ndarray:

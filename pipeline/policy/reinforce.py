@@ -63,15 +63,39 @@ class Batch:
     episodes: int
 
 
-def loss(net: PolicyNet, batch: Batch, cfg: PolicyConfig) -> tuple[torch.Tensor, float]:
+class ValueNet(torch.nn.Module):
+    """V(s) for ``returns = "value"``: the policy's architecture with one linear output."""
+
+    def __init__(self, obs_size: int) -> None:
+        super().__init__()
+        self.body = PolicyNet(1, obs_size)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.body(obs).squeeze(-1)
+
+
+def loss(
+    net: PolicyNet, batch: Batch, cfg: PolicyConfig, critic: ValueNet | None = None
+) -> tuple[torch.Tensor, float]:
     """Eq. 4 negated for gradient descent: -mean_t log pi(a_t | s_t) * w_t, minus an optional
-    entropy bonus. Returns the loss and the mean policy entropy (nats) for the curves."""
+    entropy bonus, plus (``returns = "value"``) the critic's squared error. Returns the loss
+    and the mean policy entropy (nats) for the curves."""
     obs = torch.as_tensor(batch.obs, dtype=torch.float32)
     act = torch.as_tensor(batch.actions, dtype=torch.int64)
-    w = torch.as_tensor(weights(batch.returns, cfg.returns), dtype=torch.float32)
+    value_loss = torch.zeros(())
+    if cfg.returns == "value":
+        if critic is None:
+            raise ValueError('returns = "value" needs a critic')
+        g = torch.as_tensor(batch.returns, dtype=torch.float32)
+        v = critic(obs)
+        value_loss = torch.mean((v - g) ** 2)
+        adv = (g - v.detach()).numpy().astype(np.float64)
+        w = torch.as_tensor(adv / (adv.std() + 1e-8), dtype=torch.float32)
+    else:
+        w = torch.as_tensor(weights(batch.returns, cfg.returns), dtype=torch.float32)
     logp_all = torch.log_softmax(net(obs), dim=-1)
     logp = logp_all.gather(1, act[:, None]).squeeze(1)
     entropy = -(logp_all.exp() * logp_all).sum(dim=1).mean()
     objective = (logp * w).mean()
-    total = -objective - cfg.entropy_coef * entropy
+    total = -objective - cfg.entropy_coef * entropy + value_loss
     return total, float(entropy.detach())

@@ -15,7 +15,6 @@ from approach_rl.policy.trainer import eval_reset_seed
 from approach_rl.policy.world import World, approach_env
 
 P1_TARGETS = {"success_rate": 0.98, "per_activity": 0.95, "points_below_scripted": 1.0}
-P2_TARGET_GAP = 0.95
 
 
 def evaluate_p1(net: PolicyNet, cfg: PolicyConfig, world: World) -> dict[str, Any]:

@@ -23,7 +23,7 @@ from approach_rl import atomic, config, errors, seeding
 from approach_rl.console import log, progress
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import ACTIONS, PolicyNet
-from approach_rl.policy.reinforce import behaviour_actions, epsilon, loss
+from approach_rl.policy.reinforce import ValueNet, behaviour_actions, epsilon, loss
 from approach_rl.policy.rollout import rollout
 
 CURVE_COLUMNS = (
@@ -121,7 +121,13 @@ def train_loop(
     torch.set_num_threads(max(1, cfg.num_threads))
     n_actions = len(ACTIONS[which])
     net = init_weights(PolicyNet(n_actions), cfg.seed, which)
-    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    critic = None
+    params = list(net.parameters())
+    if cfg.returns == "value":
+        critic = ValueNet(net.obs_size)
+        init_weights(critic.body, cfg.seed, f"{which}-critic")
+        params += list(critic.parameters())
+    opt = torch.optim.Adam(params, lr=cfg.lr)
     batch_size = int(env.num_envs)
     n_updates = max(1, math.ceil(cfg.episodes / batch_size))
     curve: list[dict[str, float]] = []
@@ -129,6 +135,8 @@ def train_loop(
     state = _load_checkpoint(checkpoint, cfg, fingerprint) if (resume and checkpoint) else None
     if state is not None:
         net.load_state_dict(state["model"])
+        if critic is not None:
+            critic.load_state_dict(state["critic"])
         opt.load_state_dict(state["optimizer"])
         curve = list(state["curve"])
         start = int(state["update"])
@@ -136,6 +144,11 @@ def train_loop(
         np.random.set_state(state["numpy_rng"])
         random.setstate(state["python_rng"])
         log.info("%s: resuming at update %d of %d", which, start, n_updates)
+    elif cfg.normalize_obs:
+        obs0, _ = env.reset(seed=train_reset_seed(cfg.seed, 0, batch_size))
+        net.set_normalization(obs0)
+        if critic is not None:
+            critic.body.set_normalization(obs0)
     stopped = bool(state and state.get("stopped"))
     with progress() as bar:
         task = bar.add_task(label or f"train {which}", total=n_updates, completed=start, status="")
@@ -152,7 +165,7 @@ def train_loop(
                 env, net.probs, choose, seed=train_reset_seed(cfg.seed, k, batch_size), gamma=cfg.gamma,
                 max_steps=cfg.max_steps,
             )
-            total, entropy = loss(net, batch, cfg)
+            total, entropy = loss(net, batch, cfg, critic)
             opt.zero_grad(set_to_none=True)
             total.backward()
             opt.step()
@@ -174,6 +187,7 @@ def train_loop(
                 _save_checkpoint(checkpoint, {
                     "fingerprint": fingerprint,
                     "model": net.state_dict(),
+                    "critic": critic.state_dict() if critic is not None else None,
                     "optimizer": opt.state_dict(),
                     "update": k + 1,
                     "curve": curve,

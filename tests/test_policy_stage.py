@@ -1,0 +1,131 @@
+"""The train-policy stage on the real simulation, at tiny budgets."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from approach_rl import errors
+from approach_rl.cli.main import app
+from approach_rl.paths import Paths
+from approach_rl.policy import PolicyConfig, PolicyNet, load_policy, save_policy, spec, train
+from approach_rl.sim.navigator import scripted_actions
+from approach_rl.sim.user_model import UserModel
+
+runner = CliRunner()
+
+TINY = {"episodes": 512, "episodes_per_update": 256, "test_episodes": 200,
+        "epsilon_decay_episodes": 256}
+
+
+def scripted_p1(paths: Paths) -> None:
+    """A P1 file whose net is the scripted navigator (turn while |alpha| > 15 deg, else FWD):
+    P2 tests get a navigator that always arrives without training one for minutes."""
+    net = PolicyNet(3)
+    with torch.no_grad():
+        for p in net.parameters():
+            p.zero_()
+        net.l1.weight[0, 1], net.l1.bias[0] = 40.0, -40.0 * np.deg2rad(15)
+        net.l1.weight[1, 1], net.l1.bias[1] = -40.0, -40.0 * np.deg2rad(15)
+        net.l2.weight[0, 0], net.l2.weight[1, 1] = 10.0, 10.0
+        net.l3.bias[0] = 5.0
+        net.l3.weight[1, 0], net.l3.weight[2, 1] = 10.0, 10.0
+    save_policy(net, paths.policy_model("p1"), {"which": "p1", "config": {}})
+
+
+@pytest.fixture
+def project(in_tmp):
+    paths = Paths()
+    UserModel.paper().save(paths.user_model)
+    return paths
+
+
+def test_p1_writes_model_test_metrics_and_curves(project, capsys):
+    metrics = train("p1", paths=project, **TINY)
+    rep = project.reports / "policy"
+    saved = json.loads((rep / "p1_test.json").read_text())
+    assert saved == metrics
+    for key in ("success_rate", "per_activity", "mean_distance", "success_distance", "mean_reward"):
+        assert key in saved
+    assert set(saved["per_activity"]) == {"PC", "Phone", "TV", "Coffee", "Iron", "Couch"}
+    assert saved["episodes"] == 200 and "scripted" in saved
+    assert (rep / "p1_curves.csv").read_text().startswith("update,episodes,epsilon,success_rate")
+    assert (rep / "p1_curves.png").stat().st_size > 0
+    net = load_policy(project.policy_model("p1"))
+    assert net.meta["config"]["episodes"] == 512 and net.meta["actions"] == ["FWD", "L", "R"]
+    a = net.act(np.zeros((5, 12), np.float32))
+    assert a.shape == (5,) and a.dtype == np.int64
+    blob = torch.load(project.policy_model("p1"), weights_only=False)
+    assert all(torch.equal(blob["state_dict"][k], v) for k, v in net.state_dict().items())
+    capsys.readouterr()
+    assert train("p1", paths=project, **TINY) == metrics
+    assert "up to date" in capsys.readouterr().out
+    assert spec(PolicyConfig(**{**PolicyConfig().__dict__, **TINY}), project).name == "train-policy p1"
+
+
+def test_hand_built_p1_is_the_scripted_navigator(tmp_path):
+    paths = Paths(models=tmp_path)
+    scripted_p1(paths)
+    net = load_policy(paths.policy_model("p1"))
+    obs = np.zeros((200, 12), np.float32)
+    obs[:, 1] = np.linspace(-np.pi / 2, np.pi / 2, 200)
+    away = np.abs(np.abs(obs[:, 1]) - np.deg2rad(15)) > 0.02
+    assert (net.act(obs)[away] == scripted_actions(obs)[away]).all()
+
+
+def test_p2_after_the_scripted_navigator(project):
+    metrics = train("p2", paths=project, navigator="scripted", **TINY)
+    for key in ("success_rate", "per_activity", "mean_distance", "success_distance", "mean_reward",
+                "random_mean_reward", "oracle_mean_reward", "gap_closed"):
+        assert key in metrics
+    assert metrics["oracle_mean_reward"] >= metrics["random_mean_reward"]
+    assert load_policy(project.policy_model("p2")).meta["navigator"] == "scripted"
+
+
+def test_p2_needs_p1_unless_scripted(project):
+    with pytest.raises(errors.MissingArtifactError, match=r"p1.pt not found: run `approach-rl train-policy p1` first"):
+        train("p2", paths=project, **TINY)
+
+
+def test_missing_user_model_names_derive_ranges(in_tmp):
+    with pytest.raises(errors.MissingArtifactError, match="run `approach-rl derive-ranges` first"):
+        train("p1", paths=Paths(), **TINY)
+
+
+def test_unknown_policy_is_a_config_error(project):
+    with pytest.raises(errors.ConfigError, match="expected p1 or p2"):
+        train("p3", paths=project)  # type: ignore[arg-type]
+
+
+def test_cli_trains_p2_after_p1(project):
+    scripted_p1(project)
+    args = ["--episodes", "512", "--episodes-per-update", "256", "--test-episodes", "200"]
+    r2 = runner.invoke(app, ["train-policy", "p2", *args])
+    assert r2.exit_code == 0, r2.output
+    assert load_policy(project.policy_model("p2")).meta["navigator"] == "p1"
+
+
+def test_cli_missing_p1_exits_with_a_one_line_message(project):
+    r = runner.invoke(app, ["train-policy", "p2", "--episodes", "256"])
+    assert r.exit_code == 3
+    assert "train-policy p1" in r.output and "Traceback" not in r.output
+
+
+def test_seeds_report_mean_and_confidence_interval(project):
+    train("p1", paths=project, seeds=2, **TINY)
+    summary = json.loads((project.reports / "policy" / "p1_seeds.json").read_text())
+    sr = summary["metrics"]["success_rate"]
+    assert summary["seeds"] == [0, 1] and sr["ci95_low"] <= sr["mean"] <= sr["ci95_high"]
+    assert (project.models / "p1_seed1.pt").exists()
+
+
+def test_toml_table_sets_the_policy_config(project, tmp_path):
+    toml = tmp_path / "approach-rl.toml"
+    toml.write_text("[policy.p1]\nepisodes = 512\nepisodes_per_update = 256\ntest_episodes = 100\n")
+    train("p1", paths=project, config_file=toml)
+    assert load_policy(project.policy_model("p1")).meta["config"]["episodes"] == 512
+
