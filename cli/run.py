@@ -28,7 +28,7 @@ def command(
     quick: Annotated[
         bool,
         typer.Option("--quick", help="Tiny data, few epochs and episodes, the same code paths "
-                     "(about 2 minutes on 2 cores; what CI runs)."),
+                     "(under a minute on 2 cores; what CI runs)."),
     ] = False,
     until: Annotated[
         str | None,
