@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,26 +46,42 @@ class StageStatus:
 
 
 def file_hash(path: Path) -> str:
-    """blake2b of a file's bytes, or of a folder's sorted relative names and file bytes.
+    """blake2b of a file's bytes, or of a folder's sorted relative names and file hashes.
 
     Content hashes, not mtimes: a copied or touched but unchanged dataset is not stale.
     """
     path = Path(path)
+    if not path.is_dir():
+        return _cached_file_hash(path)
     h = hashlib.blake2b(digest_size=16)
-    if path.is_dir():
-        for sub in sorted(p for p in path.rglob("*") if p.is_file()):
-            h.update(str(sub.relative_to(path)).encode())
-            h.update(b"\0")
-            _feed(h, sub)
-    else:
-        _feed(h, path)
+    for sub in sorted(p for p in path.rglob("*") if p.is_file()):
+        h.update(str(sub.relative_to(path)).encode())
+        h.update(b"\0")
+        h.update(_cached_file_hash(sub).encode())
     return h.hexdigest()
 
 
-def _feed(h: Any, path: Path) -> None:
+# A stage hashes its inputs when it checks the lock and again when it records it; within one
+# process a file whose size and mtime have not changed is not read twice. Files modified in the
+# last two seconds are not memoised: file-system timestamps are coarse (a few ms), so a quick
+# same-size rewrite could otherwise keep its old hash.
+_memo: dict[tuple[str, int, int, int], str] = {}
+_FRESH_NS = 2_000_000_000
+
+
+def _cached_file_hash(path: Path) -> str:
+    st = path.stat()
+    key = (os.path.abspath(path), st.st_ino, st.st_size, st.st_mtime_ns)
+    if key in _memo:
+        return _memo[key]
+    h = hashlib.blake2b(digest_size=16)
     with open(path, "rb") as f:
         while chunk := f.read(_CHUNK):
             h.update(chunk)
+    digest = h.hexdigest()
+    if time.time_ns() - st.st_mtime_ns > _FRESH_NS:
+        _memo[key] = digest
+    return digest
 
 
 def _key(path: Path) -> str:
