@@ -24,7 +24,6 @@ def main() -> None:
     args = ap.parse_args()
 
     import torch
-
     from approach_rl.policy.config import PolicyConfig
     from approach_rl.policy.evaluation import play
     from approach_rl.policy.trainer import eval_reset_seed, train_loop

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
-
 from approach_rl.cli._common import ModelsDir, friendly_errors
 from approach_rl.paths import Paths
 
@@ -23,7 +22,7 @@ COMMAND_KWARGS = {
 @friendly_errors
 def command(
     which: Annotated[
-        Optional[list[str]], typer.Argument(help="p1, p2 or both (default: both).",
+        list[str] | None, typer.Argument(help="p1, p2 or both (default: both).",
                                             show_default=False)
     ] = None,
     fmt: Annotated[
@@ -32,7 +31,7 @@ def command(
                      "torchscript, onnx or all."),
     ] = "auto",
     out: Annotated[
-        Optional[Path], typer.Option("--out", help="Output folder (default: models/export).",
+        Path | None, typer.Option("--out", help="Output folder (default: models/export).",
                                      show_default=False)
     ] = None,
     models_dir: ModelsDir = _D.models,

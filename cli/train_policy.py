@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
-
 from approach_rl.cli._common import (
     ConfigOpt,
     ForceOpt,
@@ -34,21 +33,21 @@ COMMAND_KWARGS = {
 def command(
     which: Annotated[str, typer.Argument(help="p1 (navigation) or p2 (last step).")],
     navigator: Annotated[
-        Optional[str],
+        str | None,
         typer.Option("--navigator", help="Who hands over to P2: p1 (models/p1.pt) or scripted.",
                      show_default=False),
     ] = None,
     episodes: Annotated[
-        Optional[int], typer.Option("--episodes", help="Training episodes (default from config).",
+        int | None, typer.Option("--episodes", help="Training episodes (default from config).",
                                     show_default=False)
     ] = None,
     episodes_per_update: Annotated[
-        Optional[int], typer.Option("--episodes-per-update",
+        int | None, typer.Option("--episodes-per-update",
                                     help="Episodes per gradient step = vector env width.",
                                     show_default=False)
     ] = None,
     test_episodes: Annotated[
-        Optional[int], typer.Option("--test-episodes", help="Greedy test episodes.",
+        int | None, typer.Option("--test-episodes", help="Greedy test episodes.",
                                     show_default=False)
     ] = None,
     seeds: Annotated[int, typer.Option("--seeds", help="Train K independent seeds; report mean "

@@ -6,13 +6,12 @@ import json
 import numpy as np
 import pytest
 import torch
-from typer.testing import CliRunner
-
 from approach_rl import errors
 from approach_rl.cli.main import app
 from approach_rl.paths import Paths
 from approach_rl.policy import PolicyNet, export, load_policy, save_policy
 from approach_rl.policy.trainer import init_weights
+from typer.testing import CliRunner
 
 runner = CliRunner()
 

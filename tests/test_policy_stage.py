@@ -7,14 +7,13 @@ import json
 import numpy as np
 import pytest
 import torch
-from typer.testing import CliRunner
-
 from approach_rl import errors
 from approach_rl.cli.main import app
 from approach_rl.paths import Paths
 from approach_rl.policy import PolicyConfig, PolicyNet, load_policy, save_policy, spec, train
 from approach_rl.sim.navigator import scripted_actions
 from approach_rl.sim.user_model import UserModel
+from typer.testing import CliRunner
 
 runner = CliRunner()
 

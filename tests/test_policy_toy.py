@@ -8,7 +8,6 @@ autoreset and info arrays like approach_rl.sim.vector.
 from __future__ import annotations
 
 import numpy as np
-
 from approach_rl import seeding
 
 

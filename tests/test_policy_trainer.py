@@ -3,7 +3,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from approach_rl import errors, seeding
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import PolicyNet, sample

@@ -19,7 +19,7 @@ class PolicyConfig:
     """Training episodes at most (the paper ran 180,000 for P1, Sect. 4.2)."""
     episodes_per_update: int = 2_048
     """Episodes per gradient step; also the width of the vector env, so all of them run at once."""
-    lr: float = 3e-3
+    lr: float = 1e-2
     """Adam learning rate."""
     gamma: float = 0.99
     """Discount factor of the return R_t weighting each log-probability (Eq. 4)."""

@@ -35,7 +35,7 @@ def write_png(curve: list[dict[str, float]], target: Path, title: str) -> Path:
 
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4 * len(PANELS), 3.2))
     x = [r["episodes"] for r in curve]
-    for ax, (key, label) in zip(axes, PANELS):
+    for ax, (key, label) in zip(axes, PANELS, strict=True):
         ax.plot(x, [r[key] for r in curve], lw=1.2)
         ax.set_xlabel("episodes")
         ax.set_title(label, fontsize=10)

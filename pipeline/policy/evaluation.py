@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
 from approach_rl import ACTIVITIES
 from approach_rl.policy.rollout import Episodes, ProbsFn, rollout
 

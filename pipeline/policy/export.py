@@ -12,12 +12,11 @@ from pathlib import Path
 from typing import Literal
 
 import torch
-from torch import nn
-
 from approach_rl import atomic, errors
 from approach_rl.console import info, warn
 from approach_rl.paths import Paths
 from approach_rl.policy.net import ACTIONS, OBS_FIELDS, PolicyNet, load_policy
+from torch import nn
 
 Format = Literal["auto", "torchscript", "onnx", "all"]
 

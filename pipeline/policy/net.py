@@ -11,9 +11,8 @@ from typing import Any
 
 import numpy as np
 import torch
-from torch import nn
-
 from approach_rl import atomic, errors
+from torch import nn
 
 OBS_SIZE = 12
 """Observation length: d, alpha, R_s x, R_s y, L_s x, L_s y, p_1..p_6 (docs/policy.md)."""

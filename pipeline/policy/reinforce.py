@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import PolicyNet, sample
 

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-
 from approach_rl.policy.reinforce import Batch, discounted_returns
 
 ProbsFn = Callable[[np.ndarray], np.ndarray]

@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from approach_rl import atomic, config, errors, stages
 from approach_rl.console import info
 from approach_rl.paths import Paths

@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
 from approach_rl import ACTIVITIES
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import PolicyNet
@@ -119,7 +118,7 @@ def evaluate_p2(net: PolicyNet, cfg: PolicyConfig, world: World, navigator: Any)
         "mean_reward": r_p2,
         "random_mean_reward": r_random,
         "oracle_mean_reward": r_oracle,
-        "always_mean_reward": {f"{s:.1f}m": float(f["reward"].mean()) for s, f in zip(steps, fixed)},
+        "always_mean_reward": {f"{s:.1f}m": float(f["reward"].mean()) for s, f in zip(steps, fixed, strict=True)},
         "gap_closed": gap,
         "oracle_agreement": float((p2_actions == oracle_actions).mean()),
         "last_step_success_rate": float(p2["success"].mean()),

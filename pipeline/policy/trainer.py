@@ -17,14 +17,13 @@ from typing import Any
 
 import numpy as np
 import torch
-from torch import nn
-
 from approach_rl import atomic, config, errors, seeding
 from approach_rl.console import log, progress
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import ACTIONS, PolicyNet
 from approach_rl.policy.reinforce import ValueNet, behaviour_actions, epsilon, loss
 from approach_rl.policy.rollout import rollout
+from torch import nn
 
 CURVE_COLUMNS = (
     "update",
@@ -141,7 +140,7 @@ def train_loop(
         curve = list(state["curve"])
         start = int(state["update"])
         torch.set_rng_state(state["torch_rng"])
-        np.random.set_state(state["numpy_rng"])
+        np.random.set_state(state["numpy_rng"])  # noqa: NPY002 - the global state, for library code
         random.setstate(state["python_rng"])
         log.info("%s: resuming at update %d of %d", which, start, n_updates)
     elif cfg.normalize_obs:
@@ -193,7 +192,7 @@ def train_loop(
                     "curve": curve,
                     "stopped": stopped,
                     "torch_rng": torch.get_rng_state(),
-                    "numpy_rng": np.random.get_state(),
+                    "numpy_rng": np.random.get_state(),  # noqa: NPY002
                     "python_rng": random.getstate(),
                     "config": config.to_dict(cfg),
                 })

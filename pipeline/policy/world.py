@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from approach_rl import config, errors
 from approach_rl.console import warn
 from approach_rl.paths import Paths
