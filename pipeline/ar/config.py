@@ -26,7 +26,7 @@ class ArConfig:
     camera_steps: int = 50
     """Time steps the 3600 camera floats (100 frames x 36 joint coordinates) are read as; each
     step holds 100 / steps consecutive frames. 50 (two frames a step) was as accurate as one
-    frame a step on the demo data and 4x faster."""
+    frame a step on the demo data and trains 1.7x more windows/s."""
     modalities: tuple[str, ...] = MODALITIES
     """Which recognizers to train: any of wearable, camera."""
     epochs_max: int = 40
