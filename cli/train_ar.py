@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
-
 from approach_rl import ar, config
 from approach_rl.ar import ArConfig
 from approach_rl.cli._common import (
@@ -31,13 +30,13 @@ COMMAND_KWARGS = {
 
 @friendly_errors
 def command(
-    epochs: Annotated[Optional[int], typer.Option("--epochs", help="Most epochs per fit (early stopping ends sooner).", show_default=False)] = None,
-    patience: Annotated[Optional[int], typer.Option("--patience", help="Early-stopping patience in epochs.", show_default=False)] = None,
-    folds: Annotated[Optional[int], typer.Option("--folds", help="Cross-validation folds.", show_default=False)] = None,
-    batch_size: Annotated[Optional[int], typer.Option("--batch-size", help="Windows per RMSprop step.", show_default=False)] = None,
-    wearable_steps: Annotated[Optional[int], typer.Option("--wearable-steps", help="Time steps the 1024 E4 samples are read as (a divisor of 1024).", show_default=False)] = None,
-    camera_steps: Annotated[Optional[int], typer.Option("--camera-steps", help="Time steps the 100 frames are read as (a divisor of 100).", show_default=False)] = None,
-    grid: Annotated[Optional[bool], typer.Option("--grid/--no-grid", help="Also run the paper's units grid search (long).", show_default=False)] = None,
+    epochs: Annotated[int | None, typer.Option("--epochs", help="Most epochs per fit (early stopping ends sooner).", show_default=False)] = None,
+    patience: Annotated[int | None, typer.Option("--patience", help="Early-stopping patience in epochs.", show_default=False)] = None,
+    folds: Annotated[int | None, typer.Option("--folds", help="Cross-validation folds.", show_default=False)] = None,
+    batch_size: Annotated[int | None, typer.Option("--batch-size", help="Windows per RMSprop step.", show_default=False)] = None,
+    wearable_steps: Annotated[int | None, typer.Option("--wearable-steps", help="Time steps the 1024 E4 samples are read as (a divisor of 1024).", show_default=False)] = None,
+    camera_steps: Annotated[int | None, typer.Option("--camera-steps", help="Time steps the 100 frames are read as (a divisor of 100).", show_default=False)] = None,
+    grid: Annotated[bool | None, typer.Option("--grid/--no-grid", help="Also run the paper's units grid search (long).", show_default=False)] = None,
     seed: SeedOpt = None,
     device: DeviceOpt = None,
     config_file: ConfigOpt = None,

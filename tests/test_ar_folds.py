@@ -2,7 +2,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from approach_rl import ACTIVITIES, errors, seeding
 from approach_rl.ar import folds
 
