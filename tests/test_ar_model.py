@@ -72,3 +72,13 @@ def test_load_rejects_foreign_files_and_other_configs(tmp_path):
     path = _recognizer().save(tmp_path / "ar_wearable.pt")
     with pytest.raises(errors.InputError, match=r"different \[ar\] config \(units differ\)"):
         load_recognizer(path, expect_config={"units": [52, 46]})
+
+
+def test_device_auto_and_cuda_without_a_gpu():
+    from approach_rl.ar.train import resolve_device
+
+    assert resolve_device("cpu").type == "cpu"
+    assert resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(errors.ConfigError, match="cuda requested but torch sees no CUDA device"):
+            resolve_device("cuda")
