@@ -6,10 +6,9 @@ import csv
 import json
 
 import pytest
-from typer.testing import CliRunner
-
 from approach_rl import ACTIVITIES, runner
 from approach_rl.cli.main import app
+from typer.testing import CliRunner
 
 cli = CliRunner()
 
