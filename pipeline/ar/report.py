@@ -150,6 +150,12 @@ def _markdown(results: dict[str, dict[str, CvResult]], paper: dict[str, dict[str
         f" (cache split: {config['cache_split']}).",
         "",
     ]
+    for m, by_kind in results.items():
+        for k, r in by_kind.items():
+            if not r.metrics["early_stopping"]:
+                lines.append(f"- {m}, {k} folds: trained for {r.metrics['best_epochs'][0]} epochs each (the grouped "
+                             "folds' median best epoch), without early stopping.")
+    lines.append("")
     if final:
         lines += ["Final fits (models/ar_<modality>.pt, all windows):", ""]
         lines += [f"- {m}: {v['epochs']} epochs on {v['n_windows']} windows" for m, v in final.items()]
