@@ -333,8 +333,10 @@ def _summary(outcomes: list[StageOutcome], headline: dict[str, Any] | None, seco
         info(f"Stopped at {failed[0]} after {seconds:.1f} s (the error follows).")
     elif outcomes and all(o.action in ("up to date", "skipped") for o in outcomes):
         info(f"Nothing to do: every stage is up to date ({seconds:.1f} s).")
-    else:
+    elif any(o.stage == "evaluate" for o in outcomes):
         info(f"Done in {seconds:.1f} s; the report is {paths.reports / 'report.md'}.")
+    else:
+        info(f"Done in {seconds:.1f} s (stopped before evaluate).")
 
 
 def _num(v: Any, digits: int) -> str:
