@@ -60,8 +60,9 @@ class PolicyConfig:
     test_seed: int = 1
     """Seed of the test worlds; test reset seeds are odd and training ones even, so they never
     meet."""
-    num_threads: int = 2
-    """torch intra-op threads (small nets on big batches: more threads than cores only hurts)."""
+    num_threads: int = 1
+    """torch intra-op threads. The nets are tiny: on the 2-core machine, loaded, 2 threads made
+    every forward pass ~5x slower than 1 (thread hand-offs dominate a 2,048 x 64 matmul)."""
 
 
 @dataclass(frozen=True)
