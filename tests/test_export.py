@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import json
 
@@ -49,9 +50,10 @@ def test_sidecar_documents_the_input_vector(models):
     assert meta["files"] == {"torchscript": "p2.torchscript.pt"}
 
 
-@pytest.mark.skipif(importlib.util.find_spec("onnx") is not None, reason="onnx is installed")
-def test_onnx_without_onnx_gives_the_install_hint(models):
-    with pytest.raises(errors.ApproachRLError, match=r"pip install 'approach-rl\[onnx\]'"):
+def test_onnx_without_onnx_gives_the_install_hint(models, monkeypatch):
+    module = importlib.import_module("approach_rl.policy.export")  # the package attribute is the function
+    monkeypatch.setattr(module, "onnx_available", lambda: False)
+    with pytest.raises(errors.ApproachRLError, match="pip install onnx onnxscript"):
         export("p1", paths=models, fmt="onnx")
 
 

@@ -111,7 +111,7 @@ def export(
     want_onnx = fmt in ("onnx", "all") or (fmt == "auto" and onnx_available())
     if want_onnx and not onnx_available():
         raise errors.ApproachRLError(
-            "ONNX export needs the onnx package: pip install 'approach-rl[onnx]' "
+            "ONNX export needs the onnx package: pip install onnx onnxscript "
             "(or use --format torchscript)"
         )
     module = ProbsModule(net).eval()
@@ -130,7 +130,7 @@ def export(
         files["onnx"] = target.name
         written.append(target)
     elif fmt == "auto":
-        warn("onnx not installed: wrote TorchScript only (pip install 'approach-rl[onnx]')")
+        warn("onnx not installed: wrote TorchScript only (pip install onnx onnxscript)")
     meta = atomic.write_json(out / f"{which}.json", sidecar(net, which, source, files))
     written.append(meta)
     for p in written:
