@@ -70,8 +70,9 @@ class P2Config(PolicyConfig):
     """REINFORCE settings for P2: one-step episodes, a state-dependent choice with small reward
     differences, so a higher learning rate and an entropy bonus (docs/policy.md)."""
 
-    episodes: int = 200_000
-    """Training episodes at most (the paper does not say how many P2 ran)."""
+    episodes: int = 1_000_000
+    """Training episodes at most (the paper does not say how many P2 ran; one-step episodes
+    are cheap, and 200k ended between 84% and 93% of the oracle gap across runs, 1M at ~92%)."""
     lr: float = 1e-2
     """Adam learning rate."""
     gamma: float = 1.0
@@ -79,7 +80,7 @@ class P2Config(PolicyConfig):
     entropy_coef: float = 0.01
     """Weight of an entropy bonus: keeps the softmax from going deterministic before it has
     learned which step suits which state (docs/policy.md)."""
-    epsilon_decay_episodes: int = 50_000
+    epsilon_decay_episodes: int = 200_000
     """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
     stop_min_episodes: int = 10_000
     """The stopping rule is not checked before this many episodes."""
