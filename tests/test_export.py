@@ -31,6 +31,7 @@ def _states(n=256):
     return np.random.default_rng(1).normal(0.0, 2.0, (n, 12)).astype(np.float32)
 
 
+@pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
 def test_torchscript_gives_the_same_probabilities(models):
     written = export("p1", paths=models, fmt="torchscript")
     scripted = torch.jit.load(str(written[0]))
