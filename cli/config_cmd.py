@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from approach_rl.cli._common import ForceOpt, friendly_errors
+from approach_rl.cli._common import friendly_errors
 from approach_rl.console import info
 
 COMMAND_KWARGS = {"epilog": "Every stage reads its own table; unknown keys are errors."}
@@ -18,7 +18,7 @@ def command(
         "approach-rl.toml"
     ),
     show: Annotated[bool, typer.Option("--show", help="Print it instead of writing it.")] = False,
-    force: ForceOpt = False,
+    force: Annotated[bool, typer.Option("--force", "-f", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Write approach-rl.toml: every stage's settings at their defaults, each with its meaning.
 
