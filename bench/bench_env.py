@@ -1,10 +1,12 @@
-"""Env-steps per second: the single env, the vector twin at N = 1, 64, 4096, and the bound.
+"""Env-steps per second: the single env, the vector twin at N = 1, 64, 4096 on both
+backends (numpy, numba), and the bound.
 
 The bound is a minimal numpy move-and-rotate kernel of the same batch size: the robot-pose
 update alone, with nothing else the environment does, in two spellings: ``recurrence``
 (heading kept as cos/sin and rotated by the action's turn: no trigonometry, 13 numpy calls)
 and ``trig`` (heading angle, then cos and sin of it). Targets (issue 4, 2 CPU cores): at
-N = 4096, at least 2 million env-steps/s and within 3x of the bound.
+N = 4096, at least 2 million env-steps/s and within 3x of the bound. The 3x target is judged
+against the ``recurrence`` (trig-free) bound, the stricter one; ``trig`` is printed beside it.
 
 Times are CPU time of this process (``time.process_time``), best of 5 runs: the machine is
 shared, and wall time would also count other processes' turns on the cores.
@@ -19,6 +21,7 @@ import time
 
 import numpy as np
 from approach_rl import seeding
+from approach_rl.sim import fused
 from approach_rl.sim.approach_env import ApproachEnv
 from approach_rl.sim.vector import ApproachVectorEnv, LastStepVectorEnv
 
@@ -65,10 +68,11 @@ def bench_single(seconds: float) -> float:
     return _rate(step, 1, seconds)
 
 
-def bench_vector(n: int, seconds: float) -> float:
-    env = ApproachVectorEnv(n)
+def bench_vector(n: int, seconds: float, backend: str = "numpy") -> float:
+    env = ApproachVectorEnv(n, backend=backend)
     env.reset(seed=0)
     acts = _actions(n)
+    env.step(acts[0])  # the numba kernels load (or compile) on the first step: not timed
     return _rate(lambda i: env.step(acts[i]), n, seconds)
 
 
@@ -118,15 +122,33 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
     args = p.parse_args()
     s = args.seconds
+    backends = ["numpy"]
+    t0 = time.perf_counter()
+    if fused.resolve_backend("auto") == "numba":
+        warm = ApproachVectorEnv(8, backend="numba")
+        warm.reset(seed=0)
+        warm.step(np.zeros(8, dtype=np.int64))
+        backends.append("numba")
+        print(f"numba: import + first step (kernel cache load, or compile) {time.perf_counter() - t0:.2f} s wall")
+    else:
+        print("numba not installed: numpy backend only")
     print(f"{'what':<40}{'env-steps/s':>14}")
     print(f"{'ApproachEnv (single)':<40}{bench_single(s):>14,.0f}")
     for n in (1, 64, 4096):
-        vec = bench_vector(n, s)
-        print(f"{f'ApproachVectorEnv N={n}':<40}{vec:>14,.0f}")
+        vec = {b: bench_vector(n, s, b) for b in backends}
+        for b, rate in vec.items():
+            print(f"{f'ApproachVectorEnv N={n} ({b})':<40}{rate:>14,.0f}")
+        best = max(vec.values())
         for name, fn in (("recurrence", bench_bound), ("trig", bench_bound_trig)):
             bound = fn(n, s)
             label = f"bound ({name}) N={n}"
-            print(f"{label:<40}{bound:>14,.0f}   bound / vector {bound / vec:.1f}x")
+            print(f"{label:<40}{bound:>14,.0f}   bound / fastest vector {bound / best:.1f}x")
+        if n == 4096:
+            rec = bench_bound(n, s)
+            ratio = rec / best
+            verdict = "met" if ratio <= 3.0 else "NOT met"
+            print(f"target (N=4096, fastest backend within 3x of the recurrence bound, re-measured): "
+                  f"{ratio:.1f}x, {verdict}; >= 2M env-steps/s: {'met' if best >= 2e6 else 'NOT met'}")
     print(f"{'LastStepVectorEnv N=4096':<40}{bench_last_step(4096, s):>14,.0f}   (each step re-runs the navigator)")
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from approach_rl.sim import core, rng
+from approach_rl.sim import core, fused, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import HandoverStates, apply_last_step, generate_handovers
 from approach_rl.sim.navigator import Navigator, resolve_navigator
@@ -90,13 +90,20 @@ class ApproachVectorEnv(_Base):
     ``final_obs`` (the last observation of ended episodes) and ``final_state``
     (:class:`HandoverStates`, rows valid where ``end_code != 0``: hand them to
     ``apply_last_step``).
+
+    ``backend``: ``"numba"`` (fused compiled loops), ``"numpy"`` or ``"auto"``/None (see
+    :mod:`approach_rl.sim.fused`: numba when installed); both give bit-identical results.
     """
 
-    def __init__(self, num_envs: int = 1, *, config=None, user_model=None, predictions=None, render_mode=None) -> None:
+    def __init__(
+        self, num_envs: int = 1, *, config=None, user_model=None, predictions=None, render_mode=None, backend=None
+    ) -> None:
         super().__init__(
             num_envs, config=config, user_model=user_model, predictions=predictions, n_actions=3, render_mode=render_mode
         )
         self._batch: core.Batch | None = None
+        self.backend = fused.resolve_backend(backend)
+        self._fused = fused.FusedStepper(self.world) if self.backend == "numba" else None
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         keys = self._reset_keys(seed, options)
@@ -109,8 +116,10 @@ class ApproachVectorEnv(_Base):
         if b is None:
             raise RuntimeError("call reset() before step()")
         actions = np.asarray(actions, dtype=np.int64)
+        if self._fused is not None:
+            return self._step_fused(b, actions)
         if actions.shape != (self.num_envs,) or actions.min() < 0 or actions.max() > 2:
-            raise ValueError(f"actions: expected {self.num_envs} values in 0 (FWD), 1 (L), 2 (R), got {actions!r}")
+            self._bad_actions(actions)
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
         info: dict[str, Any] = {
@@ -132,6 +141,30 @@ class ApproachVectorEnv(_Base):
             obs[idx] = nobs
         truncated = code == core.TIMEOUT
         return obs, reward, done & ~truncated, truncated, info
+
+    def _bad_actions(self, actions):
+        raise ValueError(f"actions: expected {self.num_envs} values in 0 (FWD), 1 (L), 2 (R), got {actions!r}")
+
+    def _step_fused(self, b: core.Batch, actions: np.ndarray):
+        """The same step on the compiled kernels (``b`` updated in place)."""
+        if actions.shape != (self.num_envs,):
+            self._bad_actions(actions)
+        out = self._fused.step(b, np.ascontiguousarray(actions), self._base, self._episode, self._activity)
+        if out is None:
+            self._bad_actions(actions)
+        obs, reward, code, a, dis, act, dist, steps, term, trunc, final = out
+        info: dict[str, Any] = {
+            "end_code": code,
+            "activity": act,
+            "distance": dist,
+            "A": a,
+            "disengagement": dis,
+            "steps": steps,
+        }
+        if final is not None:
+            info["final_obs"] = final[0]
+            info["final_state"] = HandoverStates(*final)
+        return obs, reward, term, trunc, info
 
 
 class LastStepVectorEnv(_Base):
