@@ -128,3 +128,25 @@ def test_toml_table_sets_the_policy_config(project, tmp_path):
     train("p1", paths=project, config_file=toml)
     assert load_policy(project.policy_model("p1")).meta["config"]["episodes"] == 512
 
+
+
+def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(project, tmp_path):
+    from approach_rl import stages
+    from approach_rl.policy.config import P2Config
+
+    c1, c2 = PolicyConfig(**TINY), P2Config(**TINY)
+    train("p1", paths=project, **TINY)
+    train("p2", paths=project, navigator="scripted", **TINY)
+    p1_spec = spec(c1, project, which="p1")
+    p2_spec = spec(c2, project, which="p2", navigator="scripted")
+    assert stages.status(p1_spec, project).up_to_date and stages.status(p2_spec, project).up_to_date
+    toml = tmp_path / "approach-rl.toml"
+    toml.write_text('[sim]\nr2_form = "product"\np2_failure_reward = -0.5\n'
+                    "last_steps_m = [0.0, 0.3, 0.6, 0.9, 1.2]\nnavigator_max_attempts = 100\n")
+    assert stages.status(spec(c1, project, which="p1", config_file=toml), project).up_to_date
+    p2_status = stages.status(spec(c2, project, which="p2", navigator="scripted",
+                                   config_file=toml), project)
+    assert not p2_status.up_to_date and p2_status.reason == "config changed"
+    # an option the approach does read still re-trains P1
+    toml.write_text("[sim]\nstep_m = 0.5\n")
+    assert not stages.status(spec(c1, project, which="p1", config_file=toml), project).up_to_date

@@ -134,3 +134,22 @@ def test_p2_trains_on_one_step_episodes():
     assert result.net.n_actions == 4
     assert result.curve[-1]["mean_length"] == 1.0
     assert result.curve[-1]["mean_return"] > result.curve[0]["mean_return"]
+
+
+def test_lr_and_entropy_schedules():
+    import dataclasses
+
+    from approach_rl.policy.reinforce import entropy_coef_at, lr_at
+
+    base = PolicyConfig(lr=1e-2, entropy_coef=0.1)
+    assert lr_at(base, 7, 10) == 1e-2 and entropy_coef_at(base, 7, 10) == 0.1
+    cos = dataclasses.replace(base, lr_schedule="cosine", lr_end_factor=0.1)
+    assert lr_at(cos, 0, 11) == pytest.approx(1e-2)
+    assert lr_at(cos, 5, 11) == pytest.approx(0.55e-2)
+    assert lr_at(cos, 10, 11) == pytest.approx(1e-3)
+    lin = dataclasses.replace(base, lr_schedule="linear", entropy_schedule="linear",
+                              entropy_coef_end=0.02)
+    assert lr_at(lin, 5, 11) == pytest.approx(0.5e-2) and lr_at(lin, 10, 11) == pytest.approx(0.0)
+    assert entropy_coef_at(lin, 0, 11) == pytest.approx(0.1)
+    assert entropy_coef_at(lin, 10, 11) == pytest.approx(0.02)
+    assert lr_at(lin, 0, 1) == pytest.approx(1e-2)

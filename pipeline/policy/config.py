@@ -20,7 +20,15 @@ class PolicyConfig:
     episodes_per_update: int = 2_048
     """Episodes per gradient step; also the width of the vector env, so all of them run at once."""
     lr: float = 1e-2
-    """Adam learning rate."""
+    """Adam learning rate (the peak, when ``lr_schedule`` decays it)."""
+    lr_schedule: Literal["constant", "linear", "cosine"] = "constant"
+    """Learning rate over the updates: ``constant``, or a ``linear`` / ``cosine`` decay from
+    ``lr`` at the first update to ``lr * lr_end_factor`` at the last (the usual way to let a
+    stochastic policy gradient settle instead of wandering at a fixed step size)."""
+    lr_end_factor: float = 0.0
+    """The decayed schedules' final learning rate as a fraction of ``lr``."""
+    adam_betas: tuple[float, float] = (0.9, 0.999)
+    """Adam's moment decay rates (PyTorch's defaults)."""
     gamma: float = 0.99
     """Discount factor of the return R_t weighting each log-probability (Eq. 4)."""
     returns: Literal["normalize", "baseline", "value", "none"] = "normalize"
@@ -28,7 +36,13 @@ class PolicyConfig:
     batch std), ``baseline`` (minus the batch mean only), ``value`` (minus a learned state-value
     baseline V(s), over the std: REINFORCE with baseline), ``none`` (raw returns, as in Eq. 4)."""
     entropy_coef: float = 0.0
-    """Weight of an entropy bonus in the loss (0 = the paper's plain loss)."""
+    """Weight of an entropy bonus in the loss (0 = the paper's plain loss); the weight at the
+    first update when ``entropy_schedule`` anneals it."""
+    entropy_schedule: Literal["constant", "linear"] = "constant"
+    """``linear``: the entropy weight falls from ``entropy_coef`` to ``entropy_coef_end`` over
+    the updates, so the bonus keeps the policy stochastic early and lets it commit late."""
+    entropy_coef_end: float = 0.0
+    """The annealed entropy weight at the last update."""
     normalize_obs: bool = True
     """Standardise the 12 inputs with the mean and std of the first training batch's start
     observations (stored in the model). Without it the softmax policy collapses onto one action
@@ -70,16 +84,23 @@ class P2Config(PolicyConfig):
     """REINFORCE settings for P2: one-step episodes, a state-dependent choice with small reward
     differences, so a higher learning rate and an entropy bonus (docs/policy.md)."""
 
-    episodes: int = 1_000_000
-    """Training episodes at most (the paper does not say how many P2 ran; one-step episodes
-    are cheap, and 200k ended between 84% and 93% of the oracle gap across runs, 1M at ~92%)."""
+    episodes: int = 4_000_000
+    """Training episodes at most (the paper does not say how many P2 ran). One-step episodes
+    are cheap (~13 s per million on the loaded 2-core machine, so ~55 s); with the schedules
+    below 3M ended at 93.5-94.0% of the oracle gap and 5M (71 s) at 94.3% (docs/policy.md)."""
     lr: float = 1e-2
-    """Adam learning rate."""
+    """Adam's peak learning rate (3e-3 and 2e-2 were worse with the schedules below)."""
+    lr_schedule: Literal["constant", "linear", "cosine"] = "cosine"
+    """Cosine decay to ``lr * lr_end_factor``: the step size shrinks so the sampled gradient's
+    noise stops moving the policy; constant lr ended ~1 point lower."""
     gamma: float = 1.0
     """Discount factor (P2's episodes have one step, so it has no effect)."""
-    entropy_coef: float = 0.01
-    """Weight of an entropy bonus: keeps the softmax from going deterministic before it has
-    learned which step suits which state (docs/policy.md)."""
+    entropy_coef: float = 0.1
+    """Entropy weight at the first update: keeps the softmax from going deterministic before it
+    has learned which step suits which state (0.01 never learned the 0.3 m step)."""
+    entropy_schedule: Literal["constant", "linear"] = "linear"
+    """Anneal the entropy weight to ``entropy_coef_end``, so the bonus does not bias the final
+    policy towards uniform."""
     epsilon_decay_episodes: int = 200_000
     """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
     stop_min_episodes: int = 10_000

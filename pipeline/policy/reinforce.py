@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,8 +74,31 @@ class ValueNet(torch.nn.Module):
         return self.body(obs).squeeze(-1)
 
 
+def schedule_fraction(update: int, n_updates: int) -> float:
+    """How far update ``update`` (0-based) is through training: 0 at the first, 1 at the last."""
+    return update / (n_updates - 1) if n_updates > 1 else 0.0
+
+
+def lr_at(cfg: PolicyConfig, update: int, n_updates: int) -> float:
+    """The learning rate of update ``update`` under ``cfg.lr_schedule``."""
+    if cfg.lr_schedule == "constant":
+        return cfg.lr
+    f = schedule_fraction(update, n_updates)
+    shape = 1.0 - f if cfg.lr_schedule == "linear" else 0.5 * (1.0 + math.cos(math.pi * f))
+    return cfg.lr * (cfg.lr_end_factor + (1.0 - cfg.lr_end_factor) * shape)
+
+
+def entropy_coef_at(cfg: PolicyConfig, update: int, n_updates: int) -> float:
+    """The entropy weight of update ``update`` under ``cfg.entropy_schedule``."""
+    if cfg.entropy_schedule == "constant":
+        return cfg.entropy_coef
+    f = schedule_fraction(update, n_updates)
+    return cfg.entropy_coef + f * (cfg.entropy_coef_end - cfg.entropy_coef)
+
+
 def loss(
-    net: PolicyNet, batch: Batch, cfg: PolicyConfig, critic: ValueNet | None = None
+    net: PolicyNet, batch: Batch, cfg: PolicyConfig, critic: ValueNet | None = None,
+    entropy_coef: float | None = None,
 ) -> tuple[torch.Tensor, float]:
     """Eq. 4 negated for gradient descent: -mean_t log pi(a_t | s_t) * w_t, minus an optional
     entropy bonus, plus (``returns = "value"``) the critic's squared error. Returns the loss
@@ -96,5 +120,6 @@ def loss(
     logp = logp_all.gather(1, act[:, None]).squeeze(1)
     entropy = -(logp_all.exp() * logp_all).sum(dim=1).mean()
     objective = (logp * w).mean()
-    total = -objective - cfg.entropy_coef * entropy + value_loss
+    coef = cfg.entropy_coef if entropy_coef is None else entropy_coef
+    total = -objective - coef * entropy + value_loss
     return total, float(entropy.detach())

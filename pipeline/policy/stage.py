@@ -57,6 +57,21 @@ def resolve(which: Which, cfg: PolicyConfig | PoliciesConfig | None,
     return pcfg, nav
 
 
+P2_ONLY_SIM_FIELDS: tuple[str, ...] = ("last_steps_m", "r2_form", "p2_failure_reward",
+                                       "navigator_max_attempts")
+"""``[sim]`` fields P1 provably does not read: only the last step (``sim.last_step``, the
+LastStep env and the oracle) uses them; the approach kernel (``sim.core``) and P1's test do not.
+They stay out of P1's stage hash, so changing them re-trains P2 only."""
+
+
+def sim_hash_config(sim_cfg: Any, which: str) -> dict[str, Any]:
+    """The part of the ``[sim]`` config that ``which``'s stage depends on."""
+    conf = config.to_dict(sim_cfg)
+    if which == "p1":
+        conf = {k: v for k, v in conf.items() if k not in P2_ONLY_SIM_FIELDS}
+    return conf
+
+
 def spec(cfg: PolicyConfig | PoliciesConfig | None = None, paths: Paths = Paths(), *,
          which: Which = "p1", config_file: str | Path | None = None,
          navigator: str | None = None, seeds: int = 1, sim_cfg: Any = None) -> stages.StageSpec:
@@ -65,7 +80,7 @@ def spec(cfg: PolicyConfig | PoliciesConfig | None = None, paths: Paths = Paths(
 
     pcfg, nav = resolve(which, cfg, config_file, navigator)
     conf: dict[str, Any] = {"policy": config.to_dict(pcfg),
-                            "sim": config.to_dict(sim_config(config_file, sim_cfg)),
+                            "sim": sim_hash_config(sim_config(config_file, sim_cfg), which),
                             "seeds": seeds}
     inputs = [paths.user_model] + ([paths.ar_predictions] if paths.ar_predictions.exists() else [])
     if which == "p2":
@@ -142,7 +157,8 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
                                "stopped_early": result.stopped_early, "seed": seed_cfg.seed,
                                "final_train_success_rate": result.curve[-1]["success_rate"]}
         meta = {"which": which, "actions": list(ACTIONS[which]),
-                "config": config.to_dict(seed_cfg), "sim_config": st.config["sim"],
+                "config": config.to_dict(seed_cfg),
+                "sim_config": config.to_dict(world.sim_config),
                 "navigator": nav if which == "p2" else None, "test": metrics}
         model = paths.policy_model(which) if s == 0 else paths.models / f"{which}_seed{seed_cfg.seed}.pt"
         save_policy(result.net, model, meta)

@@ -21,7 +21,14 @@ from approach_rl import atomic, config, errors, seeding
 from approach_rl.console import log, progress
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import ACTIONS, PolicyNet
-from approach_rl.policy.reinforce import ValueNet, behaviour_actions, epsilon, loss
+from approach_rl.policy.reinforce import (
+    ValueNet,
+    behaviour_actions,
+    entropy_coef_at,
+    epsilon,
+    loss,
+    lr_at,
+)
 from approach_rl.policy.rollout import rollout
 from torch import nn
 
@@ -126,7 +133,7 @@ def train_loop(
         critic = ValueNet(net.obs_size)
         init_weights(critic.body, cfg.seed, f"{which}-critic")
         params += list(critic.parameters())
-    opt = torch.optim.Adam(params, lr=cfg.lr)
+    opt = torch.optim.Adam(params, lr=cfg.lr, betas=tuple(cfg.adam_betas))
     batch_size = int(env.num_envs)
     n_updates = max(1, math.ceil(cfg.episodes / batch_size))
     curve: list[dict[str, float]] = []
@@ -164,7 +171,10 @@ def train_loop(
                 env, net.probs, choose, seed=train_reset_seed(cfg.seed, k, batch_size), gamma=cfg.gamma,
                 max_steps=cfg.max_steps,
             )
-            total, entropy = loss(net, batch, cfg, critic)
+            lr = lr_at(cfg, k, n_updates)
+            for group in opt.param_groups:
+                group["lr"] = lr
+            total, entropy = loss(net, batch, cfg, critic, entropy_coef_at(cfg, k, n_updates))
             opt.zero_grad(set_to_none=True)
             total.backward()
             opt.step()
