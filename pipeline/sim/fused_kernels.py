@@ -94,6 +94,11 @@ def outcome(key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha, d_prev, p,
     term = np.zeros(n, np.bool_)
     trunc = np.zeros(n, np.bool_)
     literal = p[9] != 0.0
+    too_far = p[4]
+    half_fov = p[5]
+    cos_behind = p[6]
+    r_success = p[7]
+    r_failure = p[8]
     ndone = 0
     for i in range(n):
         observe_row(i, obs, a_out, dis_out, i, key, t, act, act2, thr, x, y, fx, fy, d, p, pstart, pcount, maxp, proba, dlo, dspan)
@@ -105,20 +110,20 @@ def outcome(key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha, d_prev, p,
         in_range = di >= slo[i] and di <= shi[i]
         c = 0
         if in_range:
-            if abs(alpha[i]) > p[5]:
+            if abs(alpha[i]) > half_fov:
                 c = 4  # OUT_OF_VIEW
-            elif -(fx[i] * x[i] + fy[i] * y[i]) < p[6] * di:
+            elif -(fx[i] * x[i] + fy[i] * y[i]) < cos_behind * di:
                 c = 5  # BEHIND
             else:
                 c = 1  # SUCCESS
-        elif di > p[4]:
+        elif di > too_far:
             c = 2  # TOO_FAR
         elif t[i] >= max_steps:
             c = 6  # TIMEOUT
         if c != 0:
             ndone += 1
             code[i] = c
-            reward[i] = p[7] if c == 1 else p[8]
+            reward[i] = r_success if c == 1 else r_failure
             if c == 6:
                 trunc[i] = True
             else:
