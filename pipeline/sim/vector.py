@@ -1,4 +1,7 @@
-"""The vector twins: numpy batch environments with the single environments' exact semantics.
+"""The vector twins: batch environments with the single environments' exact semantics.
+
+ApproachVectorEnv steps on the numpy kernel of :mod:`approach_rl.sim.core` or, bit-identically,
+on the fused numba kernels of :mod:`approach_rl.sim.fused` (``backend``; numba when installed).
 
 ``step`` has no Python loop over environments; finished episodes auto-reset in the same step
 (``AutoresetMode.SAME_STEP``): the returned observation row of an ended episode is already the
