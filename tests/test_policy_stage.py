@@ -79,8 +79,10 @@ def test_hand_built_p1_is_the_scripted_navigator(tmp_path):
 def test_p2_after_the_scripted_navigator(project):
     metrics = train("p2", paths=project, navigator="scripted", **TINY)
     for key in ("success_rate", "per_activity", "mean_distance", "success_distance", "mean_reward",
-                "random_mean_reward", "oracle_mean_reward", "gap_closed"):
+                "random_mean_reward", "oracle_mean_reward", "gap_closed",
+                "argmax_activity_oracle_gap_closed", "recognizer_accuracy_at_handover"):
         assert key in metrics
+    assert 0.0 <= metrics["recognizer_accuracy_at_handover"] <= 1.0
     assert metrics["oracle_mean_reward"] >= metrics["random_mean_reward"]
     assert load_policy(project.policy_model("p2")).meta["navigator"] == "scripted"
 

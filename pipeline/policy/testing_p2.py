@@ -10,6 +10,7 @@ differ only by their choices. "P1 alone" is the approach without a last step.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -94,6 +95,11 @@ def evaluate_p2(net: PolicyNet, cfg: PolicyConfig, world: World, navigator: Any)
     expected = expected_last_step_rewards(hand, world=w)
     oracle_actions = expected.argmax(axis=1)
     oracle = apply_last_step(hand, oracle_actions, world=w)
+    # The information P2 lacks: the oracle knows the true activity; this one takes the activity
+    # the recognizer's arg-max shows (geometry is fully observed), evaluated in the true world.
+    seen = dataclasses.replace(hand, activity=np.asarray(hand.obs[:, 6:].argmax(axis=1), np.int64))
+    seen_oracle = apply_last_step(hand, expected_last_step_rewards(seen, world=w).argmax(axis=1), world=w)
+    r_seen = float(seen_oracle["reward"].mean())
     r_p2 = float(p2["reward"].mean())
     r_random = float(np.mean([f["reward"].mean() for f in fixed]))
     r_oracle = float(oracle["reward"].mean())
@@ -120,6 +126,11 @@ def evaluate_p2(net: PolicyNet, cfg: PolicyConfig, world: World, navigator: Any)
         "oracle_mean_reward": r_oracle,
         "always_mean_reward": {f"{s:.1f}m": float(f["reward"].mean()) for s, f in zip(steps, fixed, strict=True)},
         "gap_closed": gap,
+        "argmax_activity_oracle_mean_reward": r_seen,
+        "argmax_activity_oracle_gap_closed": ((r_seen - r_random) / (r_oracle - r_random)
+                                              if r_oracle != r_random else float("nan")),
+        "argmax_activity_oracle_success_rate": float(seen_oracle["success"].mean()),
+        "recognizer_accuracy_at_handover": float((seen.activity == hand.activity).mean()),
         "oracle_agreement": float((p2_actions == oracle_actions).mean()),
         "last_step_success_rate": float(p2["success"].mean()),
         "impact": float((p2_actions > 0).mean()),
