@@ -7,10 +7,9 @@ import functools
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Optional, TypeVar
+from typing import Annotated, TypeVar
 
 import typer
-
 from approach_rl.console import err_console
 from approach_rl.errors import ApproachRLError
 from approach_rl.paths import Paths
@@ -18,7 +17,7 @@ from approach_rl.paths import Paths
 F = TypeVar("F", bound=Callable[..., object])
 
 ConfigOpt = Annotated[
-    Optional[Path],
+    Path | None,
     typer.Option(
         "--config",
         "-c",
@@ -36,10 +35,10 @@ ForceOpt = Annotated[
     bool, typer.Option("--force", "-f", help="Re-run even when inputs and config are unchanged.")
 ]
 SeedOpt = Annotated[
-    Optional[int], typer.Option("--seed", help="Random seed (default from config).", show_default=False)
+    int | None, typer.Option("--seed", help="Random seed (default from config).", show_default=False)
 ]
 DeviceOpt = Annotated[
-    Optional[str],
+    str | None,
     typer.Option("--device", help="cpu or cuda (default: cuda when available, else cpu).", show_default=False),
 ]
 

@@ -22,7 +22,7 @@ def seed_everything(seed: int) -> None:
     """Seed Python, numpy's legacy global state and torch (CPU and CUDA) for library code we
     do not control; our own code draws from :func:`rng` generators instead."""
     random.seed(seed)
-    np.random.seed(seed % 2**32)
+    np.random.seed(seed % 2**32)  # noqa: NPY002 -- the legacy global state other libraries draw from
     import torch
 
     torch.manual_seed(seed)

@@ -1,9 +1,8 @@
 from __future__ import annotations
 
-from typer.testing import CliRunner
-
 from approach_rl import __version__
 from approach_rl.cli.main import app
+from typer.testing import CliRunner
 
 runner = CliRunner()
 

@@ -4,7 +4,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import pytest
-
 from approach_rl import config
 from approach_rl.errors import ConfigError
 
