@@ -13,6 +13,7 @@ import typer
 from approach_rl.console import err_console
 from approach_rl.errors import ApproachRLError
 from approach_rl.paths import Paths
+from rich.markup import escape
 
 F = TypeVar("F", bound=Callable[..., object])
 
@@ -62,7 +63,8 @@ def friendly_errors(fn: F) -> F:
         try:
             return fn(*args, **kwargs)
         except ApproachRLError as exc:
-            err_console.print(f"[bold red]error:[/bold red] {exc}", highlight=False, soft_wrap=True)
+            # escaped: messages name config tables such as [sim], which rich would eat as markup
+            err_console.print(f"[bold red]error:[/bold red] {escape(str(exc))}", highlight=False, soft_wrap=True)
             raise typer.Exit(code=exc.exit_code) from None
         except KeyboardInterrupt:
             err_console.print("interrupted: nothing half-written was kept")
@@ -72,5 +74,5 @@ def friendly_errors(fn: F) -> F:
 
 
 def die(message: str, code: int = 2) -> None:
-    err_console.print(f"[bold red]error:[/bold red] {message}", highlight=False, soft_wrap=True)
+    err_console.print(f"[bold red]error:[/bold red] {escape(message)}", highlight=False, soft_wrap=True)
     sys.exit(code)

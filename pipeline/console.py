@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -43,7 +44,7 @@ def info(message: str) -> None:
 def warn(message: str) -> None:
     """A warning: shown unless -q, always on stderr so piping stdout stays clean."""
     if _verbosity >= 0:
-        err_console.print(f"[yellow]warning:[/yellow] {message}", highlight=False)
+        err_console.print(f"[yellow]warning:[/yellow] {escape(message)}", highlight=False)
 
 
 def progress(transient: bool = False) -> Progress:

@@ -26,6 +26,7 @@ from approach_rl import config, stages
 from approach_rl.console import console, info
 from approach_rl.errors import ApproachRLError, InputError, MissingArtifactError
 from approach_rl.paths import Paths
+from rich.markup import escape
 
 
 @dataclass(frozen=True)
@@ -312,7 +313,7 @@ def _summary(outcomes: list[StageOutcome], headline: dict[str, Any] | None, seco
         table.add_column(col, justify="right" if col == "seconds" else "left")
     style = {"ran": "green", "up to date": "dim", "skipped": "dim", "failed": "bold red"}
     for o in outcomes:
-        table.add_row(o.stage, f"[{style[o.action]}]{o.action}[/]", o.reason, f"{o.seconds:.1f}")
+        table.add_row(o.stage, f"[{style[o.action]}]{o.action}[/]", escape(o.reason), f"{o.seconds:.1f}")
     console.print(table)
     if headline:
         h = Table(title="headline (ours vs the paper)", title_justify="left")

@@ -17,3 +17,11 @@ def test_help_lists_commands():
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0
     assert "approach-rl run" in result.output or "run" in result.output
+
+
+def test_error_keeps_table_name_and_exits_nonzero(in_tmp):
+    (in_tmp / "approach-rl.toml").write_text("[sim]\nstep_m = -1\n")
+    result = runner.invoke(app, ["derive-ranges"])
+    assert result.exit_code != 0
+    assert "[sim]: step_m must be > 0" in result.output
+    assert "Traceback" not in result.output

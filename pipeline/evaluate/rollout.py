@@ -39,14 +39,14 @@ def _oracle_actions(states: Any, world: Any) -> np.ndarray:
 
 
 def _last_step_actions(method: str, states: Any, world: Any, p2: Any, cfg: EvaluateConfig,
-                       random_actions: np.ndarray) -> np.ndarray:
+                       random_actions: np.ndarray, batch: int = 0) -> np.ndarray:
     m = len(states)
     if method == "Random":
         return random_actions
     if method.isdigit():
         return np.full(m, int(method), dtype=np.int64)
     if method == "P2":
-        g = None if cfg.greedy else seeding.rng(cfg.seed, "evaluate", "p2")
+        g = None if cfg.greedy else seeding.rng(cfg.seed, "evaluate", "p2", batch)
         return np.asarray(p2.act(states.obs, greedy=cfg.greedy, rng=g), dtype=np.int64)
     return _oracle_actions(states, world)
 
@@ -73,7 +73,8 @@ def _play_p1(env: Any, p1: Any, *, seed: int, cfg: EvaluateConfig) -> dict[str, 
     states: list[Any] = []
     rows: list[np.ndarray] = []
     alive = np.ones(n, dtype=bool)
-    g = None if cfg.greedy else seeding.rng(cfg.seed, "evaluate", "p1")
+    # the batch's reset seed is in the stream, so batches never reuse one another's draws
+    g = None if cfg.greedy else seeding.rng(cfg.seed, "evaluate", "p1", seed)
     for _ in range(cfg.max_steps):
         actions = np.asarray(p1.act(obs, greedy=cfg.greedy, rng=g), dtype=np.int64)
         obs, _, _, _, info = env.step(actions)
@@ -138,7 +139,7 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
             states = r["states"].take(np.array([pos[i] for i in handed]))
             for method in LAST_STEP_METHODS:
                 actions = _last_step_actions(method, states, env.world, p2, cfg,
-                                             random_actions[done + handed])
+                                             random_actions[done + handed], batch=done)
                 res = apply_last_step(states, actions, world=env.world)
                 cols = {"action": actions, "end_reason": np.asarray(END_REASONS, dtype=object)[
                     np.asarray(res["end_code"])], "success": res["success"],

@@ -78,6 +78,25 @@ class PolicyConfig:
     """torch intra-op threads. The nets are tiny: on the 2-core machine, loaded, 2 threads made
     every forward pass ~5x slower than 1 (thread hand-offs dominate a 2,048 x 64 matmul)."""
 
+    def __post_init__(self) -> None:
+        # config.build turns these into one-line ConfigErrors naming the table
+        positive = {"episodes": self.episodes, "episodes_per_update": self.episodes_per_update,
+                    "test_episodes": self.test_episodes, "max_steps": self.max_steps,
+                    "num_threads": self.num_threads}
+        for name, value in positive.items():
+            if value < 1:
+                raise ValueError(f"{name}: expected at least 1, got {value}")
+        if not self.lr > 0:
+            raise ValueError(f"lr: expected > 0, got {self.lr}")
+        for name in ("epsilon_start", "epsilon_end", "lr_end_factor", "gamma"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name}: expected a value in [0, 1], got {value}")
+        if min(self.entropy_coef, self.entropy_coef_end) < 0:
+            raise ValueError("entropy_coef, entropy_coef_end: expected >= 0")
+        if self.checkpoint_every_updates < 0 or self.stop_window_updates < 0:
+            raise ValueError("checkpoint_every_updates, stop_window_updates: expected >= 0")
+
 
 @dataclass(frozen=True)
 class P2Config(PolicyConfig):

@@ -136,6 +136,12 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
     if seeds < 1:
         raise errors.ConfigError(f"--seeds: expected at least 1, got {seeds}")
     world = load_world(paths, config_file=config_file, sim_cfg=sim_cfg)
+    if which == "p2" and len(world.sim_config.last_steps_m) != len(ACTIONS["p2"]):
+        # the network, the exports and the baselines all assume the paper's four last steps
+        raise errors.ConfigError(
+            f"[sim] last_steps_m: P2 has {len(ACTIONS['p2'])} actions, got "
+            f"{len(world.sim_config.last_steps_m)} step sizes; give exactly "
+            f"{len(ACTIONS['p2'])} (the paper's are 0.0, 0.3, 0.6, 0.9)")
     st = spec(pcfg, paths, which=which, config_file=config_file, navigator=nav, seeds=seeds,
               sim_cfg=world.sim_config)
     test_json = reports_dir(paths) / f"{which}_test.json"
@@ -145,7 +151,10 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
         return json.loads(test_json.read_text(encoding="utf-8"))
     handover = _navigator(which, nav, paths)
     make_env = _env_factory(which, world, handover)
-    fingerprint = config.config_hash(st.config)
+    # the world's files too: a checkpoint trained on another user model, prediction cache or
+    # P1 must not be resumed as if it were this run
+    fingerprint = config.config_hash({**st.config, "inputs": {
+        str(p): stages.file_hash(p) for p in st.inputs if Path(p).exists()}})
     rep = reports_dir(paths)
     per_seed: list[dict[str, Any]] = []
     first: dict[str, Any] = {}
