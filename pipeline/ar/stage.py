@@ -112,6 +112,15 @@ def _final_fit(w: Windows, seqs: np.ndarray, cfg: ArConfig, epochs: int, device:
                       steps=steps, features=features, info=meta)
 
 
+NOT_IN_CACHE = ("final_fit", "fold_workers", "grid", "grid_units", "grid_split")
+"""[ar] fields that never change an out-of-fold probability: left out of the cache file, whose
+bytes the policy stages hash, so `train-ar --grid` does not re-train both policies."""
+
+
+def cache_config(cfg: ArConfig) -> dict:
+    return {k: v for k, v in config.to_dict(cfg).items() if k not in NOT_IN_CACHE}
+
+
 def write_cache(target: Path, results: dict[str, CvResult], windows: dict[str, Windows], cfg: ArConfig) -> Path:
     """data/processed/ar_predictions.h5: per modality, one out-of-fold probability vector per
     window, in the input file's order."""
@@ -119,7 +128,7 @@ def write_cache(target: Path, results: dict[str, CvResult], windows: dict[str, W
     with atomic.atomic_path(target) as tmp:
         with h5py.File(tmp, "w") as f:
             f.attrs["activities"] = list(activities)
-            f.attrs["config"] = json.dumps(config.to_dict(cfg))
+            f.attrs["config"] = json.dumps(cache_config(cfg))
             f.attrs["split"] = cfg.cache_split
             for m, r in results.items():
                 w = windows[m]

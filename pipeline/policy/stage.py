@@ -3,27 +3,19 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from approach_rl import atomic, config, errors, stages
 from approach_rl.console import info
+from approach_rl.evaluate.stats import mean_ci
 from approach_rl.paths import Paths
 from approach_rl.policy import curves, testing
 from approach_rl.policy.config import PoliciesConfig, PolicyConfig, Which
 from approach_rl.policy.net import ACTIONS, PolicyNet, load_policy, save_policy
 from approach_rl.policy.trainer import TrainResult, train_loop
 from approach_rl.policy.world import World, approach_env, last_step_env, load_world
-
-# Two-sided 95% Student t quantiles by degrees of freedom (no scipy dependency for one table).
-_T95 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306,
-        9: 2.262, 10: 2.228, 12: 2.179, 15: 2.131, 20: 2.086, 30: 2.042}
-
-
-def _t95(df: int) -> float:
-    return _T95[max(k for k in _T95 if k <= df)] if df < 30 else 1.96 if df > 120 else 2.0
 
 
 def reports_dir(paths: Paths) -> Path:
@@ -194,9 +186,9 @@ def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {"seeds": [m["training"]["seed"] for m in per_seed], "metrics": {}}
     for k in keys:
         x = np.array([m[k] for m in per_seed], dtype=float)
-        half = _t95(len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)) if len(x) > 1 else float("nan")
-        out["metrics"][k] = {"mean": float(x.mean()), "ci95_low": float(x.mean() - half),
-                             "ci95_high": float(x.mean() + half), "values": x.tolist()}
+        mean, low, high = mean_ci(x, 0.95)
+        out["metrics"][k] = {"mean": mean, "ci95_low": low, "ci95_high": high,
+                             "values": x.tolist()}
     return out
 
 
