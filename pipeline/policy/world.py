@@ -25,10 +25,6 @@ class World:
     user_model_path: Path
     predictions_path: Path | None
 
-    @property
-    def inputs(self) -> list[Path]:
-        return [self.user_model_path] + ([self.predictions_path] if self.predictions_path else [])
-
 
 def sim_config(config_file: str | Path | None = None, sim_cfg: Any = None) -> Any:
     from approach_rl.sim.config import SimConfig
@@ -61,16 +57,9 @@ def load_world(paths: Paths, *, config_file: str | Path | None = None, sim_cfg: 
 
 
 def _load_predictions(path: Path) -> Any:
-    try:
-        from approach_rl.sim import predictions as pred
-    except ImportError:  # pragma: no cover - the env takes the path itself then
-        return path
-    for name in ("PredictionPools", "Pools"):
-        cls = getattr(pred, name, None)
-        if cls is not None and hasattr(cls, "load"):
-            return cls.load(path)
-    loader = getattr(pred, "load", None)
-    return loader(path) if callable(loader) else path
+    from approach_rl.sim.predictions import PredictionPools
+
+    return PredictionPools.load(path)
 
 
 def approach_env(world: World, num_envs: int) -> Any:
@@ -85,5 +74,6 @@ def last_step_env(world: World, num_envs: int, navigator: str | Navigator) -> An
     """The vector twin of approach_rl/LastStep-v0 (P2's world), handed over by ``navigator``."""
     from approach_rl.sim.vector import LastStepVectorEnv
 
+    # every rollout resets with its own seed, so the env's auto-reset hand-overs would be wasted
     return LastStepVectorEnv(num_envs, config=world.sim_config, user_model=world.user_model,
-                             predictions=world.predictions, navigator=navigator)
+                             predictions=world.predictions, navigator=navigator, autoreset=False)

@@ -188,6 +188,7 @@ class LastStepVectorEnv(_Base):
         predictions=None,
         navigator: str | Navigator = "scripted",
         render_mode=None,
+        autoreset: bool = True,
     ) -> None:
         super().__init__(
             num_envs,
@@ -199,6 +200,10 @@ class LastStepVectorEnv(_Base):
         )
         self.navigator: Callable[[np.ndarray], np.ndarray] = resolve_navigator(navigator, self.world.cfg)
         self._states: HandoverStates | None = None
+        self.autoreset = autoreset
+        """False: ``step`` returns the final observations and the next ``step`` needs a
+        ``reset``. For trainers that reset every batch: each auto-reset runs the navigator
+        through a whole approach per row, work such a trainer would throw away."""
 
     def _handovers(self, keys: np.ndarray, idx: np.ndarray | None = None) -> HandoverStates:
         return generate_handovers(self.world, keys, self.navigator, activity=self._fixed(idx))
@@ -215,7 +220,10 @@ class LastStepVectorEnv(_Base):
         info = {k: out[k] for k in ("end_code", "distance", "A", "disengagement")}
         info["activity"] = self._states.activity.copy()
         info["final_obs"] = out["obs"]
+        done = np.ones(self.num_envs, dtype=bool)
+        if not self.autoreset:
+            self._states = None
+            return out["obs"], out["reward"], done, ~done, info
         idx = np.arange(self.num_envs)
         self._states = self._handovers(self._next_keys(idx), idx)
-        done = np.ones(self.num_envs, dtype=bool)
         return self._states.obs.copy(), out["reward"], done, ~done, info
