@@ -50,3 +50,20 @@ def _json_default(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def write_torch(target: str | os.PathLike[str], obj: Any) -> Path:
+    """``torch.save`` all-or-nothing and byte-reproducible.
+
+    Saving to the temporary path directly would name the archive's inner folder after the
+    random temporary file, so one seed would give different bytes on every run.
+    """
+    import io
+
+    import torch
+
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    with atomic_path(target) as tmp:
+        tmp.write_bytes(buf.getvalue())
+    return Path(target)

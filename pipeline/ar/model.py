@@ -122,8 +122,7 @@ class Recognizer:
             "info": self.info,
             "state_dict": {k: v.detach().cpu() for k, v in self.net.state_dict().items()},
         }
-        with atomic.atomic_path(path) as tmp:
-            torch.save(blob, tmp)
+        atomic.write_torch(path, blob)
         return Path(path)
 
 

@@ -113,8 +113,7 @@ def save_policy(net: PolicyNet, path: Path, meta: dict[str, Any]) -> Path:
         "state_dict": net.state_dict(),
         **meta,
     }
-    with atomic.atomic_path(path) as tmp:
-        torch.save(blob, tmp)
+    atomic.write_torch(path, blob)
     return Path(path)
 
 

@@ -91,8 +91,7 @@ def _stop(curve: list[dict[str, float]], cfg: PolicyConfig) -> bool:
 
 
 def _save_checkpoint(path: Path, state: dict[str, Any]) -> None:
-    with atomic.atomic_path(path) as tmp:
-        torch.save(state, tmp)
+    atomic.write_torch(path, state)
 
 
 def _load_checkpoint(path: Path, cfg: PolicyConfig, fingerprint: str) -> dict[str, Any] | None:
