@@ -27,6 +27,20 @@ class MissingArtifactError(ApproachRLError):
     exit_code = 3
 
 
+def finite_number(where: str, name: str, text: str) -> float:
+    """``text`` as a finite float, or an :class:`InputError` naming ``where`` (file:line) and
+    the column."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{where}: expected a number for {name}, got {text!r}") from None
+    if not math.isfinite(value):
+        raise InputError(f"{where}: expected a finite number for {name}, got {text!r}")
+    return value
+
+
 def missing(path: object, command: str) -> MissingArtifactError:
     """The standard message for an artifact an earlier stage should have written."""
     return MissingArtifactError(f"{path} not found: run `approach-rl {command}` first")

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from approach_rl.errors import InputError, MissingArtifactError
+from approach_rl.errors import InputError, MissingArtifactError, finite_number
 
 COLUMNS = ("recording", "modality", "participant", "activity", "start_s", "end_s", "fps")
 MODALITIES = ("wearable", "camera")
@@ -70,13 +69,13 @@ def _row(path, lineno, row, raw_root, lookup, activities, default_fps) -> Segmen
         raise InputError(f"{where}: expected a participant id, got an empty field")
     if activity.lower() not in lookup:
         raise InputError(f"{where}: expected an activity in {', '.join(activities)}, got {activity!r}")
-    start_s = _number(where, "start_s", start) if start else 0.0
-    end_s = _number(where, "end_s", end) if end else None
+    start_s = finite_number(where, "start_s", start) if start else 0.0
+    end_s = finite_number(where, "end_s", end) if end else None
     if start_s < 0:
         raise InputError(f"{where}: expected start_s >= 0, got {start_s}")
     if end_s is not None and end_s <= start_s:
         raise InputError(f"{where}: expected end_s > start_s, got {start_s} .. {end_s}")
-    rate = _number(where, "fps", fps) if fps else default_fps
+    rate = finite_number(where, "fps", fps) if fps else default_fps
     if rate <= 0:
         raise InputError(f"{where}: expected fps > 0, got {rate}")
     target = raw_root / rec
@@ -87,16 +86,6 @@ def _row(path, lineno, row, raw_root, lookup, activities, default_fps) -> Segmen
     elif not target.is_dir():
         raise InputError(f"{where}: expected an OpenPose --write_json folder, got no folder {target}")
     return Segment(lineno, rec, modality, participant, lookup[activity.lower()], start_s, end_s, rate)
-
-
-def _number(where: str, name: str, text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(f"{where}: expected a number for {name}, got {text!r}") from None
-    if not math.isfinite(value):
-        raise InputError(f"{where}: expected a finite number for {name}, got {text!r}")
-    return value
 
 
 def _check_consistency(path: Path, segments: list[Segment]) -> None:

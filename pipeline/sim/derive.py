@@ -10,13 +10,12 @@ paper's published ranges are written.
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import replace
 from pathlib import Path
 
 from approach_rl import ACTIVITIES, config, stages
 from approach_rl.console import info
-from approach_rl.errors import InputError
+from approach_rl.errors import InputError, finite_number
 from approach_rl.paths import Paths
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.user_model import UserModel
@@ -90,10 +89,10 @@ def read_ranges(path: Path, cfg: SimConfig) -> dict[str, dict[str, tuple[float, 
             _, activity, dist_s, score_s = (c.strip() for c in row)
             if activity not in ACTIVITIES:
                 raise InputError(f"{path}:{line}: expected activity one of {', '.join(ACTIVITIES)}, got {activity!r}")
-            dist = _number(dist_s, path, line, "distance_m")
+            dist = finite_number(f"{path}:{line}", "distance_m", dist_s)
             if dist <= 0:
                 raise InputError(f"{path}:{line}: expected distance_m > 0, got {dist_s!r}")
-            score = _number(score_s, path, line, "disengagement")
+            score = finite_number(f"{path}:{line}", "disengagement", score_s)
             if not 0.0 <= score <= SCORE_MAX:
                 raise InputError(f"{path}:{line}: expected disengagement in 0-100, got {score_s!r}")
             groups[(activity, "near" if dist < split else "far")].append(score / SCORE_MAX)
@@ -104,11 +103,3 @@ def read_ranges(path: Path, cfg: SimConfig) -> dict[str, dict[str, tuple[float, 
     return {a: {g: (min(groups[(a, g)]), max(groups[(a, g)])) for g in ("near", "far")} for a in ACTIVITIES}
 
 
-def _number(text: str, path: Path, line: int, column: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(f"{path}:{line}: expected a number for {column}, got {text!r}") from None
-    if not math.isfinite(value):
-        raise InputError(f"{path}:{line}: expected a finite number for {column}, got {text!r}")
-    return value
