@@ -5,9 +5,10 @@ The state is the user in the robot's own frame (the robot always sits at the ori
 subtracts step_m from x; a turn rotates both vectors. Every function works on a
 :class:`Batch` of any length, including 1: the single environment is this kernel at batch
 size 1, which is why it and the vector twin agree exactly. For that the kernel uses only
-+, -, *, / and sqrt (correctly rounded in numpy's SIMD and scalar loops alike) plus arctan2
-and cos/sin; numpy's complex multiply is not used because its SIMD loop rounds differently
-from its scalar one.
++, -, *, / and sqrt (correctly rounded in numpy's SIMD and scalar loops alike), cos/sin for
+start states, and :func:`approach_rl.sim.bearing.bearing` (atan2 from those operations, so
+the numba backend can compute the same bits); numpy's complex multiply is not used because
+its SIMD loop rounds differently from its scalar one.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from approach_rl import ACTIVITIES
 from approach_rl.errors import ConfigError
+from approach_rl.sim import bearing as _bearing
 from approach_rl.sim import predictions as _pred
 from approach_rl.sim import rng
 from approach_rl.sim import user_model as _um
@@ -156,7 +158,7 @@ class Batch:
     d: np.ndarray
     """Distance to the shoulder centre (m)."""
     alpha: np.ndarray
-    """Bearing arctan2(y, x) (rad)."""
+    """Bearing atan2(y, x) (rad, :func:`approach_rl.sim.bearing.bearing`)."""
 
     def __len__(self) -> int:
         return len(self.key)
@@ -205,7 +207,7 @@ def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = No
         fx=np.cos(facing),
         fy=np.sin(facing),
         d=distance(x, y),
-        alpha=np.arctan2(y, x),
+        alpha=_bearing.bearing(y, x),
     )
     obs, a, dis = observe(world, b)
     return b, obs, a, dis
@@ -246,7 +248,7 @@ def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.nd
     b.t += np.uint64(1)
     d_prev = b.d
     d = b.d = distance(b.x, b.y)
-    b.alpha = np.arctan2(b.y, b.x)
+    b.alpha = _bearing.bearing(b.y, b.x)
     obs, a, dis = observe(world, b)
     delta = d - d_prev
     penalty = a + delta if cfg.r1_distance_term == "magnitude" else a - delta

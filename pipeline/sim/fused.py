@@ -1,25 +1,25 @@
 """The fused (numba) backend of :class:`approach_rl.sim.vector.ApproachVectorEnv`'s ``step``.
 
 The numpy kernel in :mod:`approach_rl.sim.core` spends about 100 numpy calls on a step, and at
-N = 4096 numpy's per-call cost, not arithmetic, dominates. Here one step is a few compiled
-loops over the rows that do exactly the numpy kernel's arithmetic, in the same order, so the
-results are bit-identical (tested on thousands of steps against the numpy path):
+N = 4096 numpy's per-call cost, not arithmetic, dominates. Here a step is one compiled pass
+over the rows (move, bearing, observation, r1, end checks, the final-state copies and the
+auto-reset of the rows that ended) doing exactly the numpy kernel's arithmetic in the same
+order, so the results are bit-identical (tested on thousands of steps against the numpy path):
 
 * ``+ - * /`` and ``sqrt`` are correctly rounded in both; numba compiles without
   ``fastmath``, so LLVM neither reorders nor contracts ``a * b + c`` into an FMA;
+* the bearing is :mod:`approach_rl.sim.bearing` in both (atan2 from those operations), not
+  ``arctan2``: numpy's is SVML's on AVX-512 machines and differs from the C library's, which
+  numba would call, by an ulp on about 7% of inputs;
 * the start state's ``cos``/``sin`` are the C library's in numba and gave the same bits as
-  numpy's on this machine (checked by the backend test, which draws thousands of starts);
-* ``arctan2`` is **not** computed in numba: on AVX-512 machines numpy's ``arctan2`` is SVML's
-  and differs from the C library's ``atan2`` by an ulp on about 7% of inputs. The bearing is
-  therefore one numpy ``arctan2`` call on the whole batch between two compiled loops (and one
-  on the rows that restarted), so both backends share it.
+  numpy's on this machine (checked by the backend test, which draws thousands of starts).
 
 ``BACKEND`` chooses: ``"auto"`` (numba when it imports, else numpy), ``"numba"`` or
 ``"numpy"``; the environment variable ``APPROACH_RL_SIM_BACKEND`` overrides it, and
 ``ApproachVectorEnv(backend=...)`` overrides both. numba is optional: without it everything
-runs on the numpy path. The kernels compile with ``cache=True`` (first compile a few seconds,
-stored under ``__pycache__``; a later process loads them in well under a second), lazily at
-the first ``ApproachVectorEnv`` that uses them, so processes that never build one never
+runs on the numpy path. The kernel compiles with ``cache=True`` (first compile a few seconds,
+stored under ``__pycache__``; a later process loads it in well under a second), lazily at
+the first ``ApproachVectorEnv`` that uses it, so processes that never build one never
 import numba.
 """
 
@@ -68,7 +68,7 @@ def _build():
 
 
 class FusedStepper:
-    """ApproachVectorEnv's step on the compiled kernels, for one :class:`core.World`."""
+    """ApproachVectorEnv's step on the compiled kernel, for one :class:`core.World`."""
 
     def __init__(self, world) -> None:
         self.k = kernels()
@@ -95,38 +95,28 @@ class FusedStepper:
             dtype=np.float64,
         )
         self.max_steps = np.uint64(cfg.max_steps)
-        self.tabs = (
+        # the small per-action / per-activity tables, rows in fused_kernels' MOVE ... DIS_SPAN order
+        self.tab = np.zeros((8, 12))
+        for r, v in enumerate((world.move, world.rot_c, world.rot_s, world.threshold, world.stop_lo,
+                               world.stop_hi, world.dis_lo, world.dis_span)):
+            self.tab[r, : len(v)] = v
+        self.pools = (
             np.ascontiguousarray(pools.start.reshape(-1).astype(np.uint64)),
             np.ascontiguousarray(pools.count.reshape(-1).astype(np.uint64)),
             np.ascontiguousarray(pools.max_proba, dtype=np.float64),
             np.ascontiguousarray(pools.proba, dtype=np.float32),
-            np.ascontiguousarray(world.dis_lo, dtype=np.float64),
-            np.ascontiguousarray(world.dis_span, dtype=np.float64),
         )
-        self.start_tabs = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (world.threshold, world.stop_lo, world.stop_hi))
-        self.move_tabs = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (world.move, world.rot_c, world.rot_s))
-        self._d_prev = np.empty(0)
 
     def step(self, b, actions: np.ndarray, base: np.ndarray, episode: np.ndarray, fixed: np.ndarray | None):
         """(obs, reward, end code, A, disengagement, activity, distance, steps, terminated,
         truncated, final (obs, HandoverStates fields) or None); ``b`` and ``episode`` in place.
         None when an action is out of range (nothing changed)."""
-        k = self.k
-        if len(self._d_prev) != len(actions):
-            self._d_prev = np.empty(len(actions))
-        if not k.move(actions, *self.move_tabs, b.x, b.y, b.fx, b.fy, b.t, b.d, self._d_prev):
+        has_fixed = fixed is not None
+        ok, obs, final_obs, f, i, u, flags, ndone = self.k.step(
+            actions, fixed if has_fixed else actions, has_fixed, base, episode,
+            b.key, b.t, b.activity, b.activity2, b.threshold, b.stop_lo, b.stop_hi,
+            b.x, b.y, b.fx, b.fy, b.d, b.alpha, self.p, self.max_steps, self.tab, *self.pools)
+        if not ok:
             return None
-        np.arctan2(b.y, b.x, out=b.alpha)
-        out = k.outcome(b.key, b.t, b.activity, b.activity2, b.threshold, b.stop_lo, b.stop_hi,
-                        b.x, b.y, b.fx, b.fy, b.d, b.alpha, self._d_prev, self.p, self.max_steps, *self.tabs)
-        obs, reward, code, a, dis, act, dist, steps, term, trunc, ndone = out
-        final = None
-        if ndone:
-            has_fixed = fixed is not None
-            final_obs, cx, cy, cfx, cfy, cact, ckey, ct, rows, rx, ry = k.restart(
-                code, ndone, obs, base, episode, fixed if has_fixed else actions, has_fixed,
-                b.key, b.t, b.activity, b.activity2, b.threshold, b.stop_lo, b.stop_hi, b.x, b.y, b.fx, b.fy, b.d,
-                self.p, *self.start_tabs, *self.tabs)
-            k.put_alpha(rows, np.arctan2(ry, rx), b.alpha, obs)
-            final = (final_obs, cx, cy, cfx, cfy, cact, ckey, ct)
-        return obs, reward, code, a, dis, act, dist, steps, term, trunc, final
+        final = (final_obs, f[4], f[5], f[6], f[7], i[3], u[0], u[1]) if ndone else None
+        return obs, f[0], i[0], f[1], f[2], i[1], f[3], i[2], flags[0], flags[1], final

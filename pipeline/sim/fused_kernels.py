@@ -1,10 +1,11 @@
-"""Compiled kernels of the fused backend (imported only by :mod:`approach_rl.sim.fused`, and
+"""Compiled kernel of the fused backend (imported only by :mod:`approach_rl.sim.fused`, and
 only when numba is installed). Module-level functions so ``cache=True`` can store them."""
 
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
+from approach_rl.sim.bearing import bearing1
 
 golden = np.uint64(0x9E3779B97F4A7C15)
 m1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -20,6 +21,15 @@ inv32 = 1.0 / 4294967296.0
 inv16 = 1.0 / 65536.0
 jit = nb.njit(cache=True, nogil=True, error_model="numpy")
 inline = nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+atan2 = inline(bearing1)
+
+# rows of the small float table ``tab`` (see fused.FusedStepper)
+MOVE, ROT_C, ROT_S, THRESHOLD, STOP_LO, STOP_HI, DIS_LO, DIS_SPAN = range(8)
+# rows of the float output ``outf``
+REWARD, A, DIS, DIST, FX_, FY_, FFX, FFY = range(8)
+# rows of the int output ``outi``
+CODE, ACT, STEPS, FACT = range(4)
+
 
 @inline
 def mix(key, counter):
@@ -31,40 +41,17 @@ def mix(key, counter):
     z ^= z >> s31
     return z
 
-@jit
-def move(actions, mv, rc, rs, x, y, fx, fy, t, d, d_prev):
-    """P1 step of every row in place up to the bearing; False on an invalid action."""
-    n = len(actions)
-    for i in range(n):
-        if actions[i] < 0 or actions[i] > 2:
-            return False
-    for i in range(n):
-        k = actions[i]
-        c = rc[k]
-        s = rs[k]
-        xi = x[i] - mv[k]
-        yi = y[i]
-        x[i] = c * xi + s * yi
-        y[i] = c * yi - s * xi
-        fxi = fx[i]
-        fyi = fy[i]
-        fx[i] = c * fxi + s * fyi
-        fy[i] = c * fyi - s * fxi
-        t[i] += one
-        d_prev[i] = d[i]
-        d[i] = np.sqrt(x[i] * x[i] + y[i] * y[i])
-    return True
 
 @inline
-def observe_row(i, obs, a_out, dis_out, o, key, t, act, act2, thr, x, y, fx, fy, d, p, pstart, pcount, maxp, proba, dlo, dspan):
-    """obs[i] (all but column 1, the bearing), A and disengagement of row i."""
+def observe_row(i, obs, key, t, act, act2, thr, x, y, fx, fy, d, p, tab, pstart, pcount, maxp, proba):
+    """obs[i] but column 1 (the bearing); returns A(t) and disengagement(t) of row i."""
     di = d[i]
     h = mix(key[i], t[i])
     wear = di > p[0]
     pool = act[i] + (6 if wear else 0)
     row = (((h >> s32) * pcount[pool]) >> s32) + pstart[pool]
     scale = p[1] if wear else 1.0 - di * p[2]
-    a_out[o] = scale * maxp[row]
+    a = scale * maxp[row]
     for j in range(6):
         obs[i, 6 + j] = proba[row, j]
     hw = p[3]
@@ -76,127 +63,166 @@ def observe_row(i, obs, a_out, dis_out, o, key, t, act, act2, thr, x, y, fx, fy,
     obs[i, 4] = x[i] - gy
     obs[i, 5] = y[i] + gx
     idx = act2[i] + (1 if di >= thr[i] else 0)
-    dis_out[o] = dlo[idx] + np.float64(h & low32) * inv32 * dspan[idx]
+    dis = tab[DIS_LO, idx] + np.float64(h & low32) * inv32 * tab[DIS_SPAN, idx]
+    return a, dis
+
+
+@inline
+def restart_row(i, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha, p, tab):
+    """Row i's next episode (what ``core.start`` does, with the C library's cos/sin, whose
+    bits numpy's float64 cos/sin give too; the backend test compares thousands of starts)."""
+    episode[i] += one
+    k = mix(base[i], episode[i])
+    h = mix(k, reset_counter)
+    u_act = (np.float64(h & low16) + 0.5) * inv16
+    u_gap = (np.float64((h >> s16) & low16) + 0.5) * inv16
+    u_bear = (np.float64((h >> s32) & low16) + 0.5) * inv16
+    u_face = (np.float64((h >> s48) & low16) + 0.5) * inv16
+    ak = fixed[i] if has_fixed else min(np.int64(u_act * 6), 5)
+    d0 = tab[STOP_HI, ak] + p[10] + u_gap * p[11]
+    bearing = (2.0 * u_bear - 1.0) * p[12]
+    facing = bearing + np.pi + (2.0 * u_face - 1.0) * p[13]
+    xi = d0 * np.cos(bearing)
+    yi = d0 * np.sin(bearing)
+    key[i] = k
+    t[i] = zero
+    act[i] = ak
+    act2[i] = ak * 2
+    thr[i] = tab[THRESHOLD, ak]
+    slo[i] = tab[STOP_LO, ak]
+    shi[i] = tab[STOP_HI, ak]
+    x[i] = xi
+    y[i] = yi
+    fx[i] = np.cos(facing)
+    fy[i] = np.sin(facing)
+    d[i] = np.sqrt(xi * xi + yi * yi)
+    alpha[i] = atan2(yi, xi)
+
 
 @jit
-def outcome(key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha, d_prev, p, max_steps,
-            pstart, pcount, maxp, proba, dlo, dspan):
-    """Observations, r1, end codes and the info columns of the step ``move`` began."""
-    n = len(key)
+def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha,
+         p, max_steps, tab, pstart, pcount, maxp, proba):
+    """One P1 step of every row in place, auto-resetting ended rows.
+
+    Returns (ok, obs, final_obs, outf, outi, outu, outb, ndone): ok False (nothing changed)
+    on an action outside 0..2; ``outf`` rows REWARD, A, DIS, DIST and the final state's x, y,
+    fx, fy; ``outi`` rows CODE, ACT, STEPS and the final activity; ``outu`` the final key and
+    t; ``outb`` terminated and truncated. The final rows are copies of every row before its
+    reset (so equal to the current state where nothing ended), as the numpy path's are.
+
+    Several loops rather than one: LLVM vectorizes a loop only when its body has no branches
+    it cannot turn into selects, and the bearing's divisions dominate unless vectorized. So
+    the move, the bearing and the draws are branch-free loops; the observation rows (strided
+    stores) and the rare end checks and resets are separate scalar loops."""
+    n = len(actions)
     obs = np.empty((n, 12), np.float32)
-    reward = np.empty(n)
-    code = np.zeros(n, np.int64)
-    a_out = np.empty(n)
-    dis_out = np.empty(n)
-    act_out = np.empty(n, np.int64)
-    dist_out = np.empty(n)
-    steps = np.empty(n, np.int64)
-    term = np.zeros(n, np.bool_)
-    trunc = np.zeros(n, np.bool_)
+    outf = np.empty((8, n))
+    outi = np.empty((4, n), np.int64)
+    outu = np.empty((2, n), np.uint64)
+    outb = np.zeros((2, n), np.bool_)
+    row = np.empty(n, np.int64)
+    for i in range(n):
+        if actions[i] < 0 or actions[i] > 2:
+            return False, obs, obs, outf, outi, outu, outb, 0
+    mv0, mv1, mv2 = tab[MOVE, 0], tab[MOVE, 1], tab[MOVE, 2]
+    rc0, rc1, rc2 = tab[ROT_C, 0], tab[ROT_C, 1], tab[ROT_C, 2]
+    rs0, rs1, rs2 = tab[ROT_S, 0], tab[ROT_S, 1], tab[ROT_S, 2]
+    reward = outf[REWARD]
+    for i in range(n):
+        k = actions[i]
+        # selects, not table look-ups: the same values, and the loop vectorizes
+        c = rc0 if k == 0 else (rc1 if k == 1 else rc2)
+        s = rs0 if k == 0 else (rs1 if k == 1 else rs2)
+        xi = x[i] - (mv0 if k == 0 else (mv1 if k == 1 else mv2))
+        yi = y[i]
+        fxi = fx[i]
+        fyi = fy[i]
+        # the robot turning by +theta turns the world by -theta in its frame
+        xn = c * xi + s * yi
+        yn = c * yi - s * xi
+        fxn = c * fxi + s * fyi
+        fyn = c * fyi - s * fxi
+        x[i] = xn
+        y[i] = yn
+        fx[i] = fxn
+        fy[i] = fyn
+        outf[FX_, i] = xn
+        outf[FY_, i] = yn
+        outf[FFX, i] = fxn
+        outf[FFY, i] = fyn
+        ti = t[i] + one
+        t[i] = ti
+        outu[1, i] = ti
+        outi[STEPS, i] = np.int64(ti)
+        di = np.sqrt(xn * xn + yn * yn)
+        reward[i] = di - d[i]  # the distance gained, turned into r1 below
+        d[i] = di
+        outf[DIST, i] = di
+    for i in range(n):
+        alpha[i] = atan2(y[i], x[i])
     literal = p[9] != 0.0
+    for i in range(n):
+        di = d[i]
+        h = mix(key[i], t[i])
+        wear = di > p[0]
+        pool = act[i] + (6 if wear else 0)
+        r = (((h >> s32) * pcount[pool]) >> s32) + pstart[pool]
+        row[i] = r
+        scale = p[1] if wear else 1.0 - di * p[2]
+        a = scale * maxp[r]
+        outf[A, i] = a
+        idx = act2[i] + (1 if di >= thr[i] else 0)
+        outf[DIS, i] = tab[DIS_LO, idx] + np.float64(h & low32) * inv32 * tab[DIS_SPAN, idx]
+        dl = reward[i]
+        penalty = a - dl if literal else a + dl
+        reward[i] = -penalty if dl > 1e-9 else 0.0
+    hw = p[3]
+    for i in range(n):
+        xi = x[i]
+        yi = y[i]
+        gx = fx[i] * hw
+        gy = fy[i] * hw
+        obs[i, 0] = d[i]
+        obs[i, 1] = alpha[i]
+        obs[i, 2] = xi + gy
+        obs[i, 3] = yi - gx
+        obs[i, 4] = xi - gy
+        obs[i, 5] = yi + gx
+        r = row[i]
+        for j in range(6):
+            obs[i, 6 + j] = proba[r, j]
+        outi[ACT, i] = act[i]
+        outi[FACT, i] = act[i]
+        outu[0, i] = key[i]
+    # end checks: rare, so their branches are predictable
     too_far = p[4]
     half_fov = p[5]
     cos_behind = p[6]
-    r_success = p[7]
-    r_failure = p[8]
     ndone = 0
     for i in range(n):
-        observe_row(i, obs, a_out, dis_out, i, key, t, act, act2, thr, x, y, fx, fy, d, p, pstart, pcount, maxp, proba, dlo, dspan)
-        obs[i, 1] = alpha[i]
         di = d[i]
-        delta = di - d_prev[i]
-        penalty = a_out[i] - delta if literal else a_out[i] + delta
-        reward[i] = -penalty if delta > 1e-9 else 0.0
-        in_range = di >= slo[i] and di <= shi[i]
-        c = 0
-        if in_range:
+        code = 0
+        if di >= slo[i] and di <= shi[i]:
             if abs(alpha[i]) > half_fov:
-                c = 4  # OUT_OF_VIEW
+                code = 4  # OUT_OF_VIEW
             elif -(fx[i] * x[i] + fy[i] * y[i]) < cos_behind * di:
-                c = 5  # BEHIND
+                code = 5  # BEHIND
             else:
-                c = 1  # SUCCESS
+                code = 1  # SUCCESS
         elif di > too_far:
-            c = 2  # TOO_FAR
+            code = 2  # TOO_FAR
         elif t[i] >= max_steps:
-            c = 6  # TIMEOUT
-        if c != 0:
+            code = 6  # TIMEOUT
+        outi[CODE, i] = code
+        if code != 0:
+            reward[i] = p[7] if code == 1 else p[8]
+            outb[1 if code == 6 else 0, i] = True
+            row[ndone] = i
             ndone += 1
-            code[i] = c
-            reward[i] = r_success if c == 1 else r_failure
-            if c == 6:
-                trunc[i] = True
-            else:
-                term[i] = True
-        act_out[i] = act[i]
-        dist_out[i] = di
-        steps[i] = np.int64(t[i])
-    return obs, reward, code, a_out, dis_out, act_out, dist_out, steps, term, trunc, ndone
-
-@jit
-def restart(code, ndone, obs, base, episode, fixed, has_fixed, key, t, act, act2, thr, slo, shi,
-            x, y, fx, fy, d, p, tab_thr, tab_slo, tab_shi, pstart, pcount, maxp, proba, dlo, dspan):
-    """Copy the ended state, then start the next episode of every ended row in place (what
-    ``core.start`` does, with the C library's cos/sin, as numpy's float64 cos/sin are).
-
-    Returns the final state's copies, the restarted rows and their new (x, y) for the
-    bearing (``arctan2`` in numpy, then :func:`put_alpha`)."""
-    n = len(code)
-    final_obs = obs.copy()
-    cx = x.copy()
-    cy = y.copy()
-    cfx = fx.copy()
-    cfy = fy.copy()
-    cact = act.copy()
-    ckey = key.copy()
-    ct = t.copy()
-    rows = np.empty(ndone, np.int64)
-    rx = np.empty(ndone)
-    ry = np.empty(ndone)
-    a_tmp = np.empty(1)
-    dis_tmp = np.empty(1)
-    j = 0
-    for i in range(n):
-        if code[i] == 0:
-            continue
-        episode[i] += one
-        k = mix(base[i], episode[i])
-        h = mix(k, reset_counter)
-        u_act = (np.float64(h & low16) + 0.5) * inv16
-        u_gap = (np.float64((h >> s16) & low16) + 0.5) * inv16
-        u_bear = (np.float64((h >> s32) & low16) + 0.5) * inv16
-        u_face = (np.float64((h >> s48) & low16) + 0.5) * inv16
-        if has_fixed:
-            ak = fixed[i]
-        else:
-            ak = min(np.int64(u_act * 6), 5)
-        d0 = tab_shi[ak] + p[10] + u_gap * p[11]
-        bearing = (2.0 * u_bear - 1.0) * p[12]
-        facing = bearing + np.pi + (2.0 * u_face - 1.0) * p[13]
-        xi = d0 * np.cos(bearing)
-        yi = d0 * np.sin(bearing)
-        key[i] = k
-        t[i] = zero
-        act[i] = ak
-        act2[i] = ak * 2
-        thr[i] = tab_thr[ak]
-        slo[i] = tab_slo[ak]
-        shi[i] = tab_shi[ak]
-        x[i] = xi
-        y[i] = yi
-        fx[i] = np.cos(facing)
-        fy[i] = np.sin(facing)
-        d[i] = np.sqrt(xi * xi + yi * yi)
-        observe_row(i, obs, a_tmp, dis_tmp, 0, key, t, act, act2, thr, x, y, fx, fy, d, p, pstart, pcount, maxp, proba, dlo, dspan)
-        rows[j] = i
-        rx[j] = xi
-        ry[j] = yi
-        j += 1
-    return final_obs, cx, cy, cfx, cfy, cact, ckey, ct, rows, rx, ry
-
-
-@jit
-def put_alpha(rows, al, alpha, obs):
-    for j in range(len(rows)):
-        alpha[rows[j]] = al[j]
-        obs[rows[j], 1] = al[j]
+    final_obs = obs.copy() if ndone else obs
+    for j in range(ndone):
+        i = row[j]
+        restart_row(i, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha, p, tab)
+        a, dis = observe_row(i, obs, key, t, act, act2, thr, x, y, fx, fy, d, p, tab, pstart, pcount, maxp, proba)
+        obs[i, 1] = alpha[i]
+    return True, obs, final_obs, outf, outi, outu, outb, ndone

@@ -16,6 +16,7 @@ import numpy as np
 from approach_rl.errors import ApproachRLError
 from approach_rl.sim import core
 from approach_rl.sim import rng as _rng
+from approach_rl.sim.bearing import bearing
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.predictions import PredictionPools
 from approach_rl.sim.user_model import UserModel
@@ -92,7 +93,7 @@ def apply_last_step(
     x = states.x - step_m
     y = states.y
     d = core.distance(x, y)
-    alpha = np.arctan2(y, x)
+    alpha = bearing(y, x)
     code = end_codes(w, x, y, states.fx, states.fy, d, alpha, states.activity)
     if rng is None:
         h = _rng.mix(states.key, states.t + np.uint64(1))

@@ -1,0 +1,47 @@
+"""The bearing: one atan2 for every backend, bit-identical across them and close to numpy's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from approach_rl.sim import bearing as B
+
+
+def _points():
+    g = np.random.default_rng(0)
+    n = 20_000
+    y = g.normal(size=n) * g.choice([1e-6, 1e-3, 1.0, 10.0, 1e3], n)
+    x = g.normal(size=n) * g.choice([1e-6, 1e-3, 1.0, 10.0, 1e3], n)
+    # the axes, the diagonals, the reduction switch and signed zeros
+    edge = np.array([0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 1e-300, -1e-300, B.REDUCE_ABOVE, 1 / B.REDUCE_ABOVE])
+    ye, xe = np.meshgrid(edge, edge)
+    return np.concatenate([y, ye.ravel()]), np.concatenate([x, xe.ravel()])
+
+
+def test_vector_and_scalar_forms_give_the_same_bits():
+    y, x = _points()
+    vec = B.bearing(y, x)
+    one = np.array([B.bearing1(a, b) for a, b in zip(y.tolist(), x.tolist(), strict=True)])
+    assert np.array_equal(vec.view(np.uint64), one.view(np.uint64))
+    # small batches take the per-element path: the same bits again
+    assert np.array_equal(B.bearing(y[:5], x[:5]).view(np.uint64), vec[:5].view(np.uint64))
+
+
+def test_numba_compiles_the_scalar_form_to_the_same_bits():
+    nb = pytest.importorskip("numba")
+    f = nb.njit(B.bearing1, error_model="numpy")
+    y, x = _points()
+    got = np.array([f(a, b) for a, b in zip(y, x, strict=True)])
+    assert np.array_equal(got.view(np.uint64), B.bearing(y, x).view(np.uint64))
+
+
+def test_within_two_ulp_of_numpy_arctan2_and_in_range():
+    y, x = _points()
+    got, ref = B.bearing(y, x), np.arctan2(y, x)
+    assert np.all(np.abs(got) <= np.pi)
+    signed_zero = (y == 0) | (x == 0)
+    err = np.abs(got - ref)[~signed_zero]
+    assert np.all(err <= 2 * np.spacing(np.abs(ref[~signed_zero])))
+    # zeros count as +0: atan2(-0, -1) is pi (numpy: -pi); the origin is 0
+    assert B.bearing1(-0.0, -1.0) == np.pi and B.bearing1(0.0, 0.0) == 0.0 and B.bearing1(-0.0, -0.0) == 0.0
+    assert B.bearing1(0.0, -1.0) == np.pi and B.bearing1(1.0, 0.0) == np.pi / 2 and B.bearing1(-1.0, 0.0) == -np.pi / 2
