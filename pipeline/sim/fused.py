@@ -106,17 +106,24 @@ class FusedStepper:
             np.ascontiguousarray(pools.max_proba, dtype=np.float64),
             np.ascontiguousarray(pools.proba, dtype=np.float32),
         )
+        self._batch = None
+        self._rf = self._ru = None
 
     def step(self, b, actions: np.ndarray, base: np.ndarray, episode: np.ndarray, fixed: np.ndarray | None):
         """(obs, reward, end code, A, disengagement, activity, distance, steps, terminated,
         truncated, final (obs, HandoverStates fields) or None); ``b`` and ``episode`` in place.
         None when an action is out of range (nothing changed)."""
+        if b is not self._batch:  # a reset: new rows
+            self._batch = b
+            self._rf, self._ru = self.k.row_tables(b.activity, self.tab, *self.pools[:2])
         has_fixed = fixed is not None
         ok, obs, final_obs, f, i, u, flags, ndone = self.k.step(
             actions, fixed if has_fixed else actions, has_fixed, base, episode,
             b.key, b.t, b.activity, b.activity2, b.threshold, b.stop_lo, b.stop_hi,
-            b.x, b.y, b.fx, b.fy, b.d, b.alpha, self.p, self.max_steps, self.tab, *self.pools)
+            b.x, b.y, b.fx, b.fy, b.d, b.alpha, self._rf, self._ru, self.p, self.max_steps, self.tab, *self.pools)
         if not ok:
             return None
-        final = (final_obs, f[4], f[5], f[6], f[7], i[3], u[0], u[1]) if ndone else None
-        return obs, f[0], i[0], f[1], f[2], i[1], f[3], i[2], flags[0], flags[1], final
+        # the step count is the final t (one array, two dtypes); the activity row serves info
+        # and the final state alike
+        final = (final_obs, f[4], f[5], f[6], f[7], i[1], u[0], u[1]) if ndone else None
+        return obs, f[0], i[0], f[1], f[2], i[1], f[3], u[1].view(np.int64), flags[0], flags[1], final

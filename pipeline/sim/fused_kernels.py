@@ -25,10 +25,13 @@ atan2 = inline(bearing1)
 
 # rows of the small float table ``tab`` (see fused.FusedStepper)
 MOVE, ROT_C, ROT_S, THRESHOLD, STOP_LO, STOP_HI, DIS_LO, DIS_SPAN = range(8)
+# rows of the per-row tables ``rf`` (float) and ``ru`` (uint64), see set_row_tables
+DLO_NEAR, DSPAN_NEAR, DLO_FAR, DSPAN_FAR = range(4)
+PSTART_CAM, PCOUNT_CAM, PSTART_WEAR, PCOUNT_WEAR = range(4)
 # rows of the float output ``outf``
 REWARD, A, DIS, DIST, FX_, FY_, FFX, FFY = range(8)
 # rows of the int output ``outi``
-CODE, ACT, STEPS, FACT = range(4)
+CODE, ACT = range(2)
 
 
 @inline
@@ -99,25 +102,54 @@ def restart_row(i, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo,
     alpha[i] = atan2(yi, xi)
 
 
+@inline
+def set_row_tables(i, k, rf, ru, tab, pstart, pcount):
+    """Row i's copies of activity k's pool bounds and disengagement ranges: the draws loop
+    reads them in order instead of gathering from the tables, so it vectorizes."""
+    rf[DLO_NEAR, i] = tab[DIS_LO, 2 * k]
+    rf[DSPAN_NEAR, i] = tab[DIS_SPAN, 2 * k]
+    rf[DLO_FAR, i] = tab[DIS_LO, 2 * k + 1]
+    rf[DSPAN_FAR, i] = tab[DIS_SPAN, 2 * k + 1]
+    ru[PSTART_CAM, i] = pstart[k]
+    ru[PCOUNT_CAM, i] = pcount[k]
+    ru[PSTART_WEAR, i] = pstart[k + 6]
+    ru[PCOUNT_WEAR, i] = pcount[k + 6]
+
+
+@jit
+def row_tables(act, tab, pstart, pcount):
+    """The per-row tables of a freshly reset batch."""
+    n = len(act)
+    rf = np.empty((4, n))
+    ru = np.empty((4, n), np.uint64)
+    for i in range(n):
+        set_row_tables(i, act[i], rf, ru, tab, pstart, pcount)
+    return rf, ru
+
+
 @jit
 def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha,
-         p, max_steps, tab, pstart, pcount, maxp, proba):
+         rf, ru, p, max_steps, tab, pstart, pcount, maxp, proba):
     """One P1 step of every row in place, auto-resetting ended rows.
 
     Returns (ok, obs, final_obs, outf, outi, outu, outb, ndone): ok False (nothing changed)
     on an action outside 0..2; ``outf`` rows REWARD, A, DIS, DIST and the final state's x, y,
-    fx, fy; ``outi`` rows CODE, ACT, STEPS and the final activity; ``outu`` the final key and
-    t; ``outb`` terminated and truncated. The final rows are copies of every row before its
-    reset (so equal to the current state where nothing ended), as the numpy path's are.
+    fx, fy; ``outi`` rows CODE and ACT (the step's activity, also the final state's); ``outu``
+    the final key and t (which is also the step count); ``outb`` terminated and truncated.
+    The final rows are copies of every row before its reset (so equal to the current state
+    where nothing ended), as the numpy path's are.
 
-    Several loops rather than one: LLVM vectorizes a loop only when its body has no branches
-    it cannot turn into selects, and the bearing's divisions dominate unless vectorized. So
-    the move, the bearing and the draws are branch-free loops; the observation rows (strided
-    stores) and the rare end checks and resets are separate scalar loops."""
+    Three passes over the rows rather than one: LLVM vectorizes a loop only when its body
+    has no branch it cannot turn into a select (so no table gathers: ``rf``/``ru`` hold each
+    row's pool bounds and ranges), and the bearing's divisions dominate unless vectorized.
+    Pass 1 (the move) and pass 2 (bearing, draws, end codes) are branch-free and vectorize;
+    pass 3 (pool gathers, observation rows with their strided stores, rewards) is scalar,
+    and the rare auto-resets run after it. One pass per stage over the whole batch measured
+    faster than blocking the stages (LLVM re-checks aliasing at each loop entry)."""
     n = len(actions)
     obs = np.empty((n, 12), np.float32)
     outf = np.empty((8, n))
-    outi = np.empty((4, n), np.int64)
+    outi = np.empty((2, n), np.int64)
     outu = np.empty((2, n), np.uint64)
     outb = np.zeros((2, n), np.bool_)
     row = np.empty(n, np.int64)
@@ -153,31 +185,57 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         ti = t[i] + one
         t[i] = ti
         outu[1, i] = ti
-        outi[STEPS, i] = np.int64(ti)
         di = np.sqrt(xn * xn + yn * yn)
         reward[i] = di - d[i]  # the distance gained, turned into r1 below
         d[i] = di
         outf[DIST, i] = di
-    for i in range(n):
-        alpha[i] = atan2(y[i], x[i])
     literal = p[9] != 0.0
+    # parameters as locals, and both sides of every conditional loaded first: a load inside
+    # a conditional keeps it a branch (LLVM cannot speculate it), and these are unpredictable
+    wear_above, wear_scale, inv_falloff, hw = p[0], p[1], p[2], p[3]
+    too_far, half_fov, cos_behind, r_success, r_failure = p[4], p[5], p[6], p[7], p[8]
+    scale = outf[A]
+    code = outi[CODE]
     for i in range(n):
+        xi = x[i]
+        yi = y[i]
         di = d[i]
+        al = atan2(yi, xi)
+        alpha[i] = al
         h = mix(key[i], t[i])
-        wear = di > p[0]
-        pool = act[i] + (6 if wear else 0)
-        r = (((h >> s32) * pcount[pool]) >> s32) + pstart[pool]
-        row[i] = r
-        scale = p[1] if wear else 1.0 - di * p[2]
-        a = scale * maxp[r]
-        outf[A, i] = a
-        idx = act2[i] + (1 if di >= thr[i] else 0)
-        outf[DIS, i] = tab[DIS_LO, idx] + np.float64(h & low32) * inv32 * tab[DIS_SPAN, idx]
+        wear = di > wear_above
+        s_cam, c_cam, s_wear, c_wear = ru[PSTART_CAM, i], ru[PCOUNT_CAM, i], ru[PSTART_WEAR, i], ru[PCOUNT_WEAR, i]
+        start = s_wear if wear else s_cam
+        count = c_wear if wear else c_cam
+        row[i] = np.int64((((h >> s32) * count) >> s32) + start)
+        scale[i] = wear_scale if wear else 1.0 - di * inv_falloff
+        far = di >= thr[i]
+        lo_n, sp_n, lo_f, sp_f = rf[DLO_NEAR, i], rf[DSPAN_NEAR, i], rf[DLO_FAR, i], rf[DSPAN_FAR, i]
+        lo = lo_f if far else lo_n
+        span = sp_f if far else sp_n
+        outf[DIS, i] = lo + np.float64(h & low32) * inv32 * span
+        # the end code as selects too: in range, out_of_view before behind
+        in_range = (di >= slo[i]) & (di <= shi[i])
+        abs_al = al if al > 0.0 else 0.0 - al
+        behind = -(fx[i] * xi + fy[i] * yi) < cos_behind * di
+        c_in = 4 if abs_al > half_fov else (5 if behind else 1)  # OUT_OF_VIEW, BEHIND, SUCCESS
+        c_out = 2 if di > too_far else (6 if t[i] >= max_steps else 0)  # TOO_FAR, TIMEOUT
+        code[i] = c_in if in_range else c_out
+    ndone = 0
+    for i in range(n):
+        r = row[i]
+        a = scale[i] * maxp[r]
+        scale[i] = a
         dl = reward[i]
         penalty = a - dl if literal else a + dl
-        reward[i] = -penalty if dl > 1e-9 else 0.0
-    hw = p[3]
-    for i in range(n):
+        rw = -penalty if dl > 1e-9 else 0.0
+        c = code[i]
+        if c != 0:  # rare: a predictable branch
+            rw = r_success if c == 1 else r_failure
+            outb[1 if c == 6 else 0, i] = True
+            row[ndone] = i  # row i's pool row is no longer needed
+            ndone += 1
+        reward[i] = rw
         xi = x[i]
         yi = y[i]
         gx = fx[i] * hw
@@ -188,41 +246,15 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         obs[i, 3] = yi - gx
         obs[i, 4] = xi - gy
         obs[i, 5] = yi + gx
-        r = row[i]
         for j in range(6):
             obs[i, 6 + j] = proba[r, j]
         outi[ACT, i] = act[i]
-        outi[FACT, i] = act[i]
         outu[0, i] = key[i]
-    # end checks: rare, so their branches are predictable
-    too_far = p[4]
-    half_fov = p[5]
-    cos_behind = p[6]
-    ndone = 0
-    for i in range(n):
-        di = d[i]
-        code = 0
-        if di >= slo[i] and di <= shi[i]:
-            if abs(alpha[i]) > half_fov:
-                code = 4  # OUT_OF_VIEW
-            elif -(fx[i] * x[i] + fy[i] * y[i]) < cos_behind * di:
-                code = 5  # BEHIND
-            else:
-                code = 1  # SUCCESS
-        elif di > too_far:
-            code = 2  # TOO_FAR
-        elif t[i] >= max_steps:
-            code = 6  # TIMEOUT
-        outi[CODE, i] = code
-        if code != 0:
-            reward[i] = p[7] if code == 1 else p[8]
-            outb[1 if code == 6 else 0, i] = True
-            row[ndone] = i
-            ndone += 1
     final_obs = obs.copy() if ndone else obs
     for j in range(ndone):
         i = row[j]
         restart_row(i, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha, p, tab)
+        set_row_tables(i, act[i], rf, ru, tab, pstart, pcount)
         a, dis = observe_row(i, obs, key, t, act, act2, thr, x, y, fx, fy, d, p, tab, pstart, pcount, maxp, proba)
         obs[i, 1] = alpha[i]
     return True, obs, final_obs, outf, outi, outu, outb, ndone
