@@ -5,10 +5,10 @@ The state is the user in the robot's own frame (the robot always sits at the ori
 subtracts step_m from x; a turn rotates both vectors. Every function works on a
 :class:`Batch` of any length, including 1: the single environment is this kernel at batch
 size 1, which is why it and the vector twin agree exactly. For that the kernel uses only
-+, -, *, / and sqrt (correctly rounded in numpy's SIMD and scalar loops alike), cos/sin for
-start states, and :func:`approach_rl.sim.bearing.bearing` (atan2 from those operations, so
-the numba backend can compute the same bits); numpy's complex multiply is not used because
-its SIMD loop rounds differently from its scalar one.
++, -, *, / and sqrt (correctly rounded in numpy's SIMD and scalar loops alike) and
+:mod:`approach_rl.sim.trig` (atan2, sin and cos from those operations, so the numba backend
+computes the same bits); numpy's complex multiply is not used because its SIMD loop rounds
+differently from its scalar one.
 """
 
 from __future__ import annotations
@@ -18,9 +18,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from approach_rl import ACTIVITIES
 from approach_rl.errors import ConfigError
-from approach_rl.sim import bearing as _bearing
 from approach_rl.sim import predictions as _pred
-from approach_rl.sim import rng
+from approach_rl.sim import rng, trig
 from approach_rl.sim import user_model as _um
 from approach_rl.sim.config import SimConfig
 
@@ -158,7 +157,7 @@ class Batch:
     d: np.ndarray
     """Distance to the shoulder centre (m)."""
     alpha: np.ndarray
-    """Bearing atan2(y, x) (rad, :func:`approach_rl.sim.bearing.bearing`)."""
+    """Bearing atan2(y, x) (rad, :func:`approach_rl.sim.trig.bearing`)."""
 
     def __len__(self) -> int:
         return len(self.key)
@@ -192,8 +191,10 @@ def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = No
     d0 = world.stop_hi[act] + gap_lo + u_gap * (gap_hi - gap_lo)
     bearing = (2.0 * u_bear - 1.0) * np.deg2rad(cfg.start_bearing_deg)
     facing = bearing + np.pi + (2.0 * u_face - 1.0) * np.deg2rad(cfg.start_facing_spread_deg)
-    x = d0 * np.cos(bearing)
-    y = d0 * np.sin(bearing)
+    sin_b, cos_b = trig.sincos(bearing)
+    sin_f, cos_f = trig.sincos(facing)
+    x = d0 * cos_b
+    y = d0 * sin_b
     b = Batch(
         key=keys.copy(),
         t=np.zeros(n, np.uint64),
@@ -204,10 +205,10 @@ def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = No
         stop_hi=world.stop_hi[act],
         x=x,
         y=y,
-        fx=np.cos(facing),
-        fy=np.sin(facing),
+        fx=cos_f,
+        fy=sin_f,
         d=distance(x, y),
-        alpha=_bearing.bearing(y, x),
+        alpha=trig.bearing(y, x),
     )
     obs, a, dis = observe(world, b)
     return b, obs, a, dis
@@ -248,7 +249,7 @@ def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.nd
     b.t += np.uint64(1)
     d_prev = b.d
     d = b.d = distance(b.x, b.y)
-    b.alpha = _bearing.bearing(b.y, b.x)
+    b.alpha = trig.bearing(b.y, b.x)
     obs, a, dis = observe(world, b)
     delta = d - d_prev
     penalty = a + delta if cfg.r1_distance_term == "magnitude" else a - delta

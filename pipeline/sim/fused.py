@@ -8,11 +8,10 @@ order, so the results are bit-identical (tested on thousands of steps against th
 
 * ``+ - * /`` and ``sqrt`` are correctly rounded in both; numba compiles without
   ``fastmath``, so LLVM neither reorders nor contracts ``a * b + c`` into an FMA;
-* the bearing is :mod:`approach_rl.sim.bearing` in both (atan2 from those operations), not
-  ``arctan2``: numpy's is SVML's on AVX-512 machines and differs from the C library's, which
-  numba would call, by an ulp on about 7% of inputs;
-* the start state's ``cos``/``sin`` are the C library's in numba and gave the same bits as
-  numpy's on this machine (checked by the backend test, which draws thousands of starts).
+* the bearing and the start state's sin/cos are :mod:`approach_rl.sim.trig` in both (from
+  those operations), not ``arctan2``/``sin``/``cos``: numpy's are SVML's on AVX-512
+  machines and differ from the C library's, which numba would call, by an ulp on a few
+  percent of inputs.
 
 ``BACKEND`` chooses: ``"auto"`` (numba when it imports, else numpy), ``"numba"`` or
 ``"numpy"``; the environment variable ``APPROACH_RL_SIM_BACKEND`` overrides it, and
@@ -26,8 +25,10 @@ import numba.
 from __future__ import annotations
 
 import os
+from dataclasses import fields
 
 import numpy as np
+from approach_rl.sim.last_step import HandoverStates
 
 BACKEND = "auto"
 """``"auto"`` | ``"numba"`` | ``"numpy"``: which ApproachVectorEnv.step runs (see module doc)."""
@@ -65,6 +66,19 @@ def _build():
     from approach_rl.sim import fused_kernels
 
     return fused_kernels
+
+
+def _own_memory(b) -> None:
+    """Give every field of batch ``b`` its own contiguous memory: the kernel is compiled
+    with ``noalias`` (``fused_kernels.NoAliasCompiler``), so two fields sharing memory would
+    be undefined behaviour rather than merely slow."""
+    seen: list[np.ndarray] = []
+    for f in fields(b):
+        a = getattr(b, f.name)
+        if not a.flags.c_contiguous or any(np.may_share_memory(a, o) for o in seen):
+            a = a.copy()
+            setattr(b, f.name, a)
+        seen.append(a)
 
 
 class FusedStepper:
@@ -110,20 +124,25 @@ class FusedStepper:
         self._rf = self._ru = None
 
     def step(self, b, actions: np.ndarray, base: np.ndarray, episode: np.ndarray, fixed: np.ndarray | None):
-        """(obs, reward, end code, A, disengagement, activity, distance, steps, terminated,
-        truncated, final (obs, HandoverStates fields) or None); ``b`` and ``episode`` in place.
-        None when an action is out of range (nothing changed)."""
-        if b is not self._batch:  # a reset: new rows
+        """(obs, reward, terminated, truncated, info) of ApproachVectorEnv.step; ``b`` and
+        ``episode`` in place. None when an action is out of range (nothing changed)."""
+        if b is not self._batch:  # a reset: new rows, new arrays
+            _own_memory(b)
             self._batch = b
             self._rf, self._ru = self.k.row_tables(b.activity, self.tab, *self.pools[:2])
+            self._args = (b.key, b.t, b.activity, b.activity2, b.threshold, b.stop_lo, b.stop_hi, b.x, b.y,
+                          b.fx, b.fy, b.d, b.alpha, self._rf, self._ru, self.p, self.max_steps, self.tab, *self.pools)
         has_fixed = fixed is not None
         ok, obs, final_obs, f, i, u, flags, ndone = self.k.step(
-            actions, fixed if has_fixed else actions, has_fixed, base, episode,
-            b.key, b.t, b.activity, b.activity2, b.threshold, b.stop_lo, b.stop_hi,
-            b.x, b.y, b.fx, b.fy, b.d, b.alpha, self._rf, self._ru, self.p, self.max_steps, self.tab, *self.pools)
+            actions, fixed if has_fixed else actions, has_fixed, base, episode, *self._args)
         if not ok:
             return None
-        # the step count is the final t (one array, two dtypes); the activity row serves info
-        # and the final state alike
-        final = (final_obs, f[4], f[5], f[6], f[7], i[1], u[0], u[1]) if ndone else None
-        return obs, f[0], i[0], f[1], f[2], i[1], f[3], u[1].view(np.int64), flags[0], flags[1], final
+        act, t = i[1], u[1]
+        info = {"end_code": i[0], "activity": act, "distance": f[3], "A": f[1], "disengagement": f[2],
+                "steps": t.view(np.int64)}
+        if ndone:
+            # the step count is the final t (one array, two dtypes); the activity row serves
+            # info and the final state alike
+            info["final_obs"] = final_obs
+            info["final_state"] = HandoverStates(final_obs, f[4], f[5], f[6], f[7], act, u[0], t)
+        return obs, f[0], flags[0], flags[1], info

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
-from approach_rl.sim.bearing import bearing1
+from approach_rl.sim.trig import bearing1, sincos1
+from numba.core.compiler import Compiler
 
 golden = np.uint64(0x9E3779B97F4A7C15)
 m1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -19,9 +20,24 @@ zero = np.uint64(0)
 reset_counter = np.uint64(1 << 40)
 inv32 = 1.0 / 4294967296.0
 inv16 = 1.0 / 65536.0
-jit = nb.njit(cache=True, nogil=True, error_model="numpy")
+
+
+class NoAliasCompiler(Compiler):
+    """numba's default pipeline with its ``noalias`` flag: argument arrays are declared not to
+    overlap, so LLVM vectorizes loops over many arrays without run-time overlap checks (it
+    gives up past a few). True of every kernel here: the state arrays are distinct (the only
+    argument passed twice, ``actions`` as ``fixed``, is only read)."""
+
+    def __init__(self, typingctx, targetctx, library, args, return_type, flags, locals):
+        flags = flags.copy()
+        flags.noalias = True
+        super().__init__(typingctx, targetctx, library, args, return_type, flags, locals)
+
+
+jit = nb.njit(cache=True, nogil=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 inline = nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 atan2 = inline(bearing1)
+sin_cos = inline(sincos1)
 
 # rows of the small float table ``tab`` (see fused.FusedStepper)
 MOVE, ROT_C, ROT_S, THRESHOLD, STOP_LO, STOP_HI, DIS_LO, DIS_SPAN = range(8)
@@ -72,8 +88,7 @@ def observe_row(i, obs, key, t, act, act2, thr, x, y, fx, fy, d, p, tab, pstart,
 
 @inline
 def restart_row(i, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha, p, tab):
-    """Row i's next episode (what ``core.start`` does, with the C library's cos/sin, whose
-    bits numpy's float64 cos/sin give too; the backend test compares thousands of starts)."""
+    """Row i's next episode (what ``core.start`` does)."""
     episode[i] += one
     k = mix(base[i], episode[i])
     h = mix(k, reset_counter)
@@ -85,8 +100,10 @@ def restart_row(i, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo,
     d0 = tab[STOP_HI, ak] + p[10] + u_gap * p[11]
     bearing = (2.0 * u_bear - 1.0) * p[12]
     facing = bearing + np.pi + (2.0 * u_face - 1.0) * p[13]
-    xi = d0 * np.cos(bearing)
-    yi = d0 * np.sin(bearing)
+    sin_b, cos_b = sin_cos(bearing)
+    sin_f, cos_f = sin_cos(facing)
+    xi = d0 * cos_b
+    yi = d0 * sin_b
     key[i] = k
     t[i] = zero
     act[i] = ak
@@ -96,8 +113,8 @@ def restart_row(i, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo,
     shi[i] = tab[STOP_HI, ak]
     x[i] = xi
     y[i] = yi
-    fx[i] = np.cos(facing)
-    fy[i] = np.sin(facing)
+    fx[i] = cos_f
+    fy[i] = sin_f
     d[i] = np.sqrt(xi * xi + yi * yi)
     alpha[i] = atan2(yi, xi)
 
@@ -139,20 +156,27 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
     The final rows are copies of every row before its reset (so equal to the current state
     where nothing ended), as the numpy path's are.
 
-    Three passes over the rows rather than one: LLVM vectorizes a loop only when its body
-    has no branch it cannot turn into a select (so no table gathers: ``rf``/``ru`` hold each
-    row's pool bounds and ranges), and the bearing's divisions dominate unless vectorized.
-    Pass 1 (the move) and pass 2 (bearing, draws, end codes) are branch-free and vectorize;
-    pass 3 (pool gathers, observation rows with their strided stores, rewards) is scalar,
-    and the rare auto-resets run after it. One pass per stage over the whole batch measured
-    faster than blocking the stages (LLVM re-checks aliasing at each loop entry)."""
+    Three passes over the rows rather than one, because LLVM vectorizes a loop only when its
+    body has no branch it cannot turn into a select, and the bearing's two divisions and the
+    hashes' 64-bit multiplies dominate unless vectorized:
+
+    1. the move (branch-free: vectorized);
+    2. bearing, draws, end codes and the geometric part of the observation (branch-free:
+       each row's pool bounds and ranges come from ``rf``/``ru``, not table gathers);
+    3. the pool gathers (A and the probabilities) and r1 (scalar);
+
+    then the rare auto-resets. Measured at N = 4096 (bench/bench_env.py): one scalar loop
+    ~130 us a step; these passes ~75 us; blocking them into L1-sized chunks was slower (LLVM
+    re-checks each chunk loop's entry), and so was splitting pass 3 further."""
     n = len(actions)
     obs = np.empty((n, 12), np.float32)
     outf = np.empty((8, n))
     outi = np.empty((2, n), np.int64)
     outu = np.empty((2, n), np.uint64)
     outb = np.zeros((2, n), np.bool_)
-    row = np.empty(n, np.int64)
+    row = np.empty(n, np.uint64)  # unsigned: numba skips the negative-index wrap-around
+    obs_w = obs.view(np.uint64)
+    proba_w = proba.view(np.uint64)
     for i in range(n):
         if actions[i] < 0 or actions[i] > 2:
             return False, obs, obs, outf, outi, outu, outb, 0
@@ -160,6 +184,7 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
     rc0, rc1, rc2 = tab[ROT_C, 0], tab[ROT_C, 1], tab[ROT_C, 2]
     rs0, rs1, rs2 = tab[ROT_S, 0], tab[ROT_S, 1], tab[ROT_S, 2]
     reward = outf[REWARD]
+    # pass 1: the move
     for i in range(n):
         k = actions[i]
         # selects, not table look-ups: the same values, and the loop vectorizes
@@ -196,6 +221,7 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
     too_far, half_fov, cos_behind, r_success, r_failure = p[4], p[5], p[6], p[7], p[8]
     scale = outf[A]
     code = outi[CODE]
+    # pass 2: bearing, draws, end codes, the geometric observation
     for i in range(n):
         xi = x[i]
         yi = y[i]
@@ -207,7 +233,7 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         s_cam, c_cam, s_wear, c_wear = ru[PSTART_CAM, i], ru[PCOUNT_CAM, i], ru[PSTART_WEAR, i], ru[PCOUNT_WEAR, i]
         start = s_wear if wear else s_cam
         count = c_wear if wear else c_cam
-        row[i] = np.int64((((h >> s32) * count) >> s32) + start)
+        row[i] = (((h >> s32) * count) >> s32) + start
         scale[i] = wear_scale if wear else 1.0 - di * inv_falloff
         far = di >= thr[i]
         lo_n, sp_n, lo_f, sp_f = rf[DLO_NEAR, i], rf[DSPAN_NEAR, i], rf[DLO_FAR, i], rf[DSPAN_FAR, i]
@@ -221,6 +247,17 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         c_in = 4 if abs_al > half_fov else (5 if behind else 1)  # OUT_OF_VIEW, BEHIND, SUCCESS
         c_out = 2 if di > too_far else (6 if t[i] >= max_steps else 0)  # TOO_FAR, TIMEOUT
         code[i] = c_in if in_range else c_out
+        gx = fx[i] * hw
+        gy = fy[i] * hw
+        obs[i, 0] = di
+        obs[i, 1] = al
+        obs[i, 2] = xi + gy
+        obs[i, 3] = yi - gx
+        obs[i, 4] = xi - gy
+        obs[i, 5] = yi + gx
+        outi[ACT, i] = act[i]
+        outu[0, i] = key[i]
+    # pass 3: the pool gathers and r1
     ndone = 0
     for i in range(n):
         r = row[i]
@@ -233,26 +270,17 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         if c != 0:  # rare: a predictable branch
             rw = r_success if c == 1 else r_failure
             outb[1 if c == 6 else 0, i] = True
-            row[ndone] = i  # row i's pool row is no longer needed
+            row[ndone] = np.uint64(i)  # row i's pool row is no longer needed
             ndone += 1
         reward[i] = rw
-        xi = x[i]
-        yi = y[i]
-        gx = fx[i] * hw
-        gy = fy[i] * hw
-        obs[i, 0] = d[i]
-        obs[i, 1] = alpha[i]
-        obs[i, 2] = xi + gy
-        obs[i, 3] = yi - gx
-        obs[i, 4] = xi - gy
-        obs[i, 5] = yi + gx
-        for j in range(6):
-            obs[i, 6 + j] = proba[r, j]
-        outi[ACT, i] = act[i]
-        outu[0, i] = key[i]
+        # the six float32 probabilities as three 8-byte words: half the moves
+        obs_w[i, 3] = proba_w[r, 0]
+        obs_w[i, 4] = proba_w[r, 1]
+        obs_w[i, 5] = proba_w[r, 2]
     final_obs = obs.copy() if ndone else obs
+    # the auto-resets (about 4% of rows a step in the benchmark)
     for j in range(ndone):
-        i = row[j]
+        i = np.int64(row[j])
         restart_row(i, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha, p, tab)
         set_row_tables(i, act[i], rf, ru, tab, pstart, pcount)
         a, dis = observe_row(i, obs, key, t, act, act2, thr, x, y, fx, fy, d, p, tab, pstart, pcount, maxp, proba)

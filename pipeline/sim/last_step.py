@@ -16,15 +16,18 @@ import numpy as np
 from approach_rl.errors import ApproachRLError
 from approach_rl.sim import core
 from approach_rl.sim import rng as _rng
-from approach_rl.sim.bearing import bearing
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.predictions import PredictionPools
+from approach_rl.sim.trig import bearing
 from approach_rl.sim.user_model import UserModel
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False)
 class HandoverStates:
-    """A batch of handover states (arrays of equal length)."""
+    """A batch of handover states (arrays of equal length).
+
+    Not frozen: the vector env builds one per step, and a frozen dataclass's ``__init__``
+    (``object.__setattr__`` per field) cost 1.8 us of a ~80 us step at N = 4096."""
 
     obs: np.ndarray
     """(n, 12) float32: what P2 observes."""

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 from approach_rl.sim import core
-from approach_rl.sim.bearing import bearing
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import HandoverStates, end_codes
 from approach_rl.sim.predictions import PredictionPools
+from approach_rl.sim.trig import bearing
 from approach_rl.sim.user_model import UserModel
 
 

@@ -155,19 +155,7 @@ class ApproachVectorEnv(_Base):
         out = self._fused.step(b, np.ascontiguousarray(actions), self._base, self._episode, self._activity)
         if out is None:
             self._bad_actions(actions)
-        obs, reward, code, a, dis, act, dist, steps, term, trunc, final = out
-        info: dict[str, Any] = {
-            "end_code": code,
-            "activity": act,
-            "distance": dist,
-            "A": a,
-            "disengagement": dis,
-            "steps": steps,
-        }
-        if final is not None:
-            info["final_obs"] = final[0]
-            info["final_state"] = HandoverStates(*final)
-        return obs, reward, term, trunc, info
+        return out
 
 
 class LastStepVectorEnv(_Base):

@@ -1,10 +1,10 @@
-"""The bearing: one atan2 for every backend, bit-identical across them and close to numpy's."""
+"""trig: one atan2 and one sin/cos for every backend, bit-identical across them, close to numpy's."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from approach_rl.sim import bearing as B
+from approach_rl.sim import trig as B
 
 
 def _points():
@@ -45,3 +45,41 @@ def test_within_two_ulp_of_numpy_arctan2_and_in_range():
     # zeros count as +0: atan2(-0, -1) is pi (numpy: -pi); the origin is 0
     assert B.bearing1(-0.0, -1.0) == np.pi and B.bearing1(0.0, 0.0) == 0.0 and B.bearing1(-0.0, -0.0) == 0.0
     assert B.bearing1(0.0, -1.0) == np.pi and B.bearing1(1.0, 0.0) == np.pi / 2 and B.bearing1(-1.0, 0.0) == -np.pi / 2
+
+
+def _angles():
+    g = np.random.default_rng(1)
+    # start bearings and facings lie within a few pi; the reduction is checked further out
+    a = np.concatenate([g.uniform(-7.0, 7.0, 20_000), g.uniform(-1e4, 1e4, 2_000)])
+    k = np.arange(-8, 9) * (np.pi / 4)  # quadrant edges
+    return np.concatenate([a, k, np.nextafter(k, 10.0), np.nextafter(k, -10.0), [0.0, -0.0]])
+
+
+def test_sincos_forms_give_the_same_bits():
+    a = _angles()
+    s, c = B.sincos(a)
+    one = np.array([B.sincos1(v) for v in a.tolist()])
+    assert np.array_equal(one[:, 0].view(np.uint64), s.view(np.uint64))
+    assert np.array_equal(one[:, 1].view(np.uint64), c.view(np.uint64))
+    s5, c5 = B.sincos(a[:5])  # the small-batch path
+    assert np.array_equal(s5.view(np.uint64), s[:5].view(np.uint64)) and np.array_equal(c5, c[:5])
+
+
+def test_numba_compiles_sincos_to_the_same_bits():
+    nb = pytest.importorskip("numba")
+    f = nb.njit(B.sincos1, error_model="numpy")
+    a = _angles()
+    got = np.array([f(v) for v in a])
+    s, c = B.sincos(a)
+    assert np.array_equal(got[:, 0].view(np.uint64), s.view(np.uint64))
+    assert np.array_equal(got[:, 1].view(np.uint64), c.view(np.uint64))
+
+
+def test_sincos_within_two_ulp_of_numpy():
+    a = _angles()
+    s, c = B.sincos(a)
+    ref_s, ref_c = np.sin(a), np.cos(a)
+    # next to the zeros (multiples of pi/2) the error is absolute, a few 1e-32
+    assert np.all((np.abs(s - ref_s) <= 2 * np.spacing(np.abs(ref_s))) | (np.abs(s - ref_s) < 1e-30))
+    assert np.all((np.abs(c - ref_c) <= 2 * np.spacing(np.abs(ref_c))) | (np.abs(c - ref_c) < 1e-30))
+    assert B.sincos1(0.0) == (0.0, 1.0)
