@@ -9,7 +9,9 @@ N = 4096, at least 2 million env-steps/s and within 3x of the bound. The 3x targ
 against the ``recurrence`` (trig-free) bound, the stricter one; ``trig`` is printed beside it.
 
 Times are CPU time of this process (``time.process_time``), best of 5 runs: the machine is
-shared, and wall time would also count other processes' turns on the cores.
+shared, and wall time would also count other processes' turns on the cores. The target
+line re-measures the fastest twin and the recurrence bound at N = 4096 in turns (ten short
+runs each, alternating, best of each), so that a change in load moves both alike.
 
 Run: `.venv/bin/python bench/bench_env.py [--seconds 1.0]`
 """
@@ -40,18 +42,37 @@ REPEATS = 5
 run is the one least disturbed by other processes."""
 
 
+def _timed(step, n: int, seconds: float, start: int = 0) -> tuple[float, int]:
+    """env-steps/s of ``step`` over about ``seconds`` of CPU time, and the next action row."""
+    i = start
+    steps = 0
+    t0 = time.process_time()
+    while (elapsed := time.process_time() - t0) < seconds:
+        for _ in range(20):
+            step(i % ACTION_TABLE)
+            i += 1
+            steps += 1
+    return steps * n / elapsed, i
+
+
 def _rate(step, n: int, seconds: float) -> float:
     best = 0.0
     i = 0
     for _ in range(REPEATS):
-        steps = 0
-        t0 = time.process_time()
-        while (elapsed := time.process_time() - t0) < seconds / REPEATS:
-            for _ in range(20):
-                step(i % ACTION_TABLE)
-                i += 1
-                steps += 1
-        best = max(best, steps * n / elapsed)
+        rate, i = _timed(step, n, seconds / REPEATS, i)
+        best = max(best, rate)
+    return best
+
+
+def _interleaved(steps: dict, n: int, seconds: float) -> dict[str, float]:
+    """Best rate of each step function, timed in turns (a, b, a, b, ...) so that a change in
+    the machine's load between measurements moves all of them alike: for the ratio."""
+    best = dict.fromkeys(steps, 0.0)
+    pos = dict.fromkeys(steps, 0)
+    for _ in range(2 * REPEATS):
+        for name, step in steps.items():
+            rate, pos[name] = _timed(step, n, seconds / (2 * REPEATS), pos[name])
+            best[name] = max(best[name], rate)
     return best
 
 
@@ -69,11 +90,7 @@ def bench_single(seconds: float) -> float:
 
 
 def bench_vector(n: int, seconds: float, backend: str = "numpy") -> float:
-    env = ApproachVectorEnv(n, backend=backend)
-    env.reset(seed=0)
-    acts = _actions(n)
-    env.step(acts[0])  # the numba kernels load (or compile) on the first step: not timed
-    return _rate(lambda i: env.step(acts[i]), n, seconds)
+    return _rate(_vector_step(n, backend), n, seconds)
 
 
 def bench_last_step(n: int, seconds: float) -> float:
@@ -84,6 +101,10 @@ def bench_last_step(n: int, seconds: float) -> float:
 
 
 def bench_bound_trig(n: int, seconds: float) -> float:
+    return _rate(_bound_trig_step(n), n, seconds)
+
+
+def _bound_trig_step(n: int):
     move = np.array([0.4, 0.0, 0.0])
     turn = np.array([0.0, np.pi / 6, -np.pi / 6])
     x, y, th = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -96,10 +117,14 @@ def bench_bound_trig(n: int, seconds: float) -> float:
         x.__iadd__(mv * np.cos(th))
         y.__iadd__(mv * np.sin(th))
 
-    return _rate(step, n, seconds)
+    return step
 
 
 def bench_bound(n: int, seconds: float) -> float:
+    return _rate(_bound_step(n), n, seconds)
+
+
+def _bound_step(n: int):
     move = np.array([0.4, 0.0, 0.0])
     c_tab = np.array([1.0, np.cos(np.pi / 6), np.cos(np.pi / 6)])
     s_tab = np.array([0.0, np.sin(np.pi / 6), -np.sin(np.pi / 6)])
@@ -114,7 +139,15 @@ def bench_bound(n: int, seconds: float) -> float:
         y.__iadd__(mv * sh)
         ch, sh = ch * c - sh * s, sh * c + ch * s
 
-    return _rate(step, n, seconds)
+    return step
+
+
+def _vector_step(n: int, backend: str):
+    env = ApproachVectorEnv(n, backend=backend)
+    env.reset(seed=0)
+    acts = _actions(n)
+    env.step(acts[0])  # the numba kernel loads (or compiles) on the first step: not timed
+    return lambda i: env.step(acts[i])
 
 
 def main() -> None:
@@ -144,11 +177,13 @@ def main() -> None:
             label = f"bound ({name}) N={n}"
             print(f"{label:<40}{bound:>14,.0f}   bound / fastest vector {bound / best:.1f}x")
         if n == 4096:
-            rec = bench_bound(n, s)
-            ratio = rec / best
+            fastest = max(vec, key=vec.get)
+            both = _interleaved({"env": _vector_step(n, fastest), "bound": _bound_step(n)}, n, 2 * s)
+            ratio = both["bound"] / both["env"]
             verdict = "met" if ratio <= 3.0 else "NOT met"
-            print(f"target (N=4096, fastest backend within 3x of the recurrence bound, re-measured): "
-                  f"{ratio:.1f}x, {verdict}; >= 2M env-steps/s: {'met' if best >= 2e6 else 'NOT met'}")
+            print(f"target (N=4096, {fastest} twin and recurrence bound re-measured in turns: "
+                  f"{both['env']:,.0f} and {both['bound']:,.0f}): {ratio:.2f}x, "
+                  f"within 3x {verdict}; >= 2M env-steps/s: {'met' if both['env'] >= 2e6 else 'NOT met'}")
     print(f"{'LastStepVectorEnv N=4096':<40}{bench_last_step(4096, s):>14,.0f}   (each step re-runs the navigator)")
 
 
