@@ -89,3 +89,22 @@ def test_backend_choice_and_numpy_fallback(monkeypatch):
     env.step(np.zeros(4, int))
     with pytest.raises(ImportError, match="numba"):
         fused.resolve_backend("numba")
+
+
+def test_batch_fields_get_their_own_memory_before_the_noalias_kernel():
+    # the kernel is compiled with numba's noalias flag: overlapping fields must be copied
+    from dataclasses import fields
+
+    from approach_rl.sim import core
+
+    world = core.World.build()
+    b, _, _, _ = core.start(world, np.arange(6, dtype=np.uint64))
+    shared = np.arange(12.0)
+    b.x, b.y = shared[:6], shared[3:9]  # overlapping views
+    b.fx = np.asfortranarray(np.ones((6, 2)))[:, 0]  # not contiguous
+    before = {f.name: getattr(b, f.name).copy() for f in fields(b)}
+    fused._own_memory(b)
+    arrays = [getattr(b, f.name) for f in fields(b)]
+    assert all(a.flags.c_contiguous for a in arrays)
+    assert not any(np.may_share_memory(a, c) for i, a in enumerate(arrays) for c in arrays[i + 1:])
+    assert all(np.array_equal(getattr(b, k), v) for k, v in before.items())
