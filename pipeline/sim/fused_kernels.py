@@ -127,10 +127,10 @@ def set_row_tables(i, k, rf, ru, tab, pstart, pcount):
     rf[DSPAN_NEAR, i] = tab[DIS_SPAN, 2 * k]
     rf[DLO_FAR, i] = tab[DIS_LO, 2 * k + 1]
     rf[DSPAN_FAR, i] = tab[DIS_SPAN, 2 * k + 1]
-    ru[PSTART_CAM, i] = pstart[k]
-    ru[PCOUNT_CAM, i] = pcount[k]
-    ru[PSTART_WEAR, i] = pstart[k + 6]
-    ru[PCOUNT_WEAR, i] = pcount[k + 6]
+    ru[PSTART_CAM, i] = np.uint32(pstart[k])
+    ru[PCOUNT_CAM, i] = np.uint32(pcount[k])
+    ru[PSTART_WEAR, i] = np.uint32(pstart[k + 6])
+    ru[PCOUNT_WEAR, i] = np.uint32(pcount[k + 6])
 
 
 @jit
@@ -138,7 +138,7 @@ def row_tables(act, tab, pstart, pcount):
     """The per-row tables of a freshly reset batch."""
     n = len(act)
     rf = np.empty((4, n))
-    ru = np.empty((4, n), np.uint64)
+    ru = np.empty((4, n), np.uint32)  # pool bounds fit 32 bits: half the bytes to stream
     for i in range(n):
         set_row_tables(i, act[i], rf, ru, tab, pstart, pcount)
     return rf, ru
@@ -231,8 +231,8 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         h = mix(key[i], t[i])
         wear = di > wear_above
         s_cam, c_cam, s_wear, c_wear = ru[PSTART_CAM, i], ru[PCOUNT_CAM, i], ru[PSTART_WEAR, i], ru[PCOUNT_WEAR, i]
-        start = s_wear if wear else s_cam
-        count = c_wear if wear else c_cam
+        start = np.uint64(s_wear if wear else s_cam)
+        count = np.uint64(c_wear if wear else c_cam)
         row[i] = (((h >> s32) * count) >> s32) + start
         scale[i] = wear_scale if wear else 1.0 - di * inv_falloff
         far = di >= thr[i]
