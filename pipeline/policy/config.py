@@ -101,29 +101,68 @@ class PolicyConfig:
 @dataclass(frozen=True)
 class P2Config(PolicyConfig):
     """REINFORCE settings for P2: one-step episodes, a state-dependent choice with small reward
-    differences, so a higher learning rate and an entropy bonus (docs/policy.md)."""
+    differences, so several sampled actions per hand-over state with the leave-one-out
+    baseline, a strong annealed entropy bonus, no epsilon exploration and a larger learning
+    rate (docs/policy.md)."""
 
     episodes: int = 4_000_000
-    """Training episodes at most (the paper does not say how many P2 ran). One-step episodes
-    are cheap (~13 s per million on the loaded 2-core machine, so ~55 s); with the schedules
-    below 3M ended at 93.5-94.0% of the oracle gap and 5M (71 s) at 94.3% (docs/policy.md)."""
-    lr: float = 1e-2
-    """Adam's peak learning rate (3e-3 and 2e-2 were worse with the schedules below)."""
+    """Training hand-over states at most (the paper does not say how many P2 ran), each
+    replayed with ``samples_per_state`` actions. One-step episodes are cheap: 4M took ~45 s
+    with the stand-in recognizer and ~65 s of CPU with the demo's prediction cache on the
+    2-core machine; 2M ended ~1 point lower (entropy 0.5, lr 1e-2; docs/policy.md)."""
+    lr: float = 5e-2
+    """Adam's peak learning rate (cosine-decayed to 0). With the entropy and exploration
+    defaults below, the gap closed rose from 1e-2 to 5e-2 in both worlds and fell again at 1e-1
+    (with one sample per state and the old schedules 3e-3 and 2e-2 were worse than 1e-2)."""
     lr_schedule: Literal["constant", "linear", "cosine"] = "cosine"
     """Cosine decay to ``lr * lr_end_factor``: the step size shrinks so the sampled gradient's
     noise stops moving the policy; constant lr ended ~1 point lower."""
     gamma: float = 1.0
     """Discount factor (P2's episodes have one step, so it has no effect)."""
-    entropy_coef: float = 0.1
+    entropy_coef: float = 1.0
     """Entropy weight at the first update: keeps the softmax from going deterministic before it
-    has learned which step suits which state (0.01 never learned the 0.3 m step)."""
+    has learned which step suits which state (0.01 never learned the 0.3 m step; 0.1 and 0.3
+    let the 0.9 m step's probability die before the net learned where it is safe; 0.5 kept it
+    but closer to that edge, and 1.0 did better with the demo's prediction cache)."""
     entropy_schedule: Literal["constant", "linear"] = "linear"
     """Anneal the entropy weight to ``entropy_coef_end``, so the bonus does not bias the final
     policy towards uniform."""
+    epsilon_start: float = 0.0
+    """No uniform exploration for P2 by default: its epsilon-explored actions enter the loss
+    without an importance weight, which locks in the step the policy already prefers and
+    killed the 0.9 m step in every run that had it (docs/policy.md); the entropy bonus
+    explores instead. The Sect. 3.2 schedule stays available (``epsilon_start`` > 0)."""
     epsilon_decay_episodes: int = 200_000
     """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
     stop_min_episodes: int = 10_000
     """The stopping rule is not checked before this many episodes."""
+    estimator: Literal["sampled", "all_actions"] = "sampled"
+    """``sampled``: REINFORCE, actions drawn from the (exploring) policy; with
+    ``samples_per_state`` > 1 each hand-over state gets K sampled actions and the leave-one-out
+    baseline. ``all_actions``: the expected gradient over all four actions, each action's reward
+    sampled with the state's common random numbers (not REINFORCE strictly: no action is
+    sampled, epsilon has no effect). Both in ``policy.p2_batch``."""
+    samples_per_state: int = 4
+    """K sampled actions per hand-over state (``estimator = "sampled"``). 1: plain REINFORCE,
+    one episode per hand-over. K > 1: the K actions replay the state with the same random
+    draws, each weighted by its reward minus the mean of the other K - 1 (Kool et al. 2019).
+    ``episodes`` and ``episodes_per_update`` count hand-over states, so an update has K times
+    as many (s, a, r) samples for the price of one navigator run per state. 4: 0.4-0.8 points
+    of the oracle gap over K = 1 and fewer failed last steps at ~1.3x its time (docs/policy.md)."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.samples_per_state < 1:
+            raise ValueError(f"samples_per_state: expected at least 1, got {self.samples_per_state}")
+        if self.multi_sample and self.returns == "value":
+            raise ValueError('returns: "value" (a learned V(s)) is for one sample per state; '
+                             "with samples_per_state > 1 or all_actions the baseline comes from "
+                             'the other samples: use "normalize", "baseline" or "none"')
+
+    @property
+    def multi_sample(self) -> bool:
+        """Whether a batch replays each hand-over state with several actions."""
+        return self.estimator == "all_actions" or self.samples_per_state > 1
 
 
 @dataclass(frozen=True)

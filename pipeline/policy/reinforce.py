@@ -61,6 +61,9 @@ class Batch:
     actions: np.ndarray
     returns: np.ndarray
     episodes: int
+    weights: np.ndarray | None = None
+    """Final per-row weights (P2's multi-sample estimators, ``policy.p2_batch``); ``None``:
+    centre ``returns`` as ``PolicyConfig.returns`` says."""
 
 
 class ValueNet(torch.nn.Module):
@@ -106,7 +109,7 @@ def loss(
     obs = torch.as_tensor(batch.obs, dtype=torch.float32)
     act = torch.as_tensor(batch.actions, dtype=torch.int64)
     value_loss = torch.zeros(())
-    if cfg.returns == "value":
+    if cfg.returns == "value" and batch.weights is None:
         if critic is None:
             raise ValueError('returns = "value" needs a critic')
         g = torch.as_tensor(batch.returns, dtype=torch.float32)
@@ -114,6 +117,8 @@ def loss(
         value_loss = torch.mean((v - g) ** 2)
         adv = (g - v.detach()).numpy().astype(np.float64)
         w = torch.as_tensor(adv / (adv.std() + 1e-8), dtype=torch.float32)
+    elif batch.weights is not None:
+        w = torch.as_tensor(batch.weights, dtype=torch.float32)
     else:
         w = torch.as_tensor(weights(batch.returns, cfg.returns), dtype=torch.float32)
     logp_all = torch.log_softmax(net(obs), dim=-1)

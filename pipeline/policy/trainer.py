@@ -21,6 +21,7 @@ from approach_rl import atomic, config, errors, seeding
 from approach_rl.console import log, progress
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import ACTIONS, PolicyNet
+from approach_rl.policy.p2_batch import p2_batch
 from approach_rl.policy.reinforce import (
     ValueNet,
     behaviour_actions,
@@ -166,10 +167,14 @@ def train_loop(
             def choose(p: np.ndarray, eps: float = eps, rng: np.random.Generator = rng) -> np.ndarray:
                 return behaviour_actions(p, eps, rng, cfg.exploit)
 
-            batch, ep = rollout(
-                env, net.probs, choose, seed=train_reset_seed(cfg.seed, k, batch_size), gamma=cfg.gamma,
-                max_steps=cfg.max_steps,
-            )
+            reset_seed = train_reset_seed(cfg.seed, k, batch_size)
+            if getattr(cfg, "multi_sample", False):
+                batch, ep = p2_batch(env, net.probs, choose, seed=reset_seed,
+                                     estimator=cfg.estimator, samples_per_state=cfg.samples_per_state,
+                                     returns=cfg.returns)
+            else:
+                batch, ep = rollout(env, net.probs, choose, seed=reset_seed, gamma=cfg.gamma,
+                                    max_steps=cfg.max_steps)
             lr = lr_at(cfg, k, n_updates)
             for group in opt.param_groups:
                 group["lr"] = lr
