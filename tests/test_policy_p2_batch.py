@@ -111,3 +111,31 @@ def test_multi_sample_runs_are_reproducible(project):
 def test_bad_estimator_settings_are_config_errors(values, message):
     with pytest.raises(ConfigError, match=message):
         config.build(PoliciesConfig, {"p2": values}, where="policy")
+
+
+class _Killed(Exception):
+    pass
+
+
+def test_multi_sample_resume_after_interruption_equals_uninterrupted(project, tmp_path):
+    from approach_rl.policy.trainer import train_loop
+    from approach_rl.policy.world import last_step_env, load_world
+
+    world = load_world(project, quiet=True)
+    cfg = P2Config(episodes=256 * 6, episodes_per_update=256, checkpoint_every_updates=2)
+    full = train_loop(last_step_env(world, 256, "scripted"), cfg, which="p2")
+
+    def die(k, row):
+        if k == 2:  # update 3 done, the last checkpoint is update 2's
+            raise _Killed
+
+    ckpt = tmp_path / "p2.ckpt"
+    with pytest.raises(_Killed):
+        train_loop(last_step_env(world, 256, "scripted"), cfg, which="p2", checkpoint=ckpt,
+                   on_update=die)
+    resumed = train_loop(last_step_env(world, 256, "scripted"), cfg, which="p2", checkpoint=ckpt,
+                         resume=True)
+    assert resumed.resumed_from == 2
+    a, b = full.net.state_dict(), resumed.net.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert resumed.curve == full.curve
