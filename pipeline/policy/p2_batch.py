@@ -105,7 +105,7 @@ def p2_batch(
     obs, _ = env.reset(seed=int(seed))
     # the states the reset just generated: apply_last_step replays them with any actions, the
     # random draws coming from each state's key (rng=None), so all K actions share them
-    states = env._states  # noqa: SLF001 - LastStepVectorEnv keeps no public handle to them
+    states = env.states
     world = env.world
     n = len(states)
     p = probs(obs)

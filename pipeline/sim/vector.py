@@ -193,6 +193,13 @@ class LastStepVectorEnv(_Base):
         ``reset``. For trainers that reset every batch: each auto-reset runs the navigator
         through a whole approach per row, work such a trainer would throw away."""
 
+    @property
+    def states(self) -> HandoverStates | None:
+        """The current hand-over states (what the next ``step`` acts on), or None before a
+        ``reset``. Read-only by convention: ``apply_last_step(env.states, actions, world=
+        env.world)`` replays them with other actions and the same random draws."""
+        return self._states
+
     def _handovers(self, keys: np.ndarray, idx: np.ndarray | None = None) -> HandoverStates:
         return generate_handovers(self.world, keys, self.navigator, activity=self._fixed(idx))
 
