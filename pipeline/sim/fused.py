@@ -28,7 +28,7 @@ import os
 from dataclasses import fields
 
 import numpy as np
-from approach_rl.sim.last_step import HandoverStates
+from approach_rl.sim.last_step import FinalStates
 
 BACKEND = "auto"
 """``"auto"`` | ``"numba"`` | ``"numpy"``: which ApproachVectorEnv.step runs (see module doc)."""
@@ -66,6 +66,14 @@ def _build():
     from approach_rl.sim import fused_kernels
 
     return fused_kernels
+
+
+def _ended(code: np.ndarray, fin_f: np.ndarray, fin_u: np.ndarray, m: int):
+    """The ended rows and their final states, from the kernel's compact ``fin_f``/``fin_u``
+    (computed only when someone reads ``info["final_state"]``)."""
+    parts = {"x": fin_f[0, :m], "y": fin_f[1, :m], "fx": fin_f[2, :m], "fy": fin_f[3, :m],
+             "activity": fin_u[2, :m].view(np.int64), "key": fin_u[0, :m], "t": fin_u[1, :m]}
+    return np.flatnonzero(code), parts
 
 
 def _own_memory(b) -> None:
@@ -133,16 +141,13 @@ class FusedStepper:
             self._args = (b.key, b.t, b.activity, b.activity2, b.threshold, b.stop_lo, b.stop_hi, b.x, b.y,
                           b.fx, b.fy, b.d, b.alpha, self._rf, self._ru, self.p, self.max_steps, self.tab, *self.pools)
         has_fixed = fixed is not None
-        ok, obs, final_obs, f, i, u, flags, ndone = self.k.step(
+        ok, obs, final_obs, f, i, flags, fin_f, fin_u, ndone = self.k.step(
             actions, fixed if has_fixed else actions, has_fixed, base, episode, *self._args)
         if not ok:
             return None
-        act, t = i[1], u[1]
-        info = {"end_code": i[0], "activity": act, "distance": f[3], "A": f[1], "disengagement": f[2],
-                "steps": t.view(np.int64)}
+        info = {"end_code": i[0], "activity": i[1], "distance": f[3], "A": f[1], "disengagement": f[2],
+                "steps": i[2]}
         if ndone:
-            # the step count is the final t (one array, two dtypes); the activity row serves
-            # info and the final state alike
             info["final_obs"] = final_obs
-            info["final_state"] = HandoverStates(final_obs, f[4], f[5], f[6], f[7], act, u[0], t)
+            info["final_state"] = FinalStates(final_obs, lambda: _ended(i[0], fin_f, fin_u, ndone))
         return obs, f[0], flags[0], flags[1], info

@@ -45,9 +45,12 @@ MOVE, ROT_C, ROT_S, THRESHOLD, STOP_LO, STOP_HI, DIS_LO, DIS_SPAN = range(8)
 DLO_NEAR, DSPAN_NEAR, DLO_FAR, DSPAN_FAR = range(4)
 PSTART_CAM, PCOUNT_CAM, PSTART_WEAR, PCOUNT_WEAR = range(4)
 # rows of the float output ``outf``
-REWARD, A, DIS, DIST, FX_, FY_, FFX, FFY = range(8)
+REWARD, A, DIS, DIST = range(4)
 # rows of the int output ``outi``
-CODE, ACT = range(2)
+CODE, ACT, STEPS = range(3)
+# rows of the ended rows' final state, ``fin_f`` (float) and ``fin_u`` (uint64)
+FIN_X, FIN_Y, FIN_FX, FIN_FY = range(4)
+FIN_KEY, FIN_T, FIN_ACT = range(3)
 
 
 @inline
@@ -149,12 +152,12 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
          rf, ru, p, max_steps, tab, pstart, pcount, maxp, proba):
     """One P1 step of every row in place, auto-resetting ended rows.
 
-    Returns (ok, obs, final_obs, outf, outi, outu, outb, ndone): ok False (nothing changed)
-    on an action outside 0..2; ``outf`` rows REWARD, A, DIS, DIST and the final state's x, y,
-    fx, fy; ``outi`` rows CODE and ACT (the step's activity, also the final state's); ``outu``
-    the final key and t (which is also the step count); ``outb`` terminated and truncated.
-    The final rows are copies of every row before its reset (so equal to the current state
-    where nothing ended), as the numpy path's are.
+    Returns (ok, obs, final_obs, outf, outi, outb, fin_f, fin_u, ndone): ok False (nothing
+    changed) on an action outside 0..2; ``outf`` rows REWARD, A, DIS, DIST; ``outi`` rows
+    CODE, ACT, STEPS; ``outb`` terminated and truncated; ``final_obs`` every row's observation
+    before its reset; ``fin_f`` (x, y, fx, fy) and ``fin_u`` (key, t, activity) the final
+    states of the ``ndone`` rows that ended, in row order, in their first ``ndone`` columns
+    (``last_step.FinalStates`` spreads them out when someone reads them).
 
     Three passes over the rows rather than one, because LLVM vectorizes a loop only when its
     body has no branch it cannot turn into a select, and the bearing's two divisions and the
@@ -170,16 +173,17 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
     re-checks each chunk loop's entry), and so was splitting pass 3 further."""
     n = len(actions)
     obs = np.empty((n, 12), np.float32)
-    outf = np.empty((8, n))
-    outi = np.empty((2, n), np.int64)
-    outu = np.empty((2, n), np.uint64)
+    outf = np.empty((4, n))
+    outi = np.empty((3, n), np.int64)
     outb = np.zeros((2, n), np.bool_)
+    fin_f = np.empty((4, n))
+    fin_u = np.empty((3, n), np.uint64)
     row = np.empty(n, np.uint64)  # unsigned: numba skips the negative-index wrap-around
     obs_w = obs.view(np.uint64)
     proba_w = proba.view(np.uint64)
     for i in range(n):
         if actions[i] < 0 or actions[i] > 2:
-            return False, obs, obs, outf, outi, outu, outb, 0
+            return False, obs, obs, outf, outi, outb, fin_f, fin_u, 0
     mv0, mv1, mv2 = tab[MOVE, 0], tab[MOVE, 1], tab[MOVE, 2]
     rc0, rc1, rc2 = tab[ROT_C, 0], tab[ROT_C, 1], tab[ROT_C, 2]
     rs0, rs1, rs2 = tab[ROT_S, 0], tab[ROT_S, 1], tab[ROT_S, 2]
@@ -203,13 +207,9 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         y[i] = yn
         fx[i] = fxn
         fy[i] = fyn
-        outf[FX_, i] = xn
-        outf[FY_, i] = yn
-        outf[FFX, i] = fxn
-        outf[FFY, i] = fyn
         ti = t[i] + one
         t[i] = ti
-        outu[1, i] = ti
+        outi[STEPS, i] = np.int64(ti)
         di = np.sqrt(xn * xn + yn * yn)
         reward[i] = di - d[i]  # the distance gained, turned into r1 below
         d[i] = di
@@ -256,7 +256,6 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         obs[i, 4] = xi - gy
         obs[i, 5] = yi + gx
         outi[ACT, i] = act[i]
-        outu[0, i] = key[i]
     # pass 3: the pool gathers and r1
     ndone = 0
     for i in range(n):
@@ -271,6 +270,13 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
             rw = r_success if c == 1 else r_failure
             outb[1 if c == 6 else 0, i] = True
             row[ndone] = np.uint64(i)  # row i's pool row is no longer needed
+            fin_f[FIN_X, ndone] = x[i]
+            fin_f[FIN_Y, ndone] = y[i]
+            fin_f[FIN_FX, ndone] = fx[i]
+            fin_f[FIN_FY, ndone] = fy[i]
+            fin_u[FIN_KEY, ndone] = key[i]
+            fin_u[FIN_T, ndone] = t[i]
+            fin_u[FIN_ACT, ndone] = np.uint64(act[i])
             ndone += 1
         reward[i] = rw
         # the six float32 probabilities as three 8-byte words: half the moves
@@ -285,4 +291,4 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         set_row_tables(i, act[i], rf, ru, tab, pstart, pcount)
         a, dis = observe_row(i, obs, key, t, act, act2, thr, x, y, fx, fy, d, p, tab, pstart, pcount, maxp, proba)
         obs[i, 1] = alpha[i]
-    return True, obs, final_obs, outf, outi, outu, outb, ndone
+    return True, obs, final_obs, outf, outi, outb, fin_f, fin_u, ndone

@@ -68,6 +68,45 @@ class HandoverStates:
         return {"activity": self.activity.copy(), "distance": self.distance}
 
 
+class FinalStates(HandoverStates):
+    """``info["final_state"]`` of ApproachVectorEnv: a full-length :class:`HandoverStates`
+    whose rows are the ended episodes' final states where ``end_code != 0`` and zero elsewhere
+    (Gymnasium's convention for final values), built from the ended rows on first access.
+
+    Most steps' consumers (P1's trainer) never read it, and writing four float64 and two
+    uint64 copies of every row on every step cost ~8% of a step at N = 4096.
+    """
+
+    def __init__(self, obs: np.ndarray, ended: Callable[[], tuple[np.ndarray, dict[str, np.ndarray]]]) -> None:
+        """``ended()`` gives the ended rows' indices (in order) and each field's values on
+        them; it is called once, at the first read of a field other than ``obs``."""
+        self._obs = obs
+        self._ended_fn = ended
+        self._full: dict[str, np.ndarray] | None = None
+
+    def _get(self, name: str) -> np.ndarray:
+        if self._full is None:
+            rows, parts = self._ended_fn()
+            self._full = {}
+            for k, part in parts.items():
+                full = np.zeros(len(self._obs), dtype=part.dtype)
+                full[rows] = part
+                self._full[k] = full
+        return self._full[name]
+
+    obs = property(lambda self: self._obs)
+    x = property(lambda self: self._get("x"))
+    y = property(lambda self: self._get("y"))
+    fx = property(lambda self: self._get("fx"))
+    fy = property(lambda self: self._get("fy"))
+    activity = property(lambda self: self._get("activity"))
+    key = property(lambda self: self._get("key"))
+    t = property(lambda self: self._get("t"))
+
+    def __len__(self) -> int:
+        return len(self._obs)
+
+
 def apply_last_step(
     states: HandoverStates,
     actions: np.ndarray,

@@ -18,7 +18,12 @@ import gymnasium as gym
 import numpy as np
 from approach_rl.sim import core, fused, rng
 from approach_rl.sim.config import SimConfig
-from approach_rl.sim.last_step import HandoverStates, apply_last_step, generate_handovers
+from approach_rl.sim.last_step import (
+    FinalStates,
+    HandoverStates,
+    apply_last_step,
+    generate_handovers,
+)
 from approach_rl.sim.navigator import Navigator, resolve_navigator
 from approach_rl.sim.predictions import PredictionPools
 from approach_rl.sim.user_model import UserModel
@@ -90,8 +95,9 @@ class ApproachVectorEnv(_Base):
     ``info`` (arrays over envs): ``end_code`` (0 = running, else an index into
     ``approach_rl.sim.END_REASONS``), ``activity``, ``distance``, ``A``, ``disengagement`` (of
     the step just taken, so for ended rows the ended episode's final values), ``steps``,
-    ``final_obs`` (the last observation of ended episodes) and ``final_state``
-    (:class:`HandoverStates`, rows valid where ``end_code != 0``: hand them to
+    ``final_obs`` (the last observation of ended episodes; elsewhere the current one) and
+    ``final_state`` (a :class:`HandoverStates`: the ended episodes' final states where
+    ``end_code != 0``, zero elsewhere; ``final_state.take(rows)`` hands them to
     ``apply_last_step``).
 
     ``backend``: ``"numba"`` (fused compiled loops), ``"numpy"`` or ``"auto"``/None (see
@@ -138,7 +144,9 @@ class ApproachVectorEnv(_Base):
             info["distance"] = b.d.copy()
             idx = np.flatnonzero(done)
             info["final_obs"] = obs.copy()
-            info["final_state"] = HandoverStates.from_batch(b, info["final_obs"])
+            ended = (idx, {"x": b.x[idx], "y": b.y[idx], "fx": b.fx[idx], "fy": b.fy[idx],
+                           "activity": b.activity[idx], "key": b.key[idx], "t": b.t[idx]})
+            info["final_state"] = FinalStates(info["final_obs"], lambda: ended)
             nb, nobs, _, _ = core.start(self.world, self._next_keys(idx), self._fixed(idx))
             b.put(idx, nb)
             obs[idx] = nobs
