@@ -82,6 +82,12 @@ def test_same_step_autoreset_and_final_state():
     out = apply_last_step(states.take(np.flatnonzero(ok)), np.zeros(int(ok.sum()), int), world=vec.world)
     assert out["success"].all()
     assert prev.shape == obs.shape
+    # rows where nothing ended are zero (Gymnasium's convention), the ended rows' activity is kept
+    fs = info["final_state"]
+    running = np.flatnonzero(info["end_code"] == 0)
+    assert len(fs) == 64 and np.all(fs.x[running] == 0) and np.all(fs.key[running] == 0)
+    assert np.array_equal(fs.activity[ended], info["activity"][ended])
+    assert fs.obs is info["final_obs"]
 
 
 def test_vector_info_is_arrays_and_obs_in_space():
