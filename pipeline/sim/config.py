@@ -76,11 +76,11 @@ class SimConfig:
     r2_form: Literal["literal", "product"] = "literal"
     """P2's reward: ``literal`` = -(1 - A) x disengagement (Eq. 6); ``product`` =
     A x disengagement (the objective the text states in words)."""
-    p2_failure_reward: float = -5.0
+    p2_failure_reward: float = -10.0
     """P2's reward for a last step that fails. Must lie below every success reward (literal:
-    [-1, 0]; product: [0, 1]) or an optimal P2 learns to fail; -5 rather than -1 so that P2
-    does not trade a 1% risk of ending too close to the user for a centimetre; see
-    docs/simulation.md."""
+    [-1, 0]; product: [0, 1]) or an optimal P2 learns to fail. -10, the paper's penalty for a
+    failed approach (Eq. 5): a last step that fails is one; with -1 P2 traded a ~1% risk of
+    ending too close to the user for a centimetre; see docs/simulation.md."""
     navigator_max_attempts: int = 200
     """LastStep-v0 retries a failed navigation this many times before giving up with an error."""
     near_recording_m: float = 1.5
