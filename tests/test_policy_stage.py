@@ -152,3 +152,24 @@ def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(project, tmp_path)
     # an option the approach does read still re-trains P1
     toml.write_text("[sim]\nstep_m = 0.5\n")
     assert not stages.status(spec(c1, project, which="p1", config_file=toml), project).up_to_date
+
+
+def test_resume_of_several_seeds_keeps_the_seeds_that_had_finished(project, monkeypatch):
+    from approach_rl.policy import stage
+
+    full = train("p1", paths=project, seeds=2, **TINY)
+    # an interruption during seed 1: its model is not written yet and the stage is not recorded
+    (project.models / "p1_seed1.pt").unlink()
+    project.lock.unlink()
+    trained = []
+    real = stage._train_one
+    monkeypatch.setattr(stage, "_train_one", lambda which, cfg, *a: trained.append(cfg.seed) or real(which, cfg, *a))
+    resumed = train("p1", paths=project, seeds=2, resume=True, **TINY)
+    assert trained == [1]  # seed 0 kept, only seed 1 trained again
+    assert resumed == full
+    seeds = json.loads((project.reports / "policy" / "p1_seeds.json").read_text())
+    assert seeds["seeds"] == [0, 1]
+    # without --resume every seed trains again
+    trained.clear()
+    train("p1", paths=project, seeds=2, force=True, **TINY)
+    assert trained == [0, 1]

@@ -104,6 +104,18 @@ def _checkpoint(paths: Paths, which: str, seed: int) -> Path:
     return paths.models / "checkpoints" / f"{which}_seed{seed}.ckpt"
 
 
+def _finished(model: Path, fingerprint: str) -> dict[str, Any] | None:
+    """The test metrics of a seed whose model this same run (config and world: ``fingerprint``)
+    already wrote, so ``--resume`` of a ``--seeds K`` run does not train it again; else None."""
+    if not model.exists():
+        return None
+    try:
+        meta = load_policy(model).meta
+    except Exception:  # an unreadable or foreign file: train the seed again
+        return None
+    return meta.get("test") if meta.get("fingerprint") == fingerprint else None
+
+
 def _train_one(which: str, pcfg: PolicyConfig, make_env: Any, fingerprint: str, paths: Paths,
                resume: bool) -> TrainResult:
     ckpt = _checkpoint(paths, which, pcfg.seed)
@@ -152,16 +164,22 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
     first: dict[str, Any] = {}
     for s in range(seeds):
         seed_cfg = dataclasses.replace(pcfg, seed=pcfg.seed + s)
+        model = paths.policy_model(which) if s == 0 else paths.models / f"{which}_seed{seed_cfg.seed}.pt"
+        done = _finished(model, f"{fingerprint}:{seed_cfg.seed}") if resume else None
+        if done is not None:  # --resume after an interruption: this seed had finished
+            per_seed.append(done)
+            first = first or done
+            info(f"train-policy {which}: seed {seed_cfg.seed} finished before the interruption, kept")
+            continue
         result = _train_one(which, seed_cfg, make_env, fingerprint, paths, resume)
         metrics = testing.evaluate_policy(which, result.net, seed_cfg, world, handover)
         metrics["training"] = {"episodes": result.episodes, "updates": result.updates,
                                "stopped_early": result.stopped_early, "seed": seed_cfg.seed,
                                "final_train_success_rate": result.curve[-1]["success_rate"]}
-        meta = {"which": which, "actions": list(ACTIONS[which]),
+        meta = {"which": which, "actions": list(ACTIONS[which]), "fingerprint": f"{fingerprint}:{seed_cfg.seed}",
                 "config": config.to_dict(seed_cfg),
                 "sim_config": config.to_dict(world.sim_config),
                 "navigator": nav if which == "p2" else None, "test": metrics}
-        model = paths.policy_model(which) if s == 0 else paths.models / f"{which}_seed{seed_cfg.seed}.pt"
         save_policy(result.net, model, meta)
         per_seed.append(metrics)
         if s == 0:
