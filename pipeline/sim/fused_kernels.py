@@ -65,28 +65,23 @@ def mix(key, counter):
 
 
 @inline
-def observe_row(i, obs, key, t, act, act2, thr, x, y, fx, fy, d, p, tab, pstart, pcount, maxp, proba):
-    """obs[i] but column 1 (the bearing); returns A(t) and disengagement(t) of row i."""
+def start_obs_row(i, obs, key, t, act, x, y, fx, fy, d, alpha, p, pstart, pcount, proba):
+    """obs[i] of a row that has just restarted (its A and disengagement are not reported)."""
     di = d[i]
     h = mix(key[i], t[i])
-    wear = di > p[0]
-    pool = act[i] + (6 if wear else 0)
+    pool = act[i] + (6 if di > p[0] else 0)
     row = (((h >> s32) * pcount[pool]) >> s32) + pstart[pool]
-    scale = p[1] if wear else 1.0 - di * p[2]
-    a = scale * maxp[row]
     for j in range(6):
         obs[i, 6 + j] = proba[row, j]
     hw = p[3]
     gx = fx[i] * hw
     gy = fy[i] * hw
     obs[i, 0] = di
+    obs[i, 1] = alpha[i]
     obs[i, 2] = x[i] + gy
     obs[i, 3] = y[i] - gx
     obs[i, 4] = x[i] - gy
     obs[i, 5] = y[i] + gx
-    idx = act2[i] + (1 if di >= thr[i] else 0)
-    dis = tab[DIS_LO, idx] + np.float64(h & low32) * inv32 * tab[DIS_SPAN, idx]
-    return a, dis
 
 
 @inline
@@ -289,6 +284,5 @@ def step(actions, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, 
         i = np.int64(row[j])
         restart_row(i, fixed, has_fixed, base, episode, key, t, act, act2, thr, slo, shi, x, y, fx, fy, d, alpha, p, tab)
         set_row_tables(i, act[i], rf, ru, tab, pstart, pcount)
-        a, dis = observe_row(i, obs, key, t, act, act2, thr, x, y, fx, fy, d, p, tab, pstart, pcount, maxp, proba)
-        obs[i, 1] = alpha[i]
+        start_obs_row(i, obs, key, t, act, x, y, fx, fy, d, alpha, p, pstart, pcount, proba)
     return True, obs, final_obs, outf, outi, outb, fin_f, fin_u, ndone
