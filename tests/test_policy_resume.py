@@ -13,7 +13,7 @@ import pytest
 import torch
 from approach_rl.sim.user_model import UserModel
 
-TOML = "[policy.p1]\nepisodes = 5120\nepisodes_per_update = 256\ntest_episodes = 100\ncheckpoint_every_updates = 1\nnum_threads = 1\n"
+TOML = "[policy.p1]\nepisodes = 15360\nepisodes_per_update = 256\ntest_episodes = 100\ncheckpoint_every_updates = 1\nnum_threads = 1\n"
 CMD = [sys.executable, "-m", "approach_rl.cli.main", "-q", "train-policy", "p1"]
 
 
@@ -39,7 +39,8 @@ def test_resume_after_sigkill_equals_uninterrupted(tmp_path):
         pytest.skip("the run finished before it could be killed")
     time.sleep(0.3)  # let it get into a later update, mid-write or not
     os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    if proc.wait() == 0:  # it finished in the 0.3 s (the env got faster): nothing was killed
+        pytest.skip("the run finished before it could be killed")
     assert not (killed / "models" / "p1.pt").exists()
     subprocess.run(CMD + ["--resume"], cwd=killed, check=True, timeout=600)
 
