@@ -67,3 +67,22 @@ def write_torch(target: str | os.PathLike[str], obj: Any) -> Path:
     with atomic_path(target) as tmp:
         tmp.write_bytes(buf.getvalue())
     return Path(target)
+
+
+def read_torch(path: str | os.PathLike[str], expected: str) -> Any:
+    """Load a file written by :func:`write_torch` as data only, never code.
+
+    ``weights_only=True`` makes torch's unpickler refuse anything but tensors and plain
+    containers, so a crafted model file from someone else cannot run code when loaded.
+    A file it cannot read raises a one-line :class:`InputError` saying what ``expected`` was.
+    """
+    import torch
+    from approach_rl import errors
+
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for a foreign, corrupt or crafted file
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        if "weights_only" in str(exc) or "Unsupported global" in str(exc):
+            reason = "it holds objects other than tensors and plain data, which are never loaded"
+        raise errors.InputError(f"{path}: expected {expected}; cannot load it: {reason[:200]}") from None

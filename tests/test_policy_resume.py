@@ -44,8 +44,8 @@ def test_resume_after_sigkill_equals_uninterrupted(tmp_path):
     assert not (killed / "models" / "p1.pt").exists()
     subprocess.run(CMD + ["--resume"], cwd=killed, check=True, timeout=600)
 
-    a = torch.load(whole / "models" / "p1.pt", weights_only=False)
-    b = torch.load(killed / "models" / "p1.pt", weights_only=False)
+    a = torch.load(whole / "models" / "p1.pt", weights_only=True)
+    b = torch.load(killed / "models" / "p1.pt", weights_only=True)
     assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
     assert a["test"] == b["test"]
     curves = "reports/policy/p1_curves.csv"

@@ -135,10 +135,7 @@ def load_recognizer(path: str | Path, *, device: str = "cpu", expect_config: dic
     path = Path(path)
     if not path.exists():
         raise errors.missing(path, "train-ar")
-    try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many types for a foreign or corrupt file
-        raise errors.InputError(f"{path}: expected an activity recognizer saved by `approach-rl train-ar`, got an unreadable file ({type(exc).__name__})") from None
+    blob = atomic.read_torch(path, "an activity recognizer saved by `approach-rl train-ar`")
     if not isinstance(blob, dict) or blob.get("format") != FORMAT:
         raise errors.InputError(f"{path}: expected an activity recognizer saved by `approach-rl train-ar`, got another kind of file")
     if blob.get("version") != VERSION:

@@ -126,10 +126,7 @@ def load_policy(path: str | Path) -> PolicyNet:
     if not path.exists():
         which = path.stem if path.stem in ("p1", "p2") else "p1"
         raise errors.missing(path, f"train-policy {which}")
-    try:
-        blob = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # a truncated or foreign file: say so in one line
-        raise errors.InputError(f"{path}: expected a policy saved by train-policy, got {exc}") from None
+    blob = atomic.read_torch(path, "a policy saved by `approach-rl train-policy`")
     if not isinstance(blob, dict) or blob.get("format") != "approach-rl-policy/1":
         raise errors.InputError(f"{path}: expected a policy saved by train-policy, got another file")
     net = PolicyNet(blob["n_actions"], blob["obs_size"])

@@ -91,6 +91,26 @@ def _stop(curve: list[dict[str, float]], cfg: PolicyConfig) -> bool:
     return bool(abs(last - before) < cfg.stop_tolerance)
 
 
+def _global_rng() -> dict[str, Any]:
+    """torch's, numpy's and Python's global RNG states as tensors and plain lists, so the
+    checkpoint loads with ``weights_only=True`` (no pickled objects, no code)."""
+    kind, keys, pos, has_gauss, gauss = np.random.get_state()  # noqa: NPY002 - the global state
+    version, internal, gauss_next = random.getstate()
+    return {
+        "torch": torch.get_rng_state(),
+        "numpy": [kind, torch.from_numpy(keys.astype(np.int64)), int(pos), int(has_gauss), float(gauss)],
+        "python": [int(version), list(internal), gauss_next],
+    }
+
+
+def _set_global_rng(state: dict[str, Any]) -> None:
+    torch.set_rng_state(state["torch"])
+    kind, keys, pos, has_gauss, gauss = state["numpy"]
+    np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, gauss))  # noqa: NPY002
+    version, internal, gauss_next = state["python"]
+    random.setstate((version, tuple(internal), gauss_next))
+
+
 def _save_checkpoint(path: Path, state: dict[str, Any]) -> None:
     atomic.write_torch(path, state)
 
@@ -98,8 +118,8 @@ def _save_checkpoint(path: Path, state: dict[str, Any]) -> None:
 def _load_checkpoint(path: Path, cfg: PolicyConfig, fingerprint: str) -> dict[str, Any] | None:
     if not path.exists():
         return None
-    state = torch.load(path, map_location="cpu", weights_only=False)
-    if state.get("fingerprint") != fingerprint:
+    state = atomic.read_torch(path, "a training checkpoint written by `approach-rl train-policy`")
+    if not isinstance(state, dict) or state.get("fingerprint") != fingerprint:
         raise errors.ConfigError(
             f"{path}: checkpoint was written with another config; rerun without --resume "
             "(or with the config it was started with)"
@@ -146,9 +166,7 @@ def train_loop(
         opt.load_state_dict(state["optimizer"])
         curve = list(state["curve"])
         start = int(state["update"])
-        torch.set_rng_state(state["torch_rng"])
-        np.random.set_state(state["numpy_rng"])  # noqa: NPY002 - the global state, for library code
-        random.setstate(state["python_rng"])
+        _set_global_rng(state["global_rng"])
         log.info("%s: resuming at update %d of %d", which, start, n_updates)
     elif cfg.normalize_obs:
         obs0, _ = env.reset(seed=train_reset_seed(cfg.seed, 0, batch_size))
@@ -205,9 +223,7 @@ def train_loop(
                     "update": k + 1,
                     "curve": curve,
                     "stopped": stopped,
-                    "torch_rng": torch.get_rng_state(),
-                    "numpy_rng": np.random.get_state(),  # noqa: NPY002
-                    "python_rng": random.getstate(),
+                    "global_rng": _global_rng(),
                     "config": config.to_dict(cfg),
                 })
             bar.update(task, advance=1, status=f"success {row['success_rate']:.3f}")

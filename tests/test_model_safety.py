@@ -1,0 +1,82 @@
+"""A model file from someone else is data: loading it on any path never runs code."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from approach_rl.cli.main import app
+from approach_rl.paths import Paths
+from approach_rl.sim.user_model import UserModel
+from typer.testing import CliRunner
+
+runner = CliRunner()
+
+
+class _Payload:
+    """Unpickling this calls ``open(marker, "w")``: the marker file appears iff code ran."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (str(self.marker), "w"))
+
+
+def _crafted(path: Path, marker: Path, **fields) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"format": "approach-rl-policy/1", "payload": _Payload(marker), **fields}, path)
+
+
+@pytest.fixture
+def project(in_tmp):
+    paths = Paths()
+    UserModel.paper().save(paths.user_model)
+    return paths
+
+
+def _check(result, marker: Path, path: Path) -> None:
+    assert not marker.exists(), "loading the crafted file ran code"
+    assert result.exit_code != 0
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    assert str(path) in result.output and "Traceback" not in result.output
+
+
+def test_the_payload_does_run_code_when_unpickled_unsafely(tmp_path):
+    marker = tmp_path / "marker"
+    _crafted(tmp_path / "p1.pt", marker)
+    torch.load(tmp_path / "p1.pt", weights_only=False)  # what the old loader did
+    assert marker.exists()
+
+
+@pytest.mark.parametrize("args", [
+    ["evaluate", "--episodes", "20"],
+    ["export", "p1", "--out", "robot"],
+    ["train-policy", "p2", "--navigator", "p1", "--episodes", "256"],
+])
+def test_crafted_policy_runs_no_code(project, args):
+    marker = project.models.resolve().parent / "marker"
+    for which in ("p1", "p2"):
+        _crafted(project.policy_model(which), marker)
+    result = runner.invoke(app, args)
+    _check(result, marker, project.policy_model("p1"))
+
+
+def test_crafted_checkpoint_runs_no_code_on_resume(project):
+    marker = project.models.resolve().parent / "marker"
+    ckpt = project.models / "checkpoints" / "p1_seed0.ckpt"
+    _crafted(ckpt, marker, fingerprint="anything")
+    result = runner.invoke(app, ["train-policy", "p1", "--resume", "--episodes", "256"])
+    _check(result, marker, ckpt)
+
+
+def test_crafted_recognizer_runs_no_code(tmp_path):
+    from approach_rl import errors
+    from approach_rl.ar.model import load_recognizer
+
+    marker = tmp_path / "marker"
+    _crafted(tmp_path / "ar_wearable.pt", marker)
+    with pytest.raises(errors.InputError, match="ar_wearable.pt"):
+        load_recognizer(tmp_path / "ar_wearable.pt")
+    assert not marker.exists()
