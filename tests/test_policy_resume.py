@@ -35,12 +35,9 @@ def test_resume_after_sigkill_equals_uninterrupted(tmp_path):
     deadline = time.monotonic() + 300
     while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
-    if proc.poll() is not None:
-        pytest.skip("the run finished before it could be killed")
-    time.sleep(0.3)  # let it get into a later update, mid-write or not
+    # the first checkpoint lands after update 1 of 60: killing now leaves most of the run to do
     os.kill(proc.pid, signal.SIGKILL)
-    if proc.wait() == 0:  # it finished in the 0.3 s (the env got faster): nothing was killed
-        pytest.skip("the run finished before it could be killed")
+    assert proc.wait() == -signal.SIGKILL, "the run ended before the kill"
     assert not (killed / "models" / "p1.pt").exists()
     subprocess.run(CMD + ["--resume"], cwd=killed, check=True, timeout=600)
 

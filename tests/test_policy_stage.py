@@ -79,10 +79,8 @@ def test_hand_built_p1_is_the_scripted_navigator(tmp_path):
 def test_p2_after_the_scripted_navigator(project):
     metrics = train("p2", paths=project, navigator="scripted", **TINY)
     for key in ("success_rate", "per_activity", "mean_distance", "success_distance", "mean_reward",
-                "random_mean_reward", "oracle_mean_reward", "gap_closed",
-                "argmax_activity_oracle_gap_closed", "recognizer_accuracy_at_handover"):
+                "random_mean_reward", "oracle_mean_reward", "gap_closed", "table4"):
         assert key in metrics
-    assert 0.0 <= metrics["recognizer_accuracy_at_handover"] <= 1.0
     assert metrics["oracle_mean_reward"] >= metrics["random_mean_reward"]
     assert load_policy(project.policy_model("p2")).meta["navigator"] == "scripted"
 
@@ -173,3 +171,16 @@ def test_resume_of_several_seeds_keeps_the_seeds_that_had_finished(project, monk
     trained.clear()
     train("p1", paths=project, seeds=2, force=True, **TINY)
     assert trained == [0, 1]
+
+
+def test_p2_test_json_and_the_report_print_the_same_figures(project):
+    """One Table 4 computation: train-policy's test and evaluate agree on the same worlds."""
+    from approach_rl import evaluate
+
+    scripted_p1(project)
+    p2 = train("p2", paths=project, **TINY)
+    rep = evaluate.run(paths=project, episodes=TINY["test_episodes"],
+                       batch_episodes=TINY["test_episodes"], all_seeds=False)
+    for key in ("p2_mean_reward", "random_mean_reward", "oracle_mean_reward", "p2_gap_closed",
+                "p1p2_success_rate_pct", "impact_pct"):
+        assert p2[key] == rep.headline[key], key

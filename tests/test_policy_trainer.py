@@ -1,39 +1,49 @@
+"""REINFORCE and the training loop on the real collectors, at small budgets."""
+
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 import torch
-from approach_rl import errors, seeding
-from approach_rl.policy.config import PolicyConfig
+from approach_rl import config, errors, seeding
+from approach_rl.errors import ConfigError
+from approach_rl.paths import Paths
+from approach_rl.policy import train
+from approach_rl.policy.collect import P1Collector, P2Collector, leave_one_out
+from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
 from approach_rl.policy.net import PolicyNet, sample
-from approach_rl.policy.reinforce import behaviour_actions, discounted_returns, epsilon, weights
-from approach_rl.policy.rollout import rollout
-from approach_rl.policy.trainer import eval_reset_seed, train_loop, train_reset_seed
-from test_policy_toy import ToyVectorEnv
-
-TINY = PolicyConfig(
-    episodes=256 * 12,
-    episodes_per_update=256,
-    lr=1e-2,
-    epsilon_start=0.2,
-    epsilon_decay_episodes=1_500,
-    checkpoint_every_updates=3,
-    num_threads=1,
+from approach_rl.policy.reinforce import (
+    Batch,
+    behaviour_actions,
+    centre,
+    discounted_returns,
+    entropy_coef_at,
+    epsilon,
+    lr_at,
+    update,
 )
+from approach_rl.policy.trainer import train_loop
+from approach_rl.sim import core
+from approach_rl.sim.last_step import apply_last_step
+from approach_rl.sim.rollout import eval_reset_seed, play, seed_keys, train_reset_seed
+from approach_rl.sim.user_model import UserModel
+
+WORLD = core.World.build(user_model=UserModel.paper())
+TINY = PolicyConfig(episodes=256 * 12, episodes_per_update=256, lr=1e-2, epsilon_start=0.2,
+                    epsilon_decay_episodes=1_500, checkpoint_every_updates=3)
 
 
-def _uniform_success(env: ToyVectorEnv) -> float:
-    net = PolicyNet(3)
-    rng = seeding.rng(0, "uniform")
-    _, ep = rollout(env, net.probs, lambda p: rng.integers(0, 3, p.shape[0]), seed=99, gamma=1.0,
-                    max_steps=100, collect=False)
-    return float(ep.success.mean())
+def _greedy_success(net: PolicyNet, n: int = 2_000) -> float:
+    keys = seed_keys(eval_reset_seed(5), n)
+    return float(play(WORLD, keys, lambda obs: net.act(obs, greedy=True)).success.mean())
 
 
-def _greedy_success(env: ToyVectorEnv, net: PolicyNet) -> float:
-    _, ep = rollout(env, net.probs, lambda p: p.argmax(1), seed=99, gamma=1.0, max_steps=100,
-                    collect=False)
-    return float(ep.success.mean())
+def _uniform_success(n: int = 2_000) -> float:
+    g = seeding.rng(0, "uniform")
+    keys = seed_keys(eval_reset_seed(5), n)
+    return float(play(WORLD, keys, lambda obs: g.integers(0, 3, len(obs))).success.mean())
 
 
 def test_discounted_returns_stop_at_episode_end():
@@ -44,11 +54,11 @@ def test_discounted_returns_stop_at_episode_end():
     assert g[:, 1].tolist() == [1.0, 0.0, 0.0]
 
 
-def test_weights_normalize_and_baseline():
+def test_centre_normalize_baseline_none():
     g = np.array([1.0, 2.0, 3.0])
-    assert np.allclose(weights(g, "baseline"), [-1, 0, 1])
-    assert np.isclose(weights(g, "normalize").std(), 1.0)
-    assert weights(g, "none") is g
+    assert np.allclose(centre(g, "baseline"), [-1, 0, 1])
+    assert np.allclose(centre(g, "normalize"), [-1.2247449, 0, 1.2247449])
+    assert centre(g, "none") is g
 
 
 def test_epsilon_decreases_linearly_then_stays():
@@ -61,52 +71,82 @@ def test_sampling_follows_the_probabilities():
     p = np.tile([0.2, 0.5, 0.3], (20_000, 1))
     counts = np.bincount(sample(p, rng.random(20_000)), minlength=3) / 20_000
     assert counts == pytest.approx([0.2, 0.5, 0.3], abs=0.02)
-    greedy = behaviour_actions(p, 0.0, rng, "greedy")
-    assert (greedy == 1).all()
+    assert (behaviour_actions(p, 0.0, rng, "greedy") == 1).all()
     explored = behaviour_actions(p, 1.0, rng)
     assert np.bincount(explored, minlength=3) / 20_000 == pytest.approx([1 / 3] * 3, abs=0.02)
 
 
 def test_train_and_test_seeds_never_meet():
-    n = 64  # env i of a reset with seed s is seeded s + i
-    train = {train_reset_seed(s, k, n) + i for s in range(3) for k in range(100) for i in range(n)}
-    test = {eval_reset_seed(t) + i for t in range(3) for i in range(9_000)}
-    assert len(train) == 3 * 100 * n and not train & test
+    n = 64
+    train_seeds = {train_reset_seed(s, k, n) + i for s in range(3) for k in range(100) for i in range(n)}
+    test_seeds = {eval_reset_seed(t) + i for t in range(3) for i in range(9_000)}
+    assert len(train_seeds) == 3 * 100 * n and not train_seeds & test_seeds
+
+
+def test_lr_and_entropy_schedules():
+    base = PolicyConfig(lr=1e-2, entropy_coef=0.1)
+    assert lr_at(base, 7, 10) == 1e-2 and entropy_coef_at(base, 7, 10) == 0.1
+    cos = dataclasses.replace(base, lr_schedule="cosine", entropy_schedule="linear",
+                              entropy_coef_end=0.02)
+    assert [lr_at(cos, k, 11) for k in (0, 5, 10)] == pytest.approx([1e-2, 0.5e-2, 0.0])
+    assert [entropy_coef_at(cos, k, 11) for k in (0, 10)] == pytest.approx([0.1, 0.02])
+    assert lr_at(cos, 0, 1) == 1e-2
+
+
+def test_a_non_finite_loss_stops_training_with_an_error():
+    net = PolicyNet(3)
+    batch = Batch(obs=np.zeros((4, 12), np.float32), actions=np.zeros(4, np.int64),
+                  weights=np.array([np.nan, 1, 1, 1]))
+    with pytest.raises(errors.ApproachRLError, match="diverged"):
+        update(net, torch.optim.Adam(net.parameters()), batch, lr=1e-2, entropy_coef=0.0)
+
+
+def test_p1_batch_is_every_step_of_every_episode_once():
+    collect, net = P1Collector(WORLD, TINY), PolicyNet(3)
+    batch, stats = collect(0, net.probs, lambda p: p.argmax(1))
+    ep = play(WORLD, collect.keys(0), lambda obs: net.probs(obs).argmax(1))
+    assert len(batch.obs) == ep.steps.sum() and stats["mean_length"] == ep.steps.mean()
 
 
 def test_short_training_beats_uniform_random_by_a_clear_margin():
-    env = ToyVectorEnv(256)
-    result = train_loop(env, TINY, which="p1")
-    test_env = ToyVectorEnv(2_000)
-    trained, uniform = _greedy_success(test_env, result.net), _uniform_success(test_env)
+    result = train_loop(P1Collector(WORLD, TINY), 3, TINY, which="p1")
+    trained, uniform = _greedy_success(result.net), _uniform_success()
     assert trained > uniform + 0.2, (trained, uniform)
     assert result.episodes == TINY.episodes and len(result.curve) == 12
 
 
 def test_two_runs_with_one_seed_give_identical_weights():
-    a = train_loop(ToyVectorEnv(256), TINY, which="p1").net.state_dict()
-    b = train_loop(ToyVectorEnv(256), TINY, which="p1").net.state_dict()
+    a = train_loop(P1Collector(WORLD, TINY), 3, TINY, which="p1").net.state_dict()
+    b = train_loop(P1Collector(WORLD, TINY), 3, TINY, which="p1").net.state_dict()
     assert all(torch.equal(a[k], b[k]) for k in a)
-    c = train_loop(ToyVectorEnv(256), PolicyConfig(**{**TINY.__dict__, "seed": 1}), which="p1")
-    assert not torch.equal(a["l1.weight"], c.net.state_dict()["l1.weight"])
+    other = dataclasses.replace(TINY, seed=1)
+    c = train_loop(P1Collector(WORLD, other), 3, other, which="p1").net.state_dict()
+    assert not torch.equal(a["l1.weight"], c["l1.weight"])
 
 
 class _Killed(Exception):
     pass
 
 
-def test_resume_after_interruption_equals_uninterrupted(tmp_path):
-    ckpt = tmp_path / "p1.ckpt"
-    full = train_loop(ToyVectorEnv(256), TINY, which="p1")
+@pytest.mark.parametrize("which", ["p1", "p2"])
+def test_resume_after_interruption_equals_uninterrupted(tmp_path, which):
+    cfg = TINY if which == "p1" else P2Config(episodes=256 * 6, episodes_per_update=256,
+                                              checkpoint_every_updates=2)
+    make = (lambda: P1Collector(WORLD, cfg)) if which == "p1" else (
+        lambda: P2Collector(WORLD, cfg, "scripted"))
+    n_actions = 3 if which == "p1" else 4
+    full = train_loop(make(), n_actions, cfg, which=which)
+    stop_after = 4 if which == "p1" else 2  # the last checkpoint is then update 3's / 2's
 
     def die(k, row):
-        if k == 6:  # after the checkpoint of update 6, before update 7 is saved
+        if k == stop_after:
             raise _Killed
 
+    ckpt = tmp_path / "x.ckpt"
     with pytest.raises(_Killed):
-        train_loop(ToyVectorEnv(256), TINY, which="p1", checkpoint=ckpt, on_update=die)
-    resumed = train_loop(ToyVectorEnv(256), TINY, which="p1", checkpoint=ckpt, resume=True)
-    assert resumed.resumed_from == 6
+        train_loop(make(), n_actions, cfg, which=which, checkpoint_path=ckpt, on_update=die)
+    resumed = train_loop(make(), n_actions, cfg, which=which, checkpoint_path=ckpt, resume=True)
+    assert resumed.resumed_from == (3 if which == "p1" else 2)
     a, b = full.net.state_dict(), resumed.net.state_dict()
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert resumed.curve == full.curve
@@ -114,42 +154,63 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path):
 
 def test_resume_refuses_a_checkpoint_of_another_config(tmp_path):
     ckpt = tmp_path / "p1.ckpt"
-    cfg = PolicyConfig(**{**TINY.__dict__, "episodes": 256 * 3})
-    train_loop(ToyVectorEnv(256), cfg, which="p1", checkpoint=ckpt, fingerprint="a")
+    cfg = dataclasses.replace(TINY, episodes=256 * 3)
+    train_loop(P1Collector(WORLD, cfg), 3, cfg, which="p1", checkpoint_path=ckpt, fingerprint="a")
     with pytest.raises(errors.ConfigError, match="another config"):
-        train_loop(ToyVectorEnv(256), cfg, which="p1", checkpoint=ckpt, fingerprint="b", resume=True)
+        train_loop(P1Collector(WORLD, cfg), 3, cfg, which="p1", checkpoint_path=ckpt,
+                   fingerprint="b", resume=True)
 
 
 def test_stopping_rule_ends_training_once_success_is_flat():
-    cfg = PolicyConfig(**{**TINY.__dict__, "episodes": 256 * 40, "stop_window_updates": 2,
-                          "stop_tolerance": 0.5, "stop_min_episodes": 256 * 5})
-    result = train_loop(ToyVectorEnv(256), cfg, which="p1")
+    cfg = dataclasses.replace(TINY, episodes=256 * 40, stop_window_updates=2, stop_tolerance=0.5,
+                              stop_min_episodes=256 * 5)
+    result = train_loop(P1Collector(WORLD, cfg), 3, cfg, which="p1")
     assert result.stopped_early and result.updates == 5
 
 
-def test_p2_trains_on_one_step_episodes():
-    cfg = PolicyConfig(episodes=512 * 10, episodes_per_update=512, lr=2e-2, gamma=1.0,
-                       num_threads=1)
-    result = train_loop(ToyVectorEnv(512, last_step=True), cfg, which="p2")
-    assert result.net.n_actions == 4
-    assert result.curve[-1]["mean_length"] == 1.0
-    assert result.curve[-1]["mean_return"] > result.curve[0]["mean_return"]
+def test_leave_one_out_baseline_on_a_hand_made_batch():
+    r = np.array([[1.0, -1.0], [2.0, -1.0], [6.0, -0.4]])  # K = 3 samples of 2 states
+    w = leave_one_out(r)
+    assert w[:, 0].tolist() == pytest.approx([1 - 4, 2 - 3.5, 6 - 1.5])
+    assert w[:, 1].tolist() == pytest.approx([-1 + 0.7, -1 + 0.7, -0.4 + 1.0])
+    with pytest.raises(ValueError, match="at least 2 samples"):
+        leave_one_out(r[:1])
 
 
-def test_lr_and_entropy_schedules():
-    import dataclasses
+def test_k_samples_share_the_hand_overs_and_their_random_draws():
+    cfg = P2Config(episodes_per_update=64, samples_per_state=4, returns="none")
+    collect = P2Collector(WORLD, cfg, "scripted")
+    batch, _ = collect(3, PolicyNet(4).probs, lambda p: np.arange(len(p)) % 4)
+    assert batch.obs.shape == (256, 12) and (batch.obs[:64] == batch.obs[64:128]).all()
+    states = collect.states(3)
+    r = np.stack([apply_last_step(states, batch.actions[k * 64:(k + 1) * 64], world=WORLD)["reward"]
+                  for k in range(4)])
+    assert batch.weights == pytest.approx(leave_one_out(r).reshape(-1))
 
-    from approach_rl.policy.reinforce import entropy_coef_at, lr_at
 
-    base = PolicyConfig(lr=1e-2, entropy_coef=0.1)
-    assert lr_at(base, 7, 10) == 1e-2 and entropy_coef_at(base, 7, 10) == 0.1
-    cos = dataclasses.replace(base, lr_schedule="cosine", lr_end_factor=0.1)
-    assert lr_at(cos, 0, 11) == pytest.approx(1e-2)
-    assert lr_at(cos, 5, 11) == pytest.approx(0.55e-2)
-    assert lr_at(cos, 10, 11) == pytest.approx(1e-3)
-    lin = dataclasses.replace(base, lr_schedule="linear", entropy_schedule="linear",
-                              entropy_coef_end=0.02)
-    assert lr_at(lin, 5, 11) == pytest.approx(0.5e-2) and lr_at(lin, 10, 11) == pytest.approx(0.0)
-    assert entropy_coef_at(lin, 0, 11) == pytest.approx(0.1)
-    assert entropy_coef_at(lin, 10, 11) == pytest.approx(0.02)
-    assert lr_at(lin, 0, 1) == pytest.approx(1e-2)
+@pytest.fixture
+def project(in_tmp):
+    paths = Paths()
+    UserModel.paper().save(paths.user_model)
+    return paths
+
+
+def test_p2_trains_and_beats_a_uniform_random_last_step(project):
+    metrics = train("p2", paths=project, navigator="scripted", episodes=24_576,
+                    episodes_per_update=1_024, test_episodes=1_500, lr_schedule="constant",
+                    entropy_coef=0.01, entropy_schedule="constant", checkpoint_every_updates=0)
+    gain = metrics["mean_reward"] - metrics["random_mean_reward"]
+    gap = metrics["oracle_mean_reward"] - metrics["random_mean_reward"]
+    assert gain > 0.5 * gap, metrics["gap_closed"]
+
+
+def test_p2_runs_are_reproducible(project):
+    kw = {"samples_per_state": 3, "episodes": 2_048, "episodes_per_update": 512, "test_episodes": 200}
+    a = train("p2", paths=project, navigator="scripted", force=True, **kw)
+    b = train("p2", paths=project, navigator="scripted", force=True, **kw)
+    assert a == b
+
+
+def test_bad_p2_settings_are_config_errors():
+    with pytest.raises(ConfigError, match="samples_per_state: expected at least 1"):
+        config.build(PoliciesConfig, {"p2": {"samples_per_state": 0}}, where="policy")

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
-from approach_rl.sim.last_step import apply_last_step, generate_handovers
+from approach_rl.sim.last_step import apply_last_step
 from approach_rl.sim.navigator import resolve_navigator
 from approach_rl.sim.oracle import expected_last_step_rewards, oracle_actions
+from approach_rl.sim.rollout import generate_handovers
 
 
 def _states(world: core.World, n: int, seed: int = 0):

@@ -14,9 +14,11 @@ class EvaluateConfig:
 
     episodes: int = 9000
     """Test episodes: 9,000 as in the paper's Table 4 (Sect. 4.4)."""
-    seed: int = 900_001
-    """Seed of the test episodes. Far from the small training seeds (0, 1, ...) and drawn on its
-    own named streams, so no test episode repeats a training one."""
+    seed: int = 1
+    """Seed of the test episodes: the same worlds as train-policy's ``test_seed``, so the report
+    and ``reports/policy/*_test.json`` agree for one model. Test seeds name an odd block of
+    episode seeds and training seeds an even one (``sim.rollout``): no test episode repeats a
+    training one."""
     batch_episodes: int = 9000
     """Episodes simulated side by side in one vectorized environment (memory, not results:
     each slot plays exactly one episode, so the batch size does not bias the sample)."""
@@ -35,9 +37,6 @@ class EvaluateConfig:
     all_seeds: bool = True
     """Also test the extra policy seeds of ``train-policy --seeds K`` (models/p1_seed<s>.pt),
     each on the same test episodes, and add intervals over seeds to every table."""
-    max_steps: int = 1000
-    """Safety bound on P1 steps per test episode, above the environment's own step limit; an
-    episode still running then is counted as a timeout."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1:

@@ -21,20 +21,14 @@ class PolicyConfig:
     """Episodes per gradient step; also the width of the vector env, so all of them run at once."""
     lr: float = 1e-2
     """Adam learning rate (the peak, when ``lr_schedule`` decays it)."""
-    lr_schedule: Literal["constant", "linear", "cosine"] = "constant"
-    """Learning rate over the updates: ``constant``, or a ``linear`` / ``cosine`` decay from
-    ``lr`` at the first update to ``lr * lr_end_factor`` at the last (the usual way to let a
-    stochastic policy gradient settle instead of wandering at a fixed step size)."""
-    lr_end_factor: float = 0.0
-    """The decayed schedules' final learning rate as a fraction of ``lr``."""
-    adam_betas: tuple[float, float] = (0.9, 0.999)
-    """Adam's moment decay rates (PyTorch's defaults)."""
+    lr_schedule: Literal["constant", "cosine"] = "constant"
+    """Learning rate over the updates: ``constant``, or a ``cosine`` decay from ``lr`` at the
+    first update to 0 at the last (lets a noisy stochastic gradient settle)."""
     gamma: float = 0.99
     """Discount factor of the return R_t weighting each log-probability (Eq. 4)."""
-    returns: Literal["normalize", "baseline", "value", "none"] = "normalize"
+    returns: Literal["normalize", "baseline", "none"] = "normalize"
     """How returns are centred before weighting: ``normalize`` (minus the batch mean, over the
-    batch std), ``baseline`` (minus the batch mean only), ``value`` (minus a learned state-value
-    baseline V(s), over the std: REINFORCE with baseline), ``none`` (raw returns, as in Eq. 4)."""
+    batch std), ``baseline`` (minus the batch mean only), ``none`` (raw returns, as in Eq. 4)."""
     entropy_coef: float = 0.0
     """Weight of an entropy bonus in the loss (0 = the paper's plain loss); the weight at the
     first update when ``entropy_schedule`` anneals it."""
@@ -56,8 +50,6 @@ class PolicyConfig:
     exploit: Literal["sample", "greedy"] = "sample"
     """The non-exploring action: ``sample`` from the policy (REINFORCE's own estimator) or the
     ``greedy`` arg-max the paper's wording describes."""
-    max_steps: int = 200
-    """Safety bound on steps per rollout; the environment's own step limit normally ends first."""
     stop_window_updates: int = 0
     """Stopping rule (Sect. 4.1): compare the success rate of the last window of updates with the
     window before; 0 disables it, so training runs all ``episodes``."""
@@ -81,14 +73,14 @@ class PolicyConfig:
     def __post_init__(self) -> None:
         # config.build turns these into one-line ConfigErrors naming the table
         positive = {"episodes": self.episodes, "episodes_per_update": self.episodes_per_update,
-                    "test_episodes": self.test_episodes, "max_steps": self.max_steps,
+                    "test_episodes": self.test_episodes,
                     "num_threads": self.num_threads}
         for name, value in positive.items():
             if value < 1:
                 raise ValueError(f"{name}: expected at least 1, got {value}")
         if not self.lr > 0:
             raise ValueError(f"lr: expected > 0, got {self.lr}")
-        for name in ("epsilon_start", "epsilon_end", "lr_end_factor", "gamma"):
+        for name in ("epsilon_start", "epsilon_end", "gamma"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name}: expected a value in [0, 1], got {value}")
@@ -114,9 +106,9 @@ class P2Config(PolicyConfig):
     """Adam's peak learning rate (cosine-decayed to 0). With the entropy and exploration
     defaults below, the gap closed rose from 1e-2 to 5e-2 in both worlds and fell again at 1e-1
     (with one sample per state and the old schedules 3e-3 and 2e-2 were worse than 1e-2)."""
-    lr_schedule: Literal["constant", "linear", "cosine"] = "cosine"
-    """Cosine decay to ``lr * lr_end_factor``: the step size shrinks so the sampled gradient's
-    noise stops moving the policy; constant lr ended ~1 point lower."""
+    lr_schedule: Literal["constant", "cosine"] = "cosine"
+    """Cosine decay to 0: the step size shrinks so the sampled gradient's noise stops moving
+    the policy; constant lr ended ~1 point lower."""
     gamma: float = 1.0
     """Discount factor (P2's episodes have one step, so it has no effect)."""
     entropy_coef: float = 1.0
@@ -136,14 +128,8 @@ class P2Config(PolicyConfig):
     """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
     stop_min_episodes: int = 10_000
     """The stopping rule is not checked before this many episodes."""
-    estimator: Literal["sampled", "all_actions"] = "sampled"
-    """``sampled``: REINFORCE, actions drawn from the (exploring) policy; with
-    ``samples_per_state`` > 1 each hand-over state gets K sampled actions and the leave-one-out
-    baseline. ``all_actions``: the expected gradient over all four actions, each action's reward
-    sampled with the state's common random numbers (not REINFORCE strictly: no action is
-    sampled, epsilon has no effect). Both in ``policy.p2_batch``."""
     samples_per_state: int = 4
-    """K sampled actions per hand-over state (``estimator = "sampled"``). 1: plain REINFORCE,
+    """K sampled actions per hand-over state. 1: plain REINFORCE,
     one episode per hand-over. K > 1: the K actions replay the state with the same random
     draws, each weighted by its reward minus the mean of the other K - 1 (Kool et al. 2019).
     ``episodes`` and ``episodes_per_update`` count hand-over states, so an update has K times
@@ -154,15 +140,6 @@ class P2Config(PolicyConfig):
         super().__post_init__()
         if self.samples_per_state < 1:
             raise ValueError(f"samples_per_state: expected at least 1, got {self.samples_per_state}")
-        if self.multi_sample and self.returns == "value":
-            raise ValueError('returns: "value" (a learned V(s)) is for one sample per state; '
-                             "with samples_per_state > 1 or all_actions the baseline comes from "
-                             'the other samples: use "normalize", "baseline" or "none"')
-
-    @property
-    def multi_sample(self) -> bool:
-        """Whether a batch replays each hand-over state with several actions."""
-        return self.estimator == "all_actions" or self.samples_per_state > 1
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,11 @@
-"""REINFORCE on batches of finished episodes: exploration, returns, the loss of Eq. 4."""
+"""REINFORCE (Williams 1992; the paper's Eq. 4), from rollout to loss to step.
+
+One update: the collector plays ``episodes_per_update`` episodes with the behaviour policy
+(:func:`behaviour_actions`) and returns the (s, a, w) rows of a :class:`Batch`, ``w`` being
+each action's return after centring; :func:`update` takes one Adam step on
+``-mean log pi(a|s) w - entropy_coef H(pi)``. What differs between P1 and P2 lives in their
+collectors (``policy.collect``), never here.
+"""
 
 from __future__ import annotations
 
@@ -7,21 +14,32 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from approach_rl.errors import ApproachRLError
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import PolicyNet, sample
 
 
+@dataclass
+class Batch:
+    """The (s, a, w) rows of one update, flattened over time and episodes."""
+
+    obs: np.ndarray
+    actions: np.ndarray
+    weights: np.ndarray
+    """The final weight of each log-probability: a centred return or a leave-one-out reward."""
+
+
 def epsilon(cfg: PolicyConfig, episodes_done: int) -> float:
-    """The epsilon-decreasing schedule: linear from ``epsilon_start`` to ``epsilon_end``."""
+    """The epsilon-decreasing schedule (Sect. 3.2): linear from ``epsilon_start`` to
+    ``epsilon_end`` over ``epsilon_decay_episodes``."""
     if cfg.epsilon_decay_episodes <= 0:
         return cfg.epsilon_end
     frac = min(1.0, episodes_done / cfg.epsilon_decay_episodes)
     return cfg.epsilon_start + frac * (cfg.epsilon_end - cfg.epsilon_start)
 
 
-def behaviour_actions(
-    p: np.ndarray, eps: float, rng: np.random.Generator, exploit: str = "sample"
-) -> np.ndarray:
+def behaviour_actions(p: np.ndarray, eps: float, rng: np.random.Generator,
+                      exploit: str = "sample") -> np.ndarray:
     """With probability ``eps`` a uniform random action, else the policy's own choice.
 
     Three draws per row, always taken, so the stream does not depend on eps or on p.
@@ -43,88 +61,54 @@ def discounted_returns(rewards: np.ndarray, alive: np.ndarray, gamma: float) -> 
     return out
 
 
-def weights(returns: np.ndarray, mode: str) -> np.ndarray:
-    """Centre (and scale) the returns of the valid steps as ``PolicyConfig.returns`` says."""
+def centre(returns: np.ndarray, mode: str) -> np.ndarray:
+    """The batch's returns as weights: ``normalize`` (minus the mean, over the std),
+    ``baseline`` (minus the mean) or ``none`` (Eq. 4 as printed)."""
     if mode == "none" or returns.size == 0:
         return returns
     centred = returns - returns.mean()
-    if mode == "baseline":
-        return centred
-    return centred / (returns.std() + 1e-8)
-
-
-@dataclass
-class Batch:
-    """The valid (s, a, G) triplets of one update, flattened over time and envs."""
-
-    obs: np.ndarray
-    actions: np.ndarray
-    returns: np.ndarray
-    episodes: int
-    weights: np.ndarray | None = None
-    """Final per-row weights (P2's multi-sample estimators, ``policy.p2_batch``); ``None``:
-    centre ``returns`` as ``PolicyConfig.returns`` says."""
-
-
-class ValueNet(torch.nn.Module):
-    """V(s) for ``returns = "value"``: the policy's architecture with one linear output."""
-
-    def __init__(self, obs_size: int) -> None:
-        super().__init__()
-        self.body = PolicyNet(1, obs_size)
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.body(obs).squeeze(-1)
-
-
-def schedule_fraction(update: int, n_updates: int) -> float:
-    """How far update ``update`` (0-based) is through training: 0 at the first, 1 at the last."""
-    return update / (n_updates - 1) if n_updates > 1 else 0.0
+    return centred if mode == "baseline" else centred / (returns.std() + 1e-8)
 
 
 def lr_at(cfg: PolicyConfig, update: int, n_updates: int) -> float:
-    """The learning rate of update ``update`` under ``cfg.lr_schedule``."""
-    if cfg.lr_schedule == "constant":
+    """Constant, or a cosine decay from ``lr`` at the first update to 0 at the last."""
+    if cfg.lr_schedule == "constant" or n_updates < 2:
         return cfg.lr
-    f = schedule_fraction(update, n_updates)
-    shape = 1.0 - f if cfg.lr_schedule == "linear" else 0.5 * (1.0 + math.cos(math.pi * f))
-    return cfg.lr * (cfg.lr_end_factor + (1.0 - cfg.lr_end_factor) * shape)
+    return cfg.lr * 0.5 * (1.0 + math.cos(math.pi * update / (n_updates - 1)))
 
 
 def entropy_coef_at(cfg: PolicyConfig, update: int, n_updates: int) -> float:
-    """The entropy weight of update ``update`` under ``cfg.entropy_schedule``."""
-    if cfg.entropy_schedule == "constant":
+    """Constant, or falling linearly from ``entropy_coef`` to ``entropy_coef_end``."""
+    if cfg.entropy_schedule == "constant" or n_updates < 2:
         return cfg.entropy_coef
-    f = schedule_fraction(update, n_updates)
+    f = update / (n_updates - 1)
     return cfg.entropy_coef + f * (cfg.entropy_coef_end - cfg.entropy_coef)
 
 
-def loss(
-    net: PolicyNet, batch: Batch, cfg: PolicyConfig, critic: ValueNet | None = None,
-    entropy_coef: float | None = None,
-) -> tuple[torch.Tensor, float]:
-    """Eq. 4 negated for gradient descent: -mean_t log pi(a_t | s_t) * w_t, minus an optional
-    entropy bonus, plus (``returns = "value"``) the critic's squared error. Returns the loss
-    and the mean policy entropy (nats) for the curves."""
+def loss(net: PolicyNet, batch: Batch, entropy_coef: float) -> tuple[torch.Tensor, float]:
+    """Eq. 4 negated for gradient descent, minus the entropy bonus; and the mean entropy."""
     obs = torch.as_tensor(batch.obs, dtype=torch.float32)
     act = torch.as_tensor(batch.actions, dtype=torch.int64)
-    value_loss = torch.zeros(())
-    if cfg.returns == "value" and batch.weights is None:
-        if critic is None:
-            raise ValueError('returns = "value" needs a critic')
-        g = torch.as_tensor(batch.returns, dtype=torch.float32)
-        v = critic(obs)
-        value_loss = torch.mean((v - g) ** 2)
-        adv = (g - v.detach()).numpy().astype(np.float64)
-        w = torch.as_tensor(adv / (adv.std() + 1e-8), dtype=torch.float32)
-    elif batch.weights is not None:
-        w = torch.as_tensor(batch.weights, dtype=torch.float32)
-    else:
-        w = torch.as_tensor(weights(batch.returns, cfg.returns), dtype=torch.float32)
+    w = torch.as_tensor(batch.weights, dtype=torch.float32)
     logp_all = torch.log_softmax(net(obs), dim=-1)
     logp = logp_all.gather(1, act[:, None]).squeeze(1)
     entropy = -(logp_all.exp() * logp_all).sum(dim=1).mean()
-    objective = (logp * w).mean()
-    coef = cfg.entropy_coef if entropy_coef is None else entropy_coef
-    total = -objective - coef * entropy + value_loss
-    return total, float(entropy.detach())
+    return -(logp * w).mean() - entropy_coef * entropy, float(entropy.detach())
+
+
+def update(net: PolicyNet, opt: torch.optim.Optimizer, batch: Batch, *, lr: float,
+           entropy_coef: float) -> tuple[float, float]:
+    """One Adam step on :func:`loss`; the loss and entropy for the training curve.
+
+    A non-finite loss stops training with an error instead of writing NaN weights.
+    """
+    for group in opt.param_groups:
+        group["lr"] = lr
+    total, entropy = loss(net, batch, entropy_coef)
+    if not torch.isfinite(total):
+        raise ApproachRLError(f"training diverged: the loss is {float(total.detach())} (check lr, the "
+                              "reward settings and entropy_coef in approach-rl.toml)")
+    opt.zero_grad(set_to_none=True)
+    total.backward()
+    opt.step()
+    return float(total.detach()), entropy

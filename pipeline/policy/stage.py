@@ -11,11 +11,13 @@ from approach_rl import atomic, config, errors, stages
 from approach_rl.console import info
 from approach_rl.evaluate.stats import mean_ci
 from approach_rl.paths import Paths
-from approach_rl.policy import curves, testing
+from approach_rl.policy import curves, scoring
+from approach_rl.policy.collect import P1Collector, P2Collector
 from approach_rl.policy.config import PoliciesConfig, PolicyConfig, Which
 from approach_rl.policy.net import ACTIONS, PolicyNet, load_policy, save_policy
 from approach_rl.policy.trainer import TrainResult, train_loop
-from approach_rl.policy.world import World, approach_env, last_step_env, load_world
+from approach_rl.policy.world import World, load_world
+from approach_rl.sim import core
 
 
 def reports_dir(paths: Paths) -> Path:
@@ -94,10 +96,11 @@ def _navigator(which: str, nav: str, paths: Paths) -> Any:
     return load_policy(p1).act
 
 
-def _env_factory(which: str, world: World, navigator: Any):
+def _collector(which: str, pcfg: PolicyConfig, world: World, navigator: Any) -> Any:
+    w = core.World.build(world.sim_config, world.user_model, world.predictions)
     if which == "p1":
-        return lambda n: approach_env(world, n)
-    return lambda n: last_step_env(world, n, navigator)
+        return P1Collector(w, pcfg)
+    return P2Collector(w, pcfg, navigator)
 
 
 def _checkpoint(paths: Paths, which: str, seed: int) -> Path:
@@ -116,13 +119,12 @@ def _finished(model: Path, fingerprint: str) -> dict[str, Any] | None:
     return meta.get("test") if meta.get("fingerprint") == fingerprint else None
 
 
-def _train_one(which: str, pcfg: PolicyConfig, make_env: Any, fingerprint: str, paths: Paths,
-               resume: bool) -> TrainResult:
-    ckpt = _checkpoint(paths, which, pcfg.seed)
-    env = make_env(pcfg.episodes_per_update)
-    result = train_loop(env, pcfg, which=which, fingerprint=f"{fingerprint}:{pcfg.seed}",
-                        checkpoint=ckpt, resume=resume, label=f"train {which} seed {pcfg.seed}")
-    return result
+def _train_one(which: str, pcfg: PolicyConfig, world: World, navigator: Any, fingerprint: str,
+               paths: Paths, resume: bool) -> TrainResult:
+    return train_loop(_collector(which, pcfg, world, navigator), len(ACTIONS[which]), pcfg,
+                      which=which, fingerprint=f"{fingerprint}:{pcfg.seed}",
+                      checkpoint_path=_checkpoint(paths, which, pcfg.seed), resume=resume,
+                      label=f"train {which} seed {pcfg.seed}")
 
 
 def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
@@ -154,7 +156,6 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
 
         return json.loads(test_json.read_text(encoding="utf-8"))
     handover = _navigator(which, nav, paths)
-    make_env = _env_factory(which, world, handover)
     # the world's files too: a checkpoint trained on another user model, prediction cache or
     # P1 must not be resumed as if it were this run
     fingerprint = config.config_hash({**st.config, "inputs": {
@@ -171,8 +172,8 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
             first = first or done
             info(f"train-policy {which}: seed {seed_cfg.seed} finished before the interruption, kept")
             continue
-        result = _train_one(which, seed_cfg, make_env, fingerprint, paths, resume)
-        metrics = testing.evaluate_policy(which, result.net, seed_cfg, world, handover)
+        result = _train_one(which, seed_cfg, world, handover, fingerprint, paths, resume)
+        metrics = scoring.score(which, result.net, seed_cfg, world, handover)
         metrics["training"] = {"episodes": result.episodes, "updates": result.updates,
                                "stopped_early": result.stopped_early, "seed": seed_cfg.seed,
                                "final_train_success_rate": result.curve[-1]["success_rate"]}
@@ -193,7 +194,7 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
     if seeds > 1:
         atomic.write_json(rep / f"{which}_seeds.json", seed_summary(per_seed))
     stages.record(st, paths)
-    info(testing.headline(which, first))
+    info(scoring.headline(which, first))
     return first
 
 

@@ -60,20 +60,3 @@ def _load_predictions(path: Path) -> Any:
     from approach_rl.sim.predictions import PredictionPools
 
     return PredictionPools.load(path)
-
-
-def approach_env(world: World, num_envs: int) -> Any:
-    """The vector twin of approach_rl/Approach-v0 (P1's world)."""
-    from approach_rl.sim.vector import ApproachVectorEnv
-
-    return ApproachVectorEnv(num_envs, config=world.sim_config, user_model=world.user_model,
-                             predictions=world.predictions)
-
-
-def last_step_env(world: World, num_envs: int, navigator: str | Navigator) -> Any:
-    """The vector twin of approach_rl/LastStep-v0 (P2's world), handed over by ``navigator``."""
-    from approach_rl.sim.vector import LastStepVectorEnv
-
-    # every rollout resets with its own seed, so the env's auto-reset hand-overs would be wasted
-    return LastStepVectorEnv(num_envs, config=world.sim_config, user_model=world.user_model,
-                             predictions=world.predictions, navigator=navigator, autoreset=False)

@@ -13,7 +13,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import numpy as np
-from approach_rl.errors import ApproachRLError
 from approach_rl.sim import core
 from approach_rl.sim import rng as _rng
 from approach_rl.sim.config import SimConfig
@@ -53,12 +52,22 @@ class HandoverStates:
         return core.distance(self.x, self.y)
 
     @classmethod
+    def zeros(cls, n: int) -> HandoverStates:
+        f, u = (lambda: np.zeros(n)), (lambda: np.zeros(n, np.uint64))
+        return cls(np.zeros((n, core.OBS_DIM), np.float32), f(), f(), f(), f(),
+                   np.zeros(n, np.int64), u(), u())
+
+    @classmethod
     def from_batch(cls, b: core.Batch, obs: np.ndarray) -> HandoverStates:
         return cls(obs, b.x.copy(), b.y.copy(), b.fx.copy(), b.fy.copy(),
                    b.activity.copy(), b.key.copy(), b.t.copy())
 
     def take(self, idx: np.ndarray) -> HandoverStates:
         return HandoverStates(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
+
+    def put(self, idx: np.ndarray, other: HandoverStates) -> None:
+        for f in fields(self):
+            getattr(self, f.name)[idx] = getattr(other, f.name)
 
     @classmethod
     def concat(cls, parts: list[HandoverStates]) -> HandoverStates:
@@ -171,59 +180,3 @@ def end_codes(w: core.World, x, y, fx, fy, d, alpha, activity) -> np.ndarray:
     code[d > hi] = core.TOO_FAR
     code[d < lo] = core.TOO_CLOSE
     return code
-
-
-def generate_handovers(
-    world: core.World,
-    keys: np.ndarray,
-    navigator: Callable[[np.ndarray], np.ndarray],
-    *,
-    activity: np.ndarray | int | None = None,
-) -> HandoverStates:
-    """One handover state per key: run ``navigator`` on approach attempts until one succeeds.
-
-    Attempt a of key k is the approach episode with key mix(k, NAV_COUNTER + a), so each row's
-    result depends on its own key only (given a navigator that treats rows independently).
-    """
-    n = len(keys)
-    keys = np.asarray(keys, dtype=np.uint64)
-    if n == 0:
-        empty = core.start(world, keys)[0]
-        return HandoverStates.from_batch(empty, np.empty((0, core.OBS_DIM), np.float32))
-    act = None if activity is None else np.broadcast_to(np.asarray(activity, dtype=np.int64), (n,)).copy()
-    attempt = np.zeros(n, dtype=np.uint64)
-    pending = np.arange(n)
-    b, obs, _, _ = core.start(world, _rng.mix(keys, np.uint64(_rng.NAV_COUNTER)), act)
-    parts: list[HandoverStates] = []
-    rows: list[np.ndarray] = []
-    limit = world.cfg.navigator_max_attempts
-    while pending.size:
-        actions = np.asarray(navigator(obs.copy()), dtype=np.int64).reshape(-1)
-        obs, _, code, _, _ = core.step(world, b, actions)
-        done = code != 0
-        if not done.any():
-            continue
-        succ = code == core.SUCCESS
-        if succ.any():
-            parts.append(HandoverStates.from_batch(b.take(succ), obs[succ].copy()))
-            rows.append(pending[succ])
-        fail = np.flatnonzero(done & ~succ)
-        if fail.size:
-            who = pending[fail]
-            attempt[who] += np.uint64(1)
-            if attempt[who].max() >= limit:
-                raise ApproachRLError(
-                    f"the navigator failed {limit} approaches in a row; expected it to reach the "
-                    "stopping range (check the navigator or [sim] navigator_max_attempts)"
-                )
-            nb, nobs, _, _ = core.start(
-                world, _rng.mix(keys[who], np.uint64(_rng.NAV_COUNTER) + attempt[who]), None if act is None else act[who]
-            )
-            b.put(fail, nb)
-            obs[fail] = nobs
-        if succ.any():
-            keep = ~succ
-            pending, b, obs = pending[keep], b.take(keep), obs[keep]
-    out = HandoverStates.concat(parts)
-    order = np.argsort(np.concatenate(rows), kind="stable")
-    return out.take(order)

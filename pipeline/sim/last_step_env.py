@@ -34,9 +34,10 @@ import gymnasium as gym
 import numpy as np
 from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
-from approach_rl.sim.last_step import HandoverStates, apply_last_step, generate_handovers
+from approach_rl.sim.last_step import HandoverStates, apply_last_step
 from approach_rl.sim.navigator import Navigator, resolve_navigator
 from approach_rl.sim.predictions import PredictionPools
+from approach_rl.sim.rollout import generate_handovers
 from approach_rl.sim.user_model import UserModel
 
 

@@ -22,10 +22,10 @@ from approach_rl.sim.last_step import (
     FinalStates,
     HandoverStates,
     apply_last_step,
-    generate_handovers,
 )
 from approach_rl.sim.navigator import Navigator, resolve_navigator
 from approach_rl.sim.predictions import PredictionPools
+from approach_rl.sim.rollout import generate_handovers
 from approach_rl.sim.user_model import UserModel
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space

@@ -1,0 +1,102 @@
+"""What P1 and P2 learn from: each policy's collector plays one update's episodes.
+
+A collector maps (update k, the policy's probabilities, the behaviour rule) to a REINFORCE
+:class:`~approach_rl.policy.reinforce.Batch` and the numbers of the training curve. Every
+random draw of update k is a function of (seed, k), so a checkpoint needs no env state to
+resume exactly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from approach_rl.policy.config import P2Config, PolicyConfig
+from approach_rl.policy.reinforce import Batch, centre, discounted_returns
+from approach_rl.sim import core
+from approach_rl.sim.last_step import apply_last_step
+from approach_rl.sim.navigator import resolve_navigator
+from approach_rl.sim.rollout import generate_handovers, play, seed_keys, train_reset_seed
+
+ProbsFn = Callable[[np.ndarray], np.ndarray]
+"""Observations (n, 12) -> action probabilities (n, k): ``PolicyNet.probs``."""
+ChooseFn = Callable[[np.ndarray], np.ndarray]
+"""Action probabilities (n, k) -> actions (n,): exploration lives here."""
+
+@dataclass
+class P1Collector:
+    """Whole approach episodes (Sect. 3.2): each action weighted by its centred discounted return."""
+
+    world: core.World
+    cfg: PolicyConfig
+
+    def keys(self, k: int) -> np.ndarray:
+        n = self.cfg.episodes_per_update
+        return seed_keys(train_reset_seed(self.cfg.seed, k, n), n)
+
+    def start_obs(self) -> np.ndarray:
+        return core.start(self.world, self.keys(0))[1]
+
+    def __call__(self, k: int, probs: ProbsFn, choose: ChooseFn) -> tuple[Batch, dict[str, float]]:
+        ep = play(self.world, self.keys(k), lambda obs: choose(probs(obs)), trace=True)
+        alive = ep.alive
+        g = discounted_returns(ep.rewards, alive, self.cfg.gamma)[alive]
+        batch = Batch(obs=ep.obs[alive], actions=ep.actions[alive], weights=centre(g, self.cfg.returns))
+        return batch, {"success_rate": float(ep.success.mean()),
+                       "mean_return": float(ep.total_reward.mean()),
+                       "mean_length": float(ep.steps.mean())}
+
+
+@dataclass
+class P2Collector:
+    """One-step episodes from hand-over states, each state replayed with K sampled last steps.
+
+    The expensive part of a P2 episode is its start (a whole approach by the navigator); the
+    last step is a pure function of state and action whose random draws come from the state's
+    key, so K actions on one state see the same draws and their reward differences are due to
+    the actions alone. With K > 1 sample k is weighted by its reward minus the mean of the other
+    K - 1 (the leave-one-out baseline of Kool, van Hoof, Welling 2019: it does not depend on
+    a_k, so this stays REINFORCE with a baseline); ``returns = "normalize"`` divides by the
+    rewards' std, the scale plain REINFORCE uses, so the entropy weight keeps its meaning.
+    """
+
+    world: core.World
+    cfg: P2Config
+    navigator: Any
+
+    def states(self, k: int):
+        n = self.cfg.episodes_per_update
+        return generate_handovers(self.world, seed_keys(train_reset_seed(self.cfg.seed, k, n), n),
+                                  resolve_navigator(self.navigator, self.world.cfg))
+
+    def start_obs(self) -> np.ndarray:
+        return self.states(0).obs
+
+    def __call__(self, k: int, probs: ProbsFn, choose: ChooseFn) -> tuple[Batch, dict[str, float]]:
+        states = self.states(k)
+        n, kk = len(states), self.cfg.samples_per_state
+        p = probs(states.obs)
+        a = np.asarray(choose(np.tile(p, (kk, 1))), dtype=np.int64).reshape(kk, n)
+        out = [apply_last_step(states, a[j], world=self.world) for j in range(kk)]
+        r = np.stack([o["reward"] for o in out])  # (K, n), sample-major like the rows below
+        if kk == 1:
+            w = centre(r[0], self.cfg.returns)
+        else:
+            w = leave_one_out(r).reshape(-1)
+            if self.cfg.returns == "normalize":
+                w = w / (r.std() + 1e-8)
+        batch = Batch(obs=np.tile(np.asarray(states.obs, np.float32), (kk, 1)),
+                      actions=a.reshape(-1), weights=w)
+        success = np.mean([o["success"] for o in out])
+        return batch, {"success_rate": float(success), "mean_return": float(r.mean()),
+                       "mean_length": 1.0}
+
+
+def leave_one_out(rewards: np.ndarray) -> np.ndarray:
+    """``r_k - mean_{j != k} r_j`` per state for rewards (K, n); needs K >= 2."""
+    k = rewards.shape[0]
+    if k < 2:
+        raise ValueError(f"the leave-one-out baseline needs at least 2 samples per state, got {k}")
+    return (rewards - (rewards.sum(axis=0, keepdims=True) - rewards) / (k - 1)).astype(np.float64)
