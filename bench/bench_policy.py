@@ -1,4 +1,4 @@
-"""Benchmark: REINFORCE P1 at the paper's scale (180,000 episodes) on the vector twin.
+"""Benchmark: REINFORCE P1 at the paper's scale (180,000 episodes) on the batch kernel.
 
 Prints episodes/s, wall time and peak memory (process max RSS) of training alone, and the
 time of the 9,000-episode greedy test. Target (issue 5): <= 30 s and <= 2 GB on 2 CPU cores.
@@ -24,11 +24,12 @@ def main() -> None:
     args = ap.parse_args()
 
     import torch
+    from approach_rl.policy.collect import P1Collector
     from approach_rl.policy.config import PolicyConfig
-    from approach_rl.policy.evaluation import play
-    from approach_rl.policy.trainer import eval_reset_seed, train_loop
+    from approach_rl.policy.trainer import train_loop
+    from approach_rl.sim import core
+    from approach_rl.sim.rollout import eval_reset_seed, play, seed_keys
     from approach_rl.sim.user_model import UserModel
-    from approach_rl.sim.vector import ApproachVectorEnv
 
     cfg = PolicyConfig()
     changes = {"episodes": args.episodes, "checkpoint_every_updates": 0}
@@ -37,17 +38,16 @@ def main() -> None:
     if args.threads:
         changes["num_threads"] = args.threads
     cfg = dataclasses.replace(cfg, **changes)
-    um = UserModel.paper()
-    env = ApproachVectorEnv(cfg.episodes_per_update, user_model=um)
+    world = core.World.build(user_model=UserModel.paper())
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     t0 = time.perf_counter()
-    result = train_loop(env, cfg, which="p1", label="bench p1")
+    result = train_loop(P1Collector(world, cfg), 3, cfg, which="p1", label="bench p1")
     wall = time.perf_counter() - t0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     steps = sum(r["mean_length"] for r in result.curve) * cfg.episodes_per_update
-    test_env = ApproachVectorEnv(cfg.test_episodes, user_model=um)
     t1 = time.perf_counter()
-    ep = play(test_env, result.net.probs, seed=eval_reset_seed(cfg.test_seed), max_steps=cfg.max_steps)
+    ep = play(world, seed_keys(eval_reset_seed(cfg.test_seed), cfg.test_episodes),
+              lambda obs: result.net.act(obs, greedy=True))
     test_wall = time.perf_counter() - t1
     rss_test = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 

@@ -20,8 +20,8 @@ def test_help_lists_commands():
 
 
 def test_error_keeps_table_name_and_exits_nonzero(in_tmp):
-    (in_tmp / "approach-rl.toml").write_text("[sim]\nstep_m = -1\n")
+    (in_tmp / "approach-rl.toml").write_text("[sim]\nfov_deg = -1\n")
     result = runner.invoke(app, ["derive-ranges"])
     assert result.exit_code != 0
-    assert "[sim]: step_m must be > 0" in result.output
+    assert "[sim]: fov_deg must be in (0, 360]" in result.output
     assert "Traceback" not in result.output

@@ -10,8 +10,9 @@ import torch
 from approach_rl import errors
 from approach_rl.cli.main import app
 from approach_rl.paths import Paths
-from approach_rl.policy import PolicyNet, export, load_policy, save_policy
+from approach_rl.policy import PolicyNet, action_names, export, load_policy, save_policy
 from approach_rl.policy.trainer import init_weights
+from approach_rl.sim.config import SimConfig
 from typer.testing import CliRunner
 
 runner = CliRunner()
@@ -23,7 +24,8 @@ def models(in_tmp):
     for which, k in (("p1", 3), ("p2", 4)):
         net = init_weights(PolicyNet(k), 3, which)
         net.set_normalization(np.random.default_rng(0).normal(1.0, 2.0, (64, 12)))
-        save_policy(net, paths.policy_model(which), {"which": which, "config": {"seed": 3}})
+        save_policy(net, paths.policy_model(which), {"which": which, "config": {"seed": 3},
+                                                            "actions": list(action_names(which, SimConfig()))})
     return paths
 
 

@@ -20,14 +20,32 @@ def test_bad_policy_values_are_one_line_config_errors(values, message):
         config.build(PoliciesConfig, values, where="policy")
 
 
-def test_p2_refuses_a_step_table_it_cannot_act_on(in_tmp):
-    from approach_rl import policy
+def test_the_action_table_in_the_toml_alone_changes_both_policies_end_to_end(in_tmp):
+    """A fourth P1 action (a 0.2 m half step) and three last steps, set in approach-rl.toml
+    only: train-policy p1 and p2 and evaluate use them everywhere."""
+    import pandas as pd
+    from approach_rl import evaluate, policy
     from approach_rl.paths import Paths
     from approach_rl.sim import derive
 
-    (in_tmp / "approach-rl.toml").write_text("[sim]\nlast_steps_m = [0.0, 0.3, 0.6]\n")
+    toml = in_tmp / "approach-rl.toml"
+    toml.write_text("[sim]\nlast_steps_m = [0.0, 0.3, 0.6]\n"
+                    "[sim.actions]\nFWD = [0.4, 0.0]\nL = [0.0, 30.0]\nR = [0.0, -30.0]\n"
+                    "HALF = [0.2, 0.0]\n")
     paths = Paths()
-    derive.run(paths=paths, config_file=in_tmp / "approach-rl.toml")
-    with pytest.raises(ConfigError, match=r"\[sim\] last_steps_m: P2 has 4 actions, got 3"):
-        policy.train("p2", paths=paths, config_file=in_tmp / "approach-rl.toml",
-                     navigator="scripted", episodes=256, episodes_per_update=256, test_episodes=64)
+    derive.run(paths=paths, config_file=toml)
+    kw = {"episodes": 8192, "episodes_per_update": 256, "test_episodes": 300,
+          "epsilon_decay_episodes": 2048}  # run --quick's P1 budget: near 100% success
+    p1 = policy.train("p1", paths=paths, config_file=toml, **kw)
+    policy.train("p2", paths=paths, config_file=toml, **kw)
+    assert policy.load_policy(paths.policy_model("p1")).n_actions == 4
+    assert policy.load_policy(paths.policy_model("p2")).meta["actions"] == [
+        "last_step_0.0m", "last_step_0.3m", "last_step_0.6m"]
+    rep = evaluate.run(paths=paths, config_file=toml, episodes=300, batch_episodes=300)
+    df = pd.read_csv(paths.reports / "tables" / "episodes.csv")
+    letters = set("".join(df["p1_actions"].fillna("")))
+    assert letters <= set("FLRH") and "H" in letters, letters  # the half step was taken
+    assert "ls_a2_action" in df and "ls_a3_action" not in df
+    t4 = pd.read_csv(paths.reports / "tables" / "table4.csv")
+    assert list(t4["last_step"]) == ["Random", "0", "1", "2", "P2", "Oracle"]
+    assert p1["success_rate"] > 0 and rep.headline["handovers"] > 0

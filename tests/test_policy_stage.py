@@ -148,7 +148,7 @@ def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(project, tmp_path)
                                    config_file=toml), project)
     assert not p2_status.up_to_date and p2_status.reason == "config changed"
     # an option the approach does read still re-trains P1
-    toml.write_text("[sim]\nstep_m = 0.5\n")
+    toml.write_text("[sim.actions]\nFWD = [0.5, 0.0]\nL = [0.0, 30.0]\nR = [0.0, -30.0]\n")
     assert not stages.status(spec(c1, project, which="p1", config_file=toml), project).up_to_date
 
 

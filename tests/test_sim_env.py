@@ -140,7 +140,7 @@ def test_every_end_reason_named():
 def test_invalid_action_is_a_clear_error():
     env = ApproachEnv()
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="expected 0 \\(FWD\\)"):
+    with pytest.raises(ValueError, match=r"expected 0..2 \(FWD, L, R\), got 5"):
         env.step(5)
 
 
@@ -165,8 +165,8 @@ def test_config_errors_name_the_key(tmp_path):
     from approach_rl.errors import ConfigError
 
     toml = tmp_path / "c.toml"
-    toml.write_text("[sim]\nturn_deg = 200\n")
-    with pytest.raises(ConfigError, match=r"\[sim\]: turn_deg must be in \(0, 180\), got 200"):
+    toml.write_text("[sim.actions]\nFWD = [0.4, 0.0]\nL = [0.0, 200.0]\nR = [0.0, -30.0]\n")
+    with pytest.raises(ConfigError, match=r"\[sim\]: actions: turns must be in \(-180, 180\)"):
         load(SimConfig, "sim", toml)
     toml.write_text("[sim]\nfov = 50\n")
     with pytest.raises(ConfigError, match="unknown key"):

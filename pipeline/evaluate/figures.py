@@ -32,12 +32,13 @@ def plot_fig4(fig4: pd.DataFrame, target: Path) -> Path:
     data = fig4[fig4["activity"] != "All"]
     acts = list(dict.fromkeys(data["activity"]))
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    width = 0.2
+    steps_m = sorted(set(data["action"]))
+    width = 0.8 / max(1, len(steps_m))
     x = np.arange(len(acts))
-    for a in range(4):
+    for a in steps_m:
         sub = data[data["action"] == a].set_index("activity").reindex(acts)
-        off = x + (a - 1.5) * width
-        label = f"{(0.0, 0.3, 0.6, 0.9)[a]:.1f} m"
+        off = x + (a - (len(steps_m) - 1) / 2) * width
+        label = f"last step {a}"
         axes[0].bar(off, sub["freq_pct"], width, label=label)
         axes[1].bar(off, sub["mean_distance_m"], width, yerr=sub["sd_distance_m"].fillna(0),
                     capsize=2)
@@ -76,20 +77,18 @@ def plot_proxemics(prox: pd.DataFrame, reasons: pd.DataFrame, target: Path) -> P
     return save(fig, target)
 
 
-def robot_path(actions: str, last_step_m: float, *, step_m: float, turn_deg: float) -> np.ndarray:
-    """(k, 2) robot positions from the origin, heading +x, replaying P1's letters and P2's step.
-
-    L turns counter-clockwise (toward a user at positive alpha), as in the simulation.
-    """
+def robot_path(letters: str, last_step_m: float, *, actions: dict[str, tuple[float, float]]) -> np.ndarray:
+    """(k, 2) robot positions from the origin, heading +x, replaying P1's action letters
+    (``SimConfig.actions``: move, then turn, > 0 counter-clockwise) and P2's step."""
+    by_letter = {name[0]: (move, np.deg2rad(turn)) for name, (move, turn) in actions.items()}
     x = y = heading = 0.0
     pts = [(x, y)]
-    turn = np.deg2rad(turn_deg)
-    for a in actions:
-        if a == "F":
-            x, y = x + step_m * np.cos(heading), y + step_m * np.sin(heading)
+    for a in letters:
+        move, turn = by_letter[a]
+        if move:
+            x, y = x + move * np.cos(heading), y + move * np.sin(heading)
             pts.append((x, y))
-        else:
-            heading += turn if a == "L" else -turn
+        heading += turn
     if last_step_m > 0:
         pts.append((x + last_step_m * np.cos(heading), y + last_step_m * np.sin(heading)))
     return np.asarray(pts)
@@ -110,7 +109,7 @@ def plot_trajectories(examples: list[dict], *, sim_cfg, user_model, target: Path
         rs, lsh = o[2:4], o[4:6]
         centre = (rs + lsh) / 2
         step = 0.0 if ex["p2_action"] is None else float(sim_cfg.last_steps_m[ex["p2_action"]])
-        path = robot_path(ex["p1_actions"], step, step_m=sim_cfg.step_m, turn_deg=sim_cfg.turn_deg)
+        path = robot_path(ex["p1_actions"], step, actions=sim_cfg.actions)
         lo, hi = user_model.activities[ex["activity"]].stopping_range_m
         theta = np.linspace(0, 2 * np.pi, 200)
         ring = np.concatenate([np.c_[hi * np.cos(theta), hi * np.sin(theta)],

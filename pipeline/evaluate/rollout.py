@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from approach_rl import ACTIVITIES, seeding
 from approach_rl.evaluate.config import EvaluateConfig
-from approach_rl.evaluate.schema import LAST_STEP_METHODS, P1_ACTION_LETTERS, ZONES_M, ls
+from approach_rl.evaluate.schema import ZONES_M, last_step_methods, ls
 from approach_rl.sim import core, oracle, rollout
 from approach_rl.sim.last_step import apply_last_step
 
@@ -59,12 +59,12 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
         g = None if cfg.greedy else seeding.rng(cfg.seed, "evaluate", "p1", done)
         ep = rollout.play(w, rollout.seed_keys(rollout.eval_reset_seed(cfg.seed) + done, n),
                           lambda obs, g=g: p1.act(obs, greedy=cfg.greedy, rng=g))
-        frame = _p1_frame(ep, first=done)
+        frame = _p1_frame(ep, first=done, letters=sim_cfg.action_letters)
         handed = np.flatnonzero(ep.success)
         states = ep.final.take(handed)
         final_d = np.full(n, np.nan)
         step_m = np.zeros(n)
-        for method in LAST_STEP_METHODS:
+        for method in last_step_methods(len(w.last_steps)):
             actions = _last_step_actions(method, states, w, p2, cfg,
                                          random_actions[done + handed], batch=done)
             res = apply_last_step(states, actions, world=w)
@@ -104,11 +104,11 @@ def _empty(fld: str, n: int) -> np.ndarray:
     return np.full(n, np.nan)
 
 
-def _p1_frame(ep: rollout.Played, *, first: int) -> pd.DataFrame:
+def _p1_frame(ep: rollout.Played, *, first: int, letters: str) -> pd.DataFrame:
     n = len(ep.end_code)
     o = ep.start_obs
     reasons = np.asarray(core.END_REASONS, dtype=object)[ep.end_code]
-    letters = np.asarray(list(P1_ACTION_LETTERS) + [""], dtype=object)
+    letters = np.asarray([*letters, ""], dtype=object)  # index -1 (ended) is the empty letter
     return pd.DataFrame({
         "episode": np.arange(first, first + n), "seed": 0,
         "activity": np.asarray(ACTIVITIES, dtype=object)[ep.activity],

@@ -7,7 +7,7 @@ One row per test episode (written to ``reports/tables/episodes.csv``). Columns:
 | ``episode``, ``seed`` | test episode index; seed of the policies tested (several when trained with ``--seeds``) |
 | ``activity`` | the episode's target activity |
 | ``start_d_m``, ``start_alpha_rad``, ``start_rs_x`` ... ``start_ls_y`` | start state (distance, bearing, shoulders) |
-| ``p1_actions`` | P1's actions as letters: F (forward), L, R |
+| ``p1_actions`` | P1's actions as letters: the first letter of each name in ``[sim] actions`` (F forward, L, R) |
 | ``p1_steps``, ``p1_end_reason``, ``p1_success`` | how P1's navigation ended |
 | ``p1_distance_m``, ``p1_disengagement``, ``p1_A`` | at P1's last state |
 | ``ls_<m>_action``, ``_end_reason``, ``_success``, ``_distance_m``, ``_disengagement``, ``_A``, ``_reward`` | the last step by method ``<m>`` (see :data:`LAST_STEP_METHODS`) from P1's hand-over state; empty when P1 failed |
@@ -16,16 +16,22 @@ One row per test episode (written to ``reports/tables/episodes.csv``). Columns:
 
 from __future__ import annotations
 
-LAST_STEP_METHODS: dict[str, str] = {
-    "Random": "random",
-    "0": "a0",
-    "1": "a1",
-    "2": "a2",
-    "3": "a3",
-    "P2": "p2",
-    "Oracle": "oracle",
-}
-"""Table 4's row label (as the paper prints it) -> the column key of that last-step method."""
+_KEYS = {"Random": "random", "P2": "p2", "Oracle": "oracle"}
+
+
+def last_step_methods(n_last_steps: int) -> list[str]:
+    """Table 4's rows as the paper labels them: Random, each constant step 0..n-1, P2, Oracle."""
+    return ["Random", *map(str, range(n_last_steps)), "P2", "Oracle"]
+
+
+def methods_in(df) -> list[str]:
+    """The last-step methods of a per-episode table (its ``ls_a<k>_action`` columns)."""
+    n = sum(1 for c in df.columns if c.startswith("ls_a") and c.endswith("_action"))
+    return last_step_methods(n)
+
+
+LAST_STEP_METHODS = last_step_methods(4)
+"""The paper's rows (its four last steps 0.0, 0.3, 0.6, 0.9 m)."""
 
 LAST_STEP_FIELDS: tuple[str, ...] = (
     "action",
@@ -45,8 +51,6 @@ ZONES_M: dict[str, tuple[float, float]] = {
 }
 """Hall's proxemic zones (m), as peer navigation tools report them."""
 
-P1_ACTION_LETTERS = "FLR"
-"""P1 action index -> letter in ``p1_actions`` (0 FWD, 1 L, 2 R)."""
 
 START_COLUMNS: tuple[str, ...] = (
     "start_d_m",
@@ -60,13 +64,13 @@ START_COLUMNS: tuple[str, ...] = (
 
 def ls(method: str, field: str) -> str:
     """Column name of ``field`` for last-step method ``method`` (a Table 4 label or a key)."""
-    key = LAST_STEP_METHODS.get(method, method)
+    key = _KEYS.get(method, f"a{method}" if method.isdigit() else method)
     return f"ls_{key}_{field}"
 
 
-def required_columns() -> list[str]:
+def required_columns(n_last_steps: int = 4) -> list[str]:
     cols = ["episode", "seed", "activity", *START_COLUMNS, "p1_actions", "p1_steps",
             "p1_end_reason", "p1_success", "p1_distance_m", "p1_disengagement", "p1_A"]
-    cols += [ls(m, f) for m in LAST_STEP_METHODS for f in LAST_STEP_FIELDS]
+    cols += [ls(m, f) for m in last_step_methods(n_last_steps) for f in LAST_STEP_FIELDS]
     cols += [f"steps_{z}" for z in ZONES_M] + ["path_length_m"]
     return cols

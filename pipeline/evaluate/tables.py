@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 from approach_rl import ACTIVITIES
 from approach_rl.evaluate import paper, stats
-from approach_rl.evaluate.schema import LAST_STEP_METHODS, ZONES_M, ls
+from approach_rl.evaluate.schema import ZONES_M, ls, methods_in
 
 try:
     from approach_rl.sim import END_REASONS as _SIM_END_REASONS
@@ -200,7 +200,7 @@ def table4(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
     """Table 4: the last-step methods from the same hand-over states (P1's successes)."""
     handed = int(_bool(df["p1_success"]).sum())
     parts = []
-    for method in LAST_STEP_METHODS:
+    for method in methods_in(df):
         t = build_table([(method, df)], _table4_metrics(method), label="last_step", level=level,
                         paper_rows=paper.table_rows("table4"))
         t.insert(2, "handovers", handed)
@@ -219,7 +219,7 @@ def fig4(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
     rows = []
     for name, sub in by_activity(ok):
         actions = sub[ls("P2", "action")].to_numpy(float)
-        for a in range(4):
+        for a in range(len(methods_in(df)) - 3):
             pick = sub[actions == a]
             k, n = len(pick), len(sub)
             lo, hi = stats.wilson(k, n, level)

@@ -13,16 +13,16 @@ from __future__ import annotations
 
 from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
 from approach_rl.policy.export import export
-from approach_rl.policy.net import ACTIONS, OBS_FIELDS, PolicyNet, load_policy, save_policy
+from approach_rl.policy.net import OBS_FIELDS, PolicyNet, action_names, load_policy, save_policy
 from approach_rl.policy.stage import outputs, run, spec, train
 
 __all__ = [
-    "ACTIONS",
     "OBS_FIELDS",
     "P2Config",
     "PoliciesConfig",
     "PolicyConfig",
     "PolicyNet",
+    "action_names",
     "export",
     "load_policy",
     "outputs",

@@ -15,7 +15,7 @@ import torch
 from approach_rl import atomic, errors
 from approach_rl.console import info, warn
 from approach_rl.paths import Paths
-from approach_rl.policy.net import ACTIONS, OBS_FIELDS, PolicyNet, load_policy
+from approach_rl.policy.net import OBS_FIELDS, PolicyNet, load_policy
 from torch import nn
 
 Format = Literal["auto", "torchscript", "onnx", "all"]
@@ -60,7 +60,7 @@ def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str]) -> 
                   "fields": INPUT_DOC},
         "output": {"name": "probs", "dtype": "float32", "shape": ["N", net.n_actions],
                    "meaning": "softmax action probabilities; take the arg-max on the robot"},
-        "actions": list(ACTIONS[which]),
+        "actions": net.meta.get("actions"),
         "config": net.meta.get("config"),
         "test": net.meta.get("test"),
     }
@@ -101,7 +101,7 @@ def export(
     ``fmt="auto"``: TorchScript, and ONNX too when ``onnx`` is importable. ``"onnx"`` or
     ``"all"`` without it raise an error with the install hint.
     """
-    if which not in ACTIONS:
+    if which not in ("p1", "p2"):
         raise errors.ConfigError(f"export: expected p1 or p2, got {which!r}")
     if fmt not in ("auto", "torchscript", "onnx", "all"):
         raise errors.ConfigError(f"--format: expected auto, torchscript, onnx or all, got {fmt!r}")

@@ -32,10 +32,13 @@ OBS_FIELDS: tuple[str, ...] = (
     "p_Couch",
 )
 
-ACTIONS: dict[str, tuple[str, ...]] = {
-    "p1": ("FWD", "L", "R"),
-    "p2": ("last_step_0.0m", "last_step_0.3m", "last_step_0.6m", "last_step_0.9m"),
-}
+def action_names(which: str, sim_cfg: Any) -> tuple[str, ...]:
+    """The names of policy ``which``'s outputs: P1's actions or P2's last steps, as the sim
+    config defines them (``[sim] actions``, ``last_steps_m``)."""
+    if which == "p1":
+        return tuple(sim_cfg.actions)
+    return tuple(f"last_step_{s:.1f}m" if round(s, 1) == s else f"last_step_{s:g}m"
+                 for s in sim_cfg.last_steps_m)
 
 HIDDEN = (64, 32)
 """Hidden layer widths, the paper's grid-search result."""

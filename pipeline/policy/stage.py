@@ -14,7 +14,7 @@ from approach_rl.paths import Paths
 from approach_rl.policy import curves, scoring
 from approach_rl.policy.collect import P1Collector, P2Collector
 from approach_rl.policy.config import PoliciesConfig, PolicyConfig, Which
-from approach_rl.policy.net import ACTIONS, PolicyNet, load_policy, save_policy
+from approach_rl.policy.net import PolicyNet, action_names, load_policy, save_policy
 from approach_rl.policy.trainer import TrainResult, train_loop
 from approach_rl.policy.world import World, load_world
 from approach_rl.sim import core
@@ -121,7 +121,8 @@ def _finished(model: Path, fingerprint: str) -> dict[str, Any] | None:
 
 def _train_one(which: str, pcfg: PolicyConfig, world: World, navigator: Any, fingerprint: str,
                paths: Paths, resume: bool) -> TrainResult:
-    return train_loop(_collector(which, pcfg, world, navigator), len(ACTIONS[which]), pcfg,
+    n_actions = len(action_names(which, world.sim_config))
+    return train_loop(_collector(which, pcfg, world, navigator), n_actions, pcfg,
                       which=which, fingerprint=f"{fingerprint}:{pcfg.seed}",
                       checkpoint_path=_checkpoint(paths, which, pcfg.seed), resume=resume,
                       label=f"train {which} seed {pcfg.seed}")
@@ -142,12 +143,6 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
     if seeds < 1:
         raise errors.ConfigError(f"--seeds: expected at least 1, got {seeds}")
     world = load_world(paths, config_file=config_file, sim_cfg=sim_cfg)
-    if which == "p2" and len(world.sim_config.last_steps_m) != len(ACTIONS["p2"]):
-        # the network, the exports and the baselines all assume the paper's four last steps
-        raise errors.ConfigError(
-            f"[sim] last_steps_m: P2 has {len(ACTIONS['p2'])} actions, got "
-            f"{len(world.sim_config.last_steps_m)} step sizes; give exactly "
-            f"{len(ACTIONS['p2'])} (the paper's are 0.0, 0.3, 0.6, 0.9)")
     st = spec(pcfg, paths, which=which, config_file=config_file, navigator=nav, seeds=seeds,
               sim_cfg=world.sim_config)
     test_json = reports_dir(paths) / f"{which}_test.json"
@@ -177,7 +172,7 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
         metrics["training"] = {"episodes": result.episodes, "updates": result.updates,
                                "stopped_early": result.stopped_early, "seed": seed_cfg.seed,
                                "final_train_success_rate": result.curve[-1]["success_rate"]}
-        meta = {"which": which, "actions": list(ACTIONS[which]), "fingerprint": f"{fingerprint}:{seed_cfg.seed}",
+        meta = {"which": which, "actions": list(action_names(which, world.sim_config)), "fingerprint": f"{fingerprint}:{seed_cfg.seed}",
                 "config": config.to_dict(seed_cfg),
                 "sim_config": config.to_dict(world.sim_config),
                 "navigator": nav if which == "p2" else None, "test": metrics}

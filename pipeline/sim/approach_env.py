@@ -76,7 +76,7 @@ class ApproachEnv(gym.Env):
         self.world = core.World.build(config, user_model, predictions)
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
-        self.action_space = gym.spaces.Discrete(3)
+        self.action_space = gym.spaces.Discrete(len(self.world.move))
         self._base: np.ndarray | None = None
         self._episode = 0
         self._batch: core.Batch | None = None
@@ -108,7 +108,7 @@ class ApproachEnv(gym.Env):
         if self._end_reason:
             raise RuntimeError("the episode has ended: call reset()")
         if not self.action_space.contains(action):
-            raise ValueError(f"action: expected 0 (FWD), 1 (L) or 2 (R), got {action!r}")
+            raise ValueError(f"action: expected 0..{self.action_space.n - 1} ({', '.join(self.world.cfg.actions)}), got {action!r}")
         obs, reward, code, a, dis = core.step(self.world, self._batch, np.array([int(action)]))
         self._path.append(self._pose(int(action)))
         c = int(code[0])
@@ -120,11 +120,8 @@ class ApproachEnv(gym.Env):
     def _pose(self, action: int) -> tuple[float, float, float]:
         """The robot's world pose after ``action`` (for pictures only)."""
         x, y, th = self._path[-1]
-        if action == 0:
-            step = self.world.cfg.step_m
-            return x + step * np.cos(th), y + step * np.sin(th), th
-        turn = np.deg2rad(self.world.cfg.turn_deg)
-        return x, y, th + (turn if action == 1 else -turn)
+        move, turn = list(self.world.cfg.actions.values())[action]
+        return x + move * np.cos(th), y + move * np.sin(th), th + np.deg2rad(turn)
 
     def _info(self, a: np.ndarray, dis: np.ndarray) -> dict[str, Any]:
         b = self._batch

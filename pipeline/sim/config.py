@@ -27,14 +27,19 @@ class ActivityOverride:
     """Where the robot may stop (Table 2)."""
 
 
+P1_ACTIONS: dict[str, tuple[float, float]] = {"FWD": (0.4, 0.0), "L": (0.0, 30.0), "R": (0.0, -30.0)}
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """The simulated 2-D world (Sects. 3.2-3.4, 4.1). Distances in metres, angles in degrees."""
 
-    step_m: float = 0.4
-    """FWD moves the robot this far (Sect. 3.2)."""
-    turn_deg: float = 30.0
-    """L and R rotate the robot in place by this angle (Sect. 3.2)."""
+    actions: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(P1_ACTIONS))
+    """P1's actions, in order (action i is the i-th entry): name -> [forward move in m, turn in
+    deg, > 0 counter-clockwise]. Sect. 3.2: FWD 0.4 m, L and R 30 deg in place. The envs, the
+    policy head, the scripted navigator, path lengths and the action letters of episodes.csv
+    all read this table, so ``[sim.actions] HALF = [0.2, 0.0]`` (with FWD, L and R restated)
+    adds a half step everywhere. Names must start with distinct letters."""
     last_steps_m: tuple[float, ...] = (0.0, 0.3, 0.6, 0.9)
     """P2's last-step sizes, action 0..3 (Sect. 3.2)."""
     fov_deg: float = 55.0
@@ -92,12 +97,17 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         checks = [
-            (self.step_m > 0, f"step_m must be > 0, got {self.step_m}"),
+            (self.step_m > 0, f"actions: expected a forward move > 0, got {self.actions}"),
+            (all(m >= 0 for m, _ in self.actions.values()), f"actions: moves must be >= 0, got {self.actions}"),
+            (self.turn_deg > 0 and {t > 0 for _, t in self.actions.values() if t} == {True, False},
+             f"actions: expected a left (> 0) and a right (< 0) turn, got {self.actions}"),
+            (len({n[:1] for n in self.actions}) == len(self.actions),
+             f"actions: names must start with distinct letters, got {list(self.actions)}"),
             (0 < self.fov_deg <= 360, f"fov_deg must be in (0, 360], got {self.fov_deg}"),
             (self.shoulder_width_m >= 0, "shoulder_width_m must be >= 0"),
             (len(self.last_steps_m) >= 1, "last_steps_m must not be empty"),
             (min(self.last_steps_m, default=0.0) >= 0, f"last_steps_m must be >= 0, got {list(self.last_steps_m)}"),
-            (0 < self.turn_deg < 180, f"turn_deg must be in (0, 180), got {self.turn_deg}"),
+            (all(abs(t) < 180 for _, t in self.actions.values()), f"actions: turns must be in (-180, 180), got {self.actions}"),
             (0 <= self.start_bearing_deg <= 180, f"start_bearing_deg must be in [0, 180], got {self.start_bearing_deg}"),
             (0 <= self.start_facing_spread_deg <= 180, "start_facing_spread_deg must be in [0, 180]"),
             (0 < self.behind_limit_deg <= 180, f"behind_limit_deg must be in (0, 180], got {self.behind_limit_deg}"),
@@ -118,3 +128,18 @@ class SimConfig:
     @property
     def n_last_steps(self) -> int:
         return len(self.last_steps_m)
+
+    @property
+    def step_m(self) -> float:
+        """The longest forward move of P1's actions (the world's bounds allow one more)."""
+        return max((m for m, _ in self.actions.values()), default=0.0)
+
+    @property
+    def turn_deg(self) -> float:
+        """The smallest turn of P1's actions: how close the scripted navigator can aim."""
+        return min((abs(t) for _, t in self.actions.values() if t), default=0.0)
+
+    @property
+    def action_letters(self) -> str:
+        """One letter per P1 action, in order (episodes.csv's ``p1_actions``)."""
+        return "".join(n[0] for n in self.actions)

@@ -48,11 +48,11 @@ class World:
     """(6 * 2,) disengagement range minimum, index activity * 2 + far."""
     dis_span: np.ndarray
     move: np.ndarray
-    """(3,) forward move of each P1 action."""
+    """Forward move of each P1 action (``SimConfig.actions``)."""
     rot_c: np.ndarray
-    """(3,) cos of the angle each P1 action turns the robot."""
+    """cos of the angle each P1 action turns the robot."""
     rot_s: np.ndarray
-    """(3,) sin of it (> 0 for L)."""
+    """sin of it (> 0 for a left turn)."""
     obs_rows: np.ndarray
     """(M, 12) float32: pool row i's probabilities in columns 6-11, zeros before."""
     last_steps: np.ndarray
@@ -79,7 +79,8 @@ class World:
         near, far = um.table("near"), um.table("far")
         lo = np.stack([near[:, 0], far[:, 0]], axis=1).ravel()
         hi = np.stack([near[:, 1], far[:, 1]], axis=1).ravel()
-        turn = np.deg2rad(cfg.turn_deg)
+        move, turn = np.array(list(cfg.actions.values()), dtype=np.float64).reshape(-1, 2).T
+        turn = np.deg2rad(turn)
         rows = np.zeros((len(pools.proba), OBS_DIM), dtype=np.float32)
         rows[:, 6:] = pools.proba
         return cls(
@@ -91,9 +92,9 @@ class World:
             threshold=um.table("threshold_m"),
             dis_lo=lo,
             dis_span=hi - lo,
-            move=np.array([cfg.step_m, 0.0, 0.0]),
-            rot_c=np.array([1.0, np.cos(turn), np.cos(turn)]),
-            rot_s=np.array([0.0, np.sin(turn), -np.sin(turn)]),
+            move=move,
+            rot_c=np.cos(turn),
+            rot_s=np.sin(turn),
             obs_rows=rows,
             last_steps=np.asarray(cfg.last_steps_m, dtype=np.float64),
             half_fov=float(np.deg2rad(cfg.fov_deg) / 2),

@@ -9,20 +9,29 @@ import numpy as np
 from approach_rl.sim.config import SimConfig
 
 Navigator = Callable[[np.ndarray], np.ndarray]
-"""Maps an observation batch (n, 12) float32 to P1 actions (n,) int (0 FWD, 1 L, 2 R)."""
-
-FWD, LEFT, RIGHT = 0, 1, 2
+"""Maps an observation batch (n, 12) float32 to P1 action indices (n,) into ``SimConfig.actions``."""
 
 
-def scripted_actions(obs: np.ndarray, *, turn_deg: float = 30.0) -> np.ndarray:
-    """L while the user is more than half a turn to the left, R to the right, else FWD.
+def roles(cfg: SimConfig) -> tuple[int, int, int]:
+    """Indices of the longest pure forward move, the smallest left and the smallest right turn
+    in ``cfg.actions``: the only actions the scripted navigator uses."""
+    acts = list(cfg.actions.values())
+    fwd = max((i for i, (m, t) in enumerate(acts) if t == 0), key=lambda i: acts[i][0])
+    left = min((i for i, (_, t) in enumerate(acts) if t > 0), key=lambda i: acts[i][1])
+    right = max((i for i, (_, t) in enumerate(acts) if t < 0), key=lambda i: acts[i][1])
+    return fwd, left, right
 
-    Half a turn is the tolerance a 30-deg turn can always bring alpha within, so the robot
-    never oscillates between L and R.
+
+def scripted_actions(obs: np.ndarray, *, turn_deg: float = 30.0,
+                     fwd: int = 0, left: int = 1, right: int = 2) -> np.ndarray:
+    """Left while the user is more than half a turn to the left, right to the right, else forward.
+
+    Half a turn is the tolerance a turn can always bring alpha within, so the robot never
+    oscillates between left and right.
     """
     alpha = np.asarray(obs)[..., 1]
     tol = np.float32(np.deg2rad(turn_deg) / 2)
-    return np.where(alpha > tol, LEFT, np.where(alpha < -tol, RIGHT, FWD)).astype(np.int64)
+    return np.where(alpha > tol, left, np.where(alpha < -tol, right, fwd)).astype(np.int64)
 
 
 def resolve_navigator(navigator: str | Navigator, cfg: SimConfig) -> Navigator:
@@ -30,6 +39,6 @@ def resolve_navigator(navigator: str | Navigator, cfg: SimConfig) -> Navigator:
     if callable(navigator):
         return navigator
     if navigator == "scripted":
-        turn = cfg.turn_deg
-        return lambda obs: scripted_actions(obs, turn_deg=turn)
+        turn, (fwd, left, right) = cfg.turn_deg, roles(cfg)
+        return lambda obs: scripted_actions(obs, turn_deg=turn, fwd=fwd, left=left, right=right)
     raise ValueError(f"navigator: expected 'scripted' or a callable obs -> actions, got {navigator!r}")

@@ -108,7 +108,8 @@ class ApproachVectorEnv(_Base):
         self, num_envs: int = 1, *, config=None, user_model=None, predictions=None, render_mode=None, backend=None
     ) -> None:
         super().__init__(
-            num_envs, config=config, user_model=user_model, predictions=predictions, n_actions=3, render_mode=render_mode
+            num_envs, config=config, user_model=user_model, predictions=predictions,
+            n_actions=len((config or SimConfig()).actions), render_mode=render_mode
         )
         self._batch: core.Batch | None = None
         self.backend = fused.resolve_backend(backend)
@@ -127,7 +128,7 @@ class ApproachVectorEnv(_Base):
         actions = np.asarray(actions, dtype=np.int64)
         if self._fused is not None:
             return self._step_fused(b, actions)
-        if actions.shape != (self.num_envs,) or actions.min() < 0 or actions.max() > 2:
+        if actions.shape != (self.num_envs,) or actions.min() < 0 or actions.max() >= len(self.world.move):
             self._bad_actions(actions)
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
@@ -154,7 +155,7 @@ class ApproachVectorEnv(_Base):
         return obs, reward, done & ~truncated, truncated, info
 
     def _bad_actions(self, actions):
-        raise ValueError(f"actions: expected {self.num_envs} values in 0 (FWD), 1 (L), 2 (R), got {actions!r}")
+        raise ValueError(f"actions: expected {self.num_envs} values in 0..{len(self.world.move) - 1} ({', '.join(self.world.cfg.actions)}), got {actions!r}")
 
     def _step_fused(self, b: core.Batch, actions: np.ndarray):
         """The same step on the compiled kernels (``b`` updated in place)."""
