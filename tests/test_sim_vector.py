@@ -1,6 +1,9 @@
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
+import pytest
+from approach_rl import ACTIVITIES
 from approach_rl.sim import END_REASONS
 from approach_rl.sim.approach_env import ApproachEnv
 from approach_rl.sim.last_step import HandoverStates, apply_last_step
@@ -16,6 +19,11 @@ def _actions(steps: int, n: int) -> np.ndarray:
     return acts
 
 
+def _close(a, b) -> None:
+    # numpy's arctan2/sin/cos may take a SIMD loop on a batch and a scalar one on one row
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+
+
 def test_twin_matches_single_env_on_same_seeds_and_actions():
     n, steps, seed = 5, 150, 40
     acts = _actions(steps, n)
@@ -26,18 +34,20 @@ def test_twin_matches_single_env_on_same_seeds_and_actions():
     for i in range(n):
         env = ApproachEnv()
         obs, _ = env.reset(seed=seed + i)
-        assert np.array_equal(obs, v_obs0[i])
+        _close(obs, v_obs0[i])
         for t in range(steps):
             obs, r, term, trunc, info = env.step(int(acts[t, i]))
             if term or trunc:
                 obs, _ = env.reset()  # the twin's auto-reset: the same next episode
                 ended += 1
             v_obs, v_r, v_term, v_trunc, v_info = trace[t]
-            assert np.array_equal(obs, v_obs[i]), (i, t)
-            assert r == v_r[i] and term == v_term[i] and trunc == v_trunc[i], (i, t)
-            assert info["end_reason"] == END_REASONS[v_info["end_code"][i]], (i, t)
-            assert info["distance"] == v_info["distance"][i] and info["A"] == v_info["A"][i]
-            assert info["disengagement"] == v_info["disengagement"][i]
+            _close(obs, v_obs[i])
+            _close(r, v_r[i])
+            assert term == v_term[i] and trunc == v_trunc[i], (i, t)
+            assert info["end_reason"] == END_REASONS[v_info["end_code"][i]] == v_info["end_reason"][i], (i, t)
+            assert info["activity_name"] == v_info["activity_name"][i] == ACTIVITIES[info["activity"]]
+            _close([info["distance"], info["A"], info["disengagement"]],
+                   [v_info["distance"][i], v_info["A"][i], v_info["disengagement"][i]])
     assert ended > 10
 
 
@@ -50,13 +60,15 @@ def test_last_step_twin_matches_single_env():
     for i in range(n):
         env = LastStepEnv()
         obs, _ = env.reset(seed=seed + i)
-        assert np.array_equal(obs, v_obs0[i])
+        _close(obs, v_obs0[i])
         for v_obs, v_r, v_term, _, v_info in trace:
-            _, r, term, _, info = env.step(int(acts[i]))
-            assert r == v_r[i] and term and v_term[i]
-            assert info["end_reason"] == END_REASONS[v_info["end_code"][i]]
+            final, r, term, _, info = env.step(int(acts[i]))
+            _close(r, v_r[i])
+            assert term and v_term[i]
+            assert info["end_reason"] == END_REASONS[v_info["end_code"][i]] == v_info["end_reason"][i]
+            _close(final, v_info["final_obs"][i])
             obs, _ = env.reset()
-            assert np.array_equal(obs, v_obs[i])
+            _close(obs, v_obs[i])
 
 
 def test_same_step_autoreset_and_final_state():
@@ -70,7 +82,9 @@ def test_same_step_autoreset_and_final_state():
             break
     assert ended.size
     assert set(info) >= {"end_code", "activity", "distance", "A", "disengagement", "final_obs", "final_state"}
-    final = info["final_obs"][ended]
+    assert np.array_equal(info["_final_obs"], info["end_code"] != 0)
+    assert all(o is None for o in info["final_obs"][info["end_code"] == 0])
+    final = np.stack(info["final_obs"][ended])
     # the returned row is already the next episode's first observation
     assert not np.array_equal(final, obs[ended])
     assert np.allclose(final[:, 0], info["distance"][ended], atol=1e-5)
@@ -87,7 +101,7 @@ def test_same_step_autoreset_and_final_state():
     running = np.flatnonzero(info["end_code"] == 0)
     assert len(fs) == 64 and np.all(fs.x[running] == 0) and np.all(fs.key[running] == 0)
     assert np.array_equal(fs.activity[ended], info["activity"][ended])
-    assert fs.obs is info["final_obs"]
+    assert np.array_equal(fs.obs[ended], final) and np.all(fs.obs[running] == 0)
 
 
 def test_vector_info_is_arrays_and_obs_in_space():
@@ -98,3 +112,62 @@ def test_vector_info_is_arrays_and_obs_in_space():
         assert vec.observation_space.contains(obs)
         assert info["end_code"].dtype == np.int64 and info["end_code"].shape == (16,)
         assert r.shape == term.shape == trunc.shape == (16,)
+
+
+def _sync(env_fn, n):
+    return gym.vector.SyncVectorEnv([env_fn] * n, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+
+
+def _assert_same_info(ours: dict, theirs: dict, keys, path="info") -> None:
+    for k in keys:
+        a, b = ours[k], theirs[k]
+        assert np.array_equal(ours[f"_{k}"], theirs[f"_{k}"]), f"{path}[_{k}]"
+        if isinstance(b, dict):
+            _assert_same_info(a, b, [j for j in b if not j.startswith("_")], f"{path}[{k}]")
+            assert set(a) == set(b), f"{path}[{k}]"
+            continue
+        assert a.dtype == b.dtype and a.shape == b.shape, (path, k, a.dtype, b.dtype)
+        for x, y in zip(a, b, strict=True):
+            if y is None or isinstance(y, str):
+                assert x == y, (path, k)
+            else:
+                _close(x, y)
+
+
+@pytest.mark.parametrize("which", ["approach", "last_step"])
+def test_info_layout_is_sync_vector_envs_same_step_layout(which):
+    """final_obs, final_info and their masks are exactly what gymnasium's SyncVectorEnv
+    (autoreset_mode=SAME_STEP) builds over the single envs; so are the top-level keys of rows
+    that did not end (ended rows describe the ended step there, see sim.vector)."""
+    n, seed = 6, 3
+    if which == "approach":
+        vec, single, steps = ApproachVectorEnv(n), ApproachEnv, 60
+    else:
+        vec, single, steps = LastStepVectorEnv(n), LastStepEnv, 3
+    sync = _sync(single, n)
+    obs, info = vec.reset(seed=seed)
+    s_obs, s_info = sync.reset(seed=[seed + i for i in range(n)])
+    _close(obs, s_obs)
+    _assert_same_info(info, s_info, [k for k in s_info if not k.startswith("_")])
+    acts = _actions(steps, n) if which == "approach" else np.tile(np.arange(4) % 4, (steps, 2))[:, :n]
+    ended_steps = 0
+    for t in range(steps):
+        obs, r, term, trunc, info = vec.step(acts[t])
+        s_obs, s_r, s_term, s_trunc, s_info = sync.step(acts[t])
+        _close(obs, s_obs)
+        _close(r, s_r)
+        assert np.array_equal(term, s_term) and np.array_equal(trunc, s_trunc)
+        assert ("final_obs" in info) == ("final_obs" in s_info)
+        if "final_obs" in s_info:
+            ended_steps += 1
+            _assert_same_info(info, s_info, ["final_obs", "final_info"])
+        running = ~(term | trunc)
+        for k in (k for k in s_info if not k.startswith("_") and not k.startswith("final")):
+            assert np.array_equal(info[f"_{k}"], s_info[f"_{k}"])
+            a, b = info[k][running], s_info[k][running]
+            assert a.dtype == b.dtype
+            if a.dtype == object:
+                assert list(a) == list(b)
+            else:
+                _close(a, b)
+    assert ended_steps >= 3

@@ -37,14 +37,20 @@ Terminated when the robot enters the activity's stopping range (Table 2): ``succ
 user is within the field of view (|alpha| <= fov_deg / 2) and the robot is not ``behind``
 them, else ``out_of_view`` / ``behind``; ``too_far`` when d > too_far_m. Truncated after
 max_steps (``timeout``, rewarded as a failure). ``too_close`` is reachable only by a last step.
-The limit lives in the env, not the registration, because the vector twin needs it too.
+The limit lives in the env (the vector twin needs it too); the registration's
+``max_episode_steps`` is the same number, so under ``gym.make``'s TimeLimit both end the same
+step (reward -10, ``timeout``). A success or too_far on that last step is terminated, and the
+TimeLimit marks it truncated as well. With another ``max_steps`` pass
+``max_episode_steps=config.max_steps`` to ``gym.make`` too.
 
 ## Arguments
 ``config`` (SimConfig), ``user_model`` (UserModel or user_model.json path; default the
 paper's tables), ``predictions`` (PredictionPools or ar_predictions.h5 path; default the
-stand-in recognizer), ``render_mode`` (``"rgb_array"``). ``reset(options={"activity": k})``
-fixes the activity. ``info``: ``end_reason``, ``activity``, ``distance``, ``A``,
-``disengagement``, ``steps``.
+stand-in recognizer), ``project_dir`` (a project folder: its data/processed/user_model.json
+and ar_predictions.h5, where present, in place of those defaults), ``render_mode``
+(``"rgb_array"``). ``reset(options={"activity": k})`` fixes the activity. ``info``:
+``end_reason``, ``activity``, ``activity_name``, ``distance``, ``A``, ``disengagement``,
+``steps``.
 """
 
 from __future__ import annotations
@@ -54,6 +60,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from approach_rl import ACTIVITIES
 from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.predictions import PredictionPools
@@ -69,11 +76,12 @@ class ApproachEnv(gym.Env):
         config: SimConfig | None = None,
         user_model: UserModel | str | Path | None = None,
         predictions: PredictionPools | str | Path | None = None,
+        project_dir: str | Path | None = None,
         render_mode: str | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.world = core.World.build(config, user_model, predictions)
+        self.world = core.World.build(config, user_model, predictions, project_dir)
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
         self.action_space = gym.spaces.Discrete(3)
@@ -131,6 +139,7 @@ class ApproachEnv(gym.Env):
         return {
             "end_reason": self._end_reason,
             "activity": int(b.activity[0]),
+            "activity_name": ACTIVITIES[int(b.activity[0])],
             "distance": float(b.d[0]),
             "A": float(a[0]),
             "disengagement": float(dis[0]),

@@ -4,22 +4,21 @@ The state is the user in the robot's own frame (the robot always sits at the ori
 +x, Sect. 3.3.2): the shoulder centre (x, y) and the unit vector (fx, fy) the user faces. FWD
 subtracts step_m from x; a turn rotates both vectors. Every function works on a
 :class:`Batch` of any length, including 1: the single environment is this kernel at batch
-size 1, which is why it and the vector twin agree exactly. For that the kernel uses only
-+, -, *, / and sqrt (correctly rounded in numpy's SIMD and scalar loops alike) and
-:mod:`approach_rl.sim.trig` (atan2, sin and cos from those operations, so the numba backend
-computes the same bits); numpy's complex multiply is not used because its SIMD loop rounds
-differently from its scalar one.
+size 1, which is why it and the vector twin agree (to rounding: numpy's ``arctan2``, ``sin``
+and ``cos`` may take a SIMD loop for a long batch and a scalar one for a single row, which can
+differ by an ulp; +, -, *, / and sqrt are correctly rounded in both).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from pathlib import Path
 
 import numpy as np
 from approach_rl import ACTIVITIES
 from approach_rl.errors import ConfigError
 from approach_rl.sim import predictions as _pred
-from approach_rl.sim import rng, trig
+from approach_rl.sim import rng
 from approach_rl.sim import user_model as _um
 from approach_rl.sim.config import SimConfig
 
@@ -32,6 +31,23 @@ N_ACT = len(ACTIVITIES)
 NO_CHANGE_M = 1e-9
 """r1 treats |d(t) - d(t-1)| below this as "did not increase": a turn rotates z and may move
 its modulus by one rounding step."""
+
+
+def project_world(project_dir: str | Path, user_model=None, predictions=None) -> tuple:
+    """``(user_model, predictions)`` with each one not given replaced by the project's file
+    when it exists (else left None: the paper's tables, the stand-in recognizer)."""
+    from approach_rl.paths import Paths
+
+    root = Path(project_dir)
+    if not root.is_dir():
+        raise ConfigError(f"project_dir: no such folder {str(root)!r}")
+    default = Paths()
+    paths = Paths(**{k: root / getattr(default, k) for k in ("raw", "processed", "models", "reports")})
+    if user_model is None and paths.user_model.is_file():
+        user_model = paths.user_model
+    if predictions is None and paths.ar_predictions.is_file():
+        predictions = paths.ar_predictions
+    return user_model, predictions
 
 
 @dataclass(frozen=True)
@@ -65,8 +81,14 @@ class World:
         config: SimConfig | None = None,
         user_model: _um.UserModel | str | None = None,
         predictions: _pred.PredictionPools | str | None = None,
+        project_dir: str | Path | None = None,
     ) -> World:
+        """``project_dir``: a project folder whose ``data/processed/user_model.json`` and
+        ``ar_predictions.h5`` (where present, and where ``user_model`` / ``predictions`` are
+        not given) define the world, so a user's trained world is one argument away."""
         cfg = config or SimConfig()
+        if project_dir is not None:
+            user_model, predictions = project_world(project_dir, user_model, predictions)
         um = _um.resolve(user_model, cfg.user_model)
         pools = _pred.resolve(predictions)
         stop = um.table("stopping_range_m")
@@ -157,7 +179,7 @@ class Batch:
     d: np.ndarray
     """Distance to the shoulder centre (m)."""
     alpha: np.ndarray
-    """Bearing atan2(y, x) (rad, :func:`approach_rl.sim.trig.bearing`)."""
+    """Bearing atan2(y, x) (rad)."""
 
     def __len__(self) -> int:
         return len(self.key)
@@ -171,7 +193,8 @@ class Batch:
 
 
 def distance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """sqrt(x^2 + y^2) from correctly rounded operations (bit-identical at any batch size)."""
+    """sqrt(x^2 + y^2) (not ``np.hypot``: this form is correctly rounded per operation, so it
+gives the same bits at any batch size)."""
     return np.sqrt(x * x + y * y)
 
 
@@ -191,8 +214,7 @@ def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = No
     d0 = world.stop_hi[act] + gap_lo + u_gap * (gap_hi - gap_lo)
     bearing = (2.0 * u_bear - 1.0) * np.deg2rad(cfg.start_bearing_deg)
     facing = bearing + np.pi + (2.0 * u_face - 1.0) * np.deg2rad(cfg.start_facing_spread_deg)
-    sin_b, cos_b = trig.sincos(bearing)
-    sin_f, cos_f = trig.sincos(facing)
+    sin_b, cos_b = np.sin(bearing), np.cos(bearing)
     x = d0 * cos_b
     y = d0 * sin_b
     b = Batch(
@@ -205,10 +227,10 @@ def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = No
         stop_hi=world.stop_hi[act],
         x=x,
         y=y,
-        fx=cos_f,
-        fy=sin_f,
+        fx=np.cos(facing),
+        fy=np.sin(facing),
         d=distance(x, y),
-        alpha=trig.bearing(y, x),
+        alpha=np.arctan2(y, x),
     )
     obs, a, dis = observe(world, b)
     return b, obs, a, dis
@@ -249,7 +271,7 @@ def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.nd
     b.t += np.uint64(1)
     d_prev = b.d
     d = b.d = distance(b.x, b.y)
-    b.alpha = trig.bearing(b.y, b.x)
+    b.alpha = np.arctan2(b.y, b.x)
     obs, a, dis = observe(world, b)
     delta = d - d_prev
     penalty = a + delta if cfg.r1_distance_term == "magnitude" else a - delta

@@ -18,7 +18,6 @@ from approach_rl.sim import core
 from approach_rl.sim import rng as _rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.predictions import PredictionPools
-from approach_rl.sim.trig import bearing
 from approach_rl.sim.user_model import UserModel
 
 
@@ -77,10 +76,10 @@ class FinalStates(HandoverStates):
     uint64 copies of every row on every step cost ~8% of a step at N = 4096.
     """
 
-    def __init__(self, obs: np.ndarray, ended: Callable[[], tuple[np.ndarray, dict[str, np.ndarray]]]) -> None:
+    def __init__(self, n: int, ended: Callable[[], tuple[np.ndarray, dict[str, np.ndarray]]]) -> None:
         """``ended()`` gives the ended rows' indices (in order) and each field's values on
-        them; it is called once, at the first read of a field other than ``obs``."""
-        self._obs = obs
+        them (``obs`` included); it is called once, at the first read of a field."""
+        self._n = n
         self._ended_fn = ended
         self._full: dict[str, np.ndarray] | None = None
 
@@ -89,12 +88,12 @@ class FinalStates(HandoverStates):
             rows, parts = self._ended_fn()
             self._full = {}
             for k, part in parts.items():
-                full = np.zeros(len(self._obs), dtype=part.dtype)
+                full = np.zeros((self._n, *part.shape[1:]), dtype=part.dtype)
                 full[rows] = part
                 self._full[k] = full
         return self._full[name]
 
-    obs = property(lambda self: self._obs)
+    obs = property(lambda self: self._get("obs"))
     x = property(lambda self: self._get("x"))
     y = property(lambda self: self._get("y"))
     fx = property(lambda self: self._get("fx"))
@@ -104,7 +103,7 @@ class FinalStates(HandoverStates):
     t = property(lambda self: self._get("t"))
 
     def __len__(self) -> int:
-        return len(self._obs)
+        return self._n
 
 
 def apply_last_step(
@@ -135,7 +134,7 @@ def apply_last_step(
     x = states.x - step_m
     y = states.y
     d = core.distance(x, y)
-    alpha = bearing(y, x)
+    alpha = np.arctan2(y, x)
     code = end_codes(w, x, y, states.fx, states.fy, d, alpha, states.activity)
     if rng is None:
         h = _rng.mix(states.key, states.t + np.uint64(1))

@@ -21,8 +21,9 @@ docs/simulation.md) and ``end_reason`` says why (``too_close``, ``too_far``, ``o
 ``behind``).
 
 ## Arguments
-As Approach-v0, plus ``navigator``. ``info``: ``end_reason``, ``activity``, ``distance``,
-``A``, ``disengagement``; after reset also ``distance`` at the handover.
+As Approach-v0 (``project_dir`` included), plus ``navigator``. ``info``: ``end_reason``,
+``activity``, ``activity_name``, ``distance``, ``A``, ``disengagement``; after reset
+``end_reason`` "", ``activity``, ``activity_name`` and ``distance`` at the handover.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from approach_rl import ACTIVITIES
 from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import HandoverStates, apply_last_step, generate_handovers
@@ -49,12 +51,13 @@ class LastStepEnv(gym.Env):
         config: SimConfig | None = None,
         user_model: UserModel | str | Path | None = None,
         predictions: PredictionPools | str | Path | None = None,
+        project_dir: str | Path | None = None,
         navigator: str | Navigator = "scripted",
         render_mode: str | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.world = core.World.build(config, user_model, predictions)
+        self.world = core.World.build(config, user_model, predictions, project_dir)
         self.navigator = resolve_navigator(navigator, self.world.cfg)
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
@@ -76,7 +79,9 @@ class LastStepEnv(gym.Env):
         act = (options or {}).get("activity")
         self._state = generate_handovers(self.world, keys, self.navigator, activity=act)
         self._result = None
-        info = {"end_reason": "", "activity": int(self._state.activity[0]), "distance": float(self._state.distance[0])}
+        act = int(self._state.activity[0])
+        info = {"end_reason": "", "activity": act, "activity_name": ACTIVITIES[act],
+                "distance": float(self._state.distance[0])}
         return self._state.obs[0].copy(), info
 
     def step(self, action):
@@ -91,6 +96,7 @@ class LastStepEnv(gym.Env):
         info = {
             "end_reason": core.END_REASONS[int(out["end_code"][0])],
             "activity": int(self._state.activity[0]),
+            "activity_name": ACTIVITIES[int(self._state.activity[0])],
             "distance": float(out["distance"][0]),
             "A": float(out["A"][0]),
             "disengagement": float(out["disengagement"][0]),

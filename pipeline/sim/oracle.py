@@ -13,7 +13,6 @@ from approach_rl.sim import core
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import HandoverStates, end_codes
 from approach_rl.sim.predictions import PredictionPools
-from approach_rl.sim.trig import bearing
 from approach_rl.sim.user_model import UserModel
 
 
@@ -34,7 +33,7 @@ def expected_last_step_rewards(
     for j, step_m in enumerate(w.last_steps):  # a loop over the 4 actions, not over states
         x = states.x - step_m
         d = core.distance(x, states.y)
-        code = end_codes(w, x, states.y, states.fx, states.fy, d, bearing(states.y, x), act)
+        code = end_codes(w, x, states.y, states.fx, states.fy, d, np.arctan2(states.y, x), act)
         wear = d > cfg.wearable_above_m
         scale = np.where(wear, cfg.wearable_scale, 1.0 - d / cfg.camera_falloff_m)
         e_a = mean_max[wear.astype(np.int64), act] * scale

@@ -1,11 +1,15 @@
-"""The vector twins: batch environments with the single environments' exact semantics.
-
-ApproachVectorEnv steps on the numpy kernel of :mod:`approach_rl.sim.core` or, bit-identically,
-on the fused numba kernels of :mod:`approach_rl.sim.fused` (``backend``; numba when installed).
+"""The vector twins: batch environments with the single environments' semantics.
 
 ``step`` has no Python loop over environments; finished episodes auto-reset in the same step
-(``AutoresetMode.SAME_STEP``): the returned observation row of an ended episode is already the
-next episode's first observation, and ``info`` describes the step that ended it.
+(``AutoresetMode.SAME_STEP``), laid out as Gymnasium's ``SyncVectorEnv`` lays out a list of
+single envs: the returned observation row of an ended episode is already the next episode's
+first observation; ``info["final_obs"]`` (an object array, None where nothing ended) and
+``info["final_info"]`` (the single env's step info as arrays) hold the ended episodes' last
+step, each with its ``_final_obs`` / ``_final_info`` mask, and every info key has a ``_key``
+mask. One deliberate difference: the top-level arrays (``end_code``, ``end_reason``,
+``distance``, ``A``, ...) describe the step just taken in every row, ended rows included,
+where SyncVectorEnv would give the new episode's reset info there; the project's trainers and
+evaluation read the ended episodes' values from them.
 """
 
 from __future__ import annotations
@@ -16,7 +20,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from approach_rl.sim import core, fused, rng
+from approach_rl import ACTIVITIES
+from approach_rl.errors import ConfigError
+from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import (
     FinalStates,
@@ -30,6 +36,35 @@ from approach_rl.sim.user_model import UserModel
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+_REASONS = np.asarray(core.END_REASONS, dtype=object)
+_NAMES = np.asarray(ACTIVITIES, dtype=object)
+
+
+def _masked(info: dict[str, Any], n: int) -> dict[str, Any]:
+    """``info`` with SyncVectorEnv's all-true ``_key`` mask beside each array (one per key,
+    as SyncVectorEnv builds them, so writing to one mask cannot change another)."""
+    for k in list(info):
+        info[f"_{k}"] = np.ones(n, dtype=bool)
+    return info
+
+
+def _final(info: dict[str, Any], obs: np.ndarray, idx: np.ndarray, done: np.ndarray,
+           values: dict[str, np.ndarray]) -> None:
+    """Add SyncVectorEnv's ``final_obs`` / ``final_info`` for the ended rows ``idx``: ``obs``
+    and ``values`` are those rows' last observation and step info. Rows that did not end hold
+    None (object arrays) or 0, as SyncVectorEnv's ``_add_info`` fills them."""
+    n = len(done)
+    final_obs = np.full(n, None, dtype=object)
+    final_obs[idx] = list(obs)
+    final_info: dict[str, np.ndarray] = {}
+    for k, v in values.items():
+        full = np.full(n, None, dtype=object) if v.dtype == object else np.zeros(n, dtype=v.dtype)
+        full[idx] = v
+        final_info[k] = full
+        final_info[f"_{k}"] = done.copy()
+    info["final_obs"], info["_final_obs"] = final_obs, done.copy()
+    info["final_info"], info["_final_info"] = final_info, done.copy()
+
 
 class _Base(VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
@@ -41,12 +76,13 @@ class _Base(VectorEnv):
         config: SimConfig | None = None,
         user_model: UserModel | str | Path | None = None,
         predictions: PredictionPools | str | Path | None = None,
+        project_dir: str | Path | None = None,
         n_actions: int,
         render_mode: str | None = None,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-        self.world = core.World.build(config, user_model, predictions)
+        self.world = core.World.build(config, user_model, predictions, project_dir)
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self.single_observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
@@ -92,85 +128,95 @@ class ApproachVectorEnv(_Base):
     ``options={"activity": k}`` (an int or one per env) fixes the activity of the episodes
     started by this reset and by the auto-resets after it.
 
-    ``info`` (arrays over envs): ``end_code`` (0 = running, else an index into
-    ``approach_rl.sim.END_REASONS``), ``activity``, ``distance``, ``A``, ``disengagement`` (of
-    the step just taken, so for ended rows the ended episode's final values), ``steps``,
-    ``final_obs`` (the last observation of ended episodes; elsewhere the current one) and
-    ``final_state`` (a :class:`HandoverStates`: the ended episodes' final states where
-    ``end_code != 0``, zero elsewhere; ``final_state.take(rows)`` hands them to
-    ``apply_last_step``).
+    ``info`` (arrays over envs, each with its ``_key`` mask): ``end_code`` (0 = running, else
+    an index into ``approach_rl.sim.END_REASONS``), ``end_reason`` (that name, "" while
+    running), ``activity``, ``activity_name``, ``distance``, ``A``, ``disengagement`` (of the
+    step just taken, so for ended rows the ended episode's final values) and ``steps``. On a
+    step where some row ended, also ``final_obs`` / ``final_info`` with their masks (see the
+    module docstring) and ``final_state`` (a :class:`HandoverStates`: the ended episodes'
+    final states where ``end_code != 0``, zero elsewhere; ``final_state.take(rows)`` hands
+    them to ``apply_last_step``).
 
-    ``backend``: ``"numba"`` (fused compiled loops), ``"numpy"`` or ``"auto"``/None (see
-    :mod:`approach_rl.sim.fused`: numba when installed); both give bit-identical results.
+    ``max_episode_steps`` (what ``gymnasium.make_vec`` passes from the registration) is the
+    env's own step limit, ``[sim] max_steps``: there is no TimeLimit wrapper to count steps a
+    second time. It must agree with ``config.max_steps`` when both are given.
     """
 
     def __init__(
-        self, num_envs: int = 1, *, config=None, user_model=None, predictions=None, render_mode=None, backend=None
+        self, num_envs: int = 1, *, config=None, user_model=None, predictions=None, project_dir=None,
+        max_episode_steps: int | None = None, render_mode=None,
     ) -> None:
+        if max_episode_steps is not None:
+            if config is None:
+                config = SimConfig(max_steps=int(max_episode_steps))
+            elif config.max_steps != max_episode_steps:
+                raise ConfigError(
+                    f"max_episode_steps={max_episode_steps} disagrees with [sim] max_steps="
+                    f"{config.max_steps}: the env truncates (with the timeout penalty) at max_steps; "
+                    f"pass max_episode_steps={config.max_steps}"
+                )
         super().__init__(
-            num_envs, config=config, user_model=user_model, predictions=predictions, n_actions=3, render_mode=render_mode
+            num_envs, config=config, user_model=user_model, predictions=predictions,
+            project_dir=project_dir, n_actions=3, render_mode=render_mode,
         )
         self._batch: core.Batch | None = None
-        self.backend = fused.resolve_backend(backend)
-        self._fused = fused.FusedStepper(self.world) if self.backend == "numba" else None
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         keys = self._reset_keys(seed, options)
         self._batch, obs, a, dis = core.start(self.world, keys, self._fixed())
         b = self._batch
-        return obs, {"activity": b.activity.copy(), "distance": b.d.copy(), "A": a, "disengagement": dis}
+        n = self.num_envs
+        info = {"end_reason": np.full(n, "", dtype=object), "activity": b.activity.copy(),
+                "activity_name": _NAMES[b.activity], "distance": b.d.copy(), "A": a,
+                "disengagement": dis, "steps": np.zeros(n, dtype=np.int64)}
+        return obs, _masked(info, n)
 
     def step(self, actions):
         b = self._batch
         if b is None:
             raise RuntimeError("call reset() before step()")
         actions = np.asarray(actions, dtype=np.int64)
-        if self._fused is not None:
-            return self._step_fused(b, actions)
         if actions.shape != (self.num_envs,) or actions.min() < 0 or actions.max() > 2:
-            self._bad_actions(actions)
+            raise ValueError(f"actions: expected {self.num_envs} values in 0 (FWD), 1 (L), 2 (R), got {actions!r}")
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
-        info: dict[str, Any] = {
-            "end_code": code,
+        n = self.num_envs
+        info: dict[str, Any] = _masked({
+            "end_reason": _REASONS[code],
             "activity": b.activity.copy(),
+            "activity_name": _NAMES[b.activity],
             "distance": b.d,
             "A": a,
             "disengagement": dis,
             "steps": b.t.astype(np.int64),
-        }
+            "end_code": code,
+        }, n)
         if done.any():
             # b.d is replaced (not written) by the next step; only the reset below writes it
             info["distance"] = b.d.copy()
             idx = np.flatnonzero(done)
-            info["final_obs"] = obs.copy()
-            ended = (idx, {"x": b.x[idx], "y": b.y[idx], "fx": b.fx[idx], "fy": b.fy[idx],
+            final = obs[idx]  # a copy: obs[idx] is overwritten by the new episodes below
+            _final(info, final, idx, done, {k: info[k][idx] for k in _STEP_INFO})
+            ended = (idx, {"obs": final, "x": b.x[idx], "y": b.y[idx], "fx": b.fx[idx], "fy": b.fy[idx],
                            "activity": b.activity[idx], "key": b.key[idx], "t": b.t[idx]})
-            info["final_state"] = FinalStates(info["final_obs"], lambda: ended)
+            info["final_state"] = FinalStates(n, lambda: ended)
             nb, nobs, _, _ = core.start(self.world, self._next_keys(idx), self._fixed(idx))
             b.put(idx, nb)
             obs[idx] = nobs
         truncated = code == core.TIMEOUT
         return obs, reward, done & ~truncated, truncated, info
 
-    def _bad_actions(self, actions):
-        raise ValueError(f"actions: expected {self.num_envs} values in 0 (FWD), 1 (L), 2 (R), got {actions!r}")
 
-    def _step_fused(self, b: core.Batch, actions: np.ndarray):
-        """The same step on the compiled kernels (``b`` updated in place)."""
-        if actions.shape != (self.num_envs,):
-            self._bad_actions(actions)
-        out = self._fused.step(b, np.ascontiguousarray(actions), self._base, self._episode, self._activity)
-        if out is None:
-            self._bad_actions(actions)
-        return out
+_STEP_INFO = ("end_reason", "activity", "activity_name", "distance", "A", "disengagement", "steps")
+"""The keys of :class:`ApproachEnv`'s step info: what ``final_info`` holds."""
 
 
 class LastStepVectorEnv(_Base):
     """``num_envs`` copies of :class:`approach_rl.sim.last_step_env.LastStepEnv` (P2's task).
 
-    Each episode is one step. Its first observation is where ``navigator`` (``"scripted"`` or
-    a callable mapping an obs batch (n, 12) float32 to actions (n,)) handed over after a
+    Each episode is one step, so every step fills ``final_obs`` and ``final_info`` in every
+    row (the info layout of :class:`ApproachVectorEnv`, without ``steps`` and
+    ``final_state``). Its first observation is where ``navigator`` (``"scripted"`` or a callable mapping an obs batch (n, 12) float32 to actions (n,)) handed over after a
     successful approach; a failed approach is retried. Every step ends every episode, so the
     returned observations are all next episodes' first observations.
     """
@@ -182,6 +228,7 @@ class LastStepVectorEnv(_Base):
         config=None,
         user_model=None,
         predictions=None,
+        project_dir=None,
         navigator: str | Navigator = "scripted",
         render_mode=None,
         autoreset: bool = True,
@@ -191,6 +238,7 @@ class LastStepVectorEnv(_Base):
             config=config,
             user_model=user_model,
             predictions=predictions,
+            project_dir=project_dir,
             n_actions=len((config or SimConfig()).last_steps_m),
             render_mode=render_mode,
         )
@@ -214,19 +262,32 @@ class LastStepVectorEnv(_Base):
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         keys = self._reset_keys(seed, options)
         self._states = self._handovers(keys)
-        return self._states.obs.copy(), self._states.info()
+        st = self._states
+        info = {"end_reason": np.full(self.num_envs, "", dtype=object), "activity": st.activity.copy(),
+                "activity_name": _NAMES[st.activity], "distance": st.distance}
+        return st.obs.copy(), _masked(info, self.num_envs)
 
     def step(self, actions):
         if self._states is None:
             raise RuntimeError("call reset() before step()")
         out = apply_last_step(self._states, np.asarray(actions, dtype=np.int64), world=self.world)
-        info = {k: out[k] for k in ("end_code", "distance", "A", "disengagement")}
-        info["activity"] = self._states.activity.copy()
-        info["final_obs"] = out["obs"]
-        done = np.ones(self.num_envs, dtype=bool)
+        act = self._states.activity
+        n = self.num_envs
+        info: dict[str, Any] = _masked({
+            "end_reason": _REASONS[out["end_code"]], "activity": act.copy(), "activity_name": _NAMES[act],
+            "distance": out["distance"], "A": out["A"], "disengagement": out["disengagement"],
+            "end_code": out["end_code"],
+        }, n)
+        done = np.ones(n, dtype=bool)
+        # a copy: with autoreset=False out["obs"] is also the returned observation
+        _final(info, out["obs"].copy(), np.arange(n), done, {k: info[k] for k in _LAST_STEP_INFO})
         if not self.autoreset:
             self._states = None
             return out["obs"], out["reward"], done, ~done, info
         idx = np.arange(self.num_envs)
         self._states = self._handovers(self._next_keys(idx), idx)
         return self._states.obs.copy(), out["reward"], done, ~done, info
+
+
+_LAST_STEP_INFO = ("end_reason", "activity", "activity_name", "distance", "A", "disengagement")
+"""The keys of :class:`LastStepEnv`'s step info: what ``final_info`` holds."""
