@@ -173,3 +173,69 @@ def test_config_errors_name_the_key(tmp_path):
         load(SimConfig, "sim", toml)
     with pytest.raises(ConfigError, match="too_far_m must exceed the farthest start"):
         ApproachEnv(config=SimConfig(too_far_m=5.0))
+
+
+def test_registered_time_limit_and_the_envs_own_limit_end_the_same_step():
+    limit = SimConfig().max_steps
+    assert gym.spec(IDS[0]).max_episode_steps == limit and gym.spec(IDS[1]).max_episode_steps is None
+    env = gym.make(IDS[0])
+    env.reset(seed=0)
+    out = [env.step(1) for _ in range(limit)]  # spin in place: only the limit ends it
+    assert not any(term or trunc for _, _, term, trunc, _ in out[:-1])
+    _, r, term, trunc, info = out[-1]
+    # the env's own timeout (penalty, end reason) on the step the TimeLimit truncates
+    assert trunc and not term and r == -10.0 and info["end_reason"] == "timeout" and info["steps"] == limit
+    env.reset(seed=1)  # the TimeLimit's count restarts with the env's
+    assert not any(env.step(1)[3] for _ in range(limit - 1)) and env.step(1)[3]
+    # make_vec hands the registered limit to the twin as its own (no wrapper counting again)
+    vec = gym.make_vec(IDS[0], num_envs=2, vectorization_mode="vector_entry_point")
+    assert vec.world.cfg.max_steps == limit
+    short = gym.make_vec(IDS[0], num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=4)
+    short.reset(seed=0)
+    trunc = [short.step(np.ones(2, int))[3] for _ in range(4)]
+    assert not np.any(trunc[:3]) and trunc[3].all()
+    from approach_rl.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="max_episode_steps=50 disagrees with \\[sim\\] max_steps=7"):
+        gym.make_vec(IDS[0], num_envs=2, vectorization_mode="vector_entry_point", config=SimConfig(max_steps=7))
+
+
+def _project(tmp_path):
+    """A project folder with its own user model (PC's stopping range moved to 2.0-2.5 m)."""
+    from approach_rl.paths import Paths
+    from approach_rl.sim.config import ActivityOverride
+    from approach_rl.sim.user_model import UserModel
+
+    paths = Paths(processed=tmp_path / "data" / "processed")
+    paths.processed.mkdir(parents=True)
+    UserModel.paper().with_overrides({"PC": ActivityOverride(stopping_range_m=(2.0, 2.5))}).save(paths.user_model)
+    return paths
+
+
+def test_project_dir_uses_the_projects_user_model(tmp_path):
+    paths = _project(tmp_path)
+    default = gym.make(IDS[0]).unwrapped.world
+    for world in (gym.make(IDS[0], project_dir=tmp_path).unwrapped.world,
+                  gym.make(IDS[1], project_dir=str(tmp_path)).unwrapped.world,
+                  gym.make_vec(IDS[0], num_envs=2, vectorization_mode="vector_entry_point",
+                               project_dir=tmp_path).world,
+                  gym.make_vec(IDS[1], num_envs=2, vectorization_mode="vector_entry_point",
+                               project_dir=tmp_path).world):
+        assert (world.stop_lo[0], world.stop_hi[0]) == (2.0, 2.5) != (default.stop_lo[0], default.stop_hi[0])
+        assert len(world.pools.proba) == len(default.pools.proba)  # no ar_predictions.h5: the stand-in
+    # with ar_predictions.h5 present the project's pools are used too: 5 windows per activity
+    import h5py
+
+    y = np.repeat(np.arange(6), 5)
+    proba = np.full((30, 6), 0.1, np.float32)
+    proba[np.arange(30), y] = 0.5
+    with h5py.File(paths.ar_predictions, "w") as f:
+        for m in ("wearable", "camera"):
+            f[f"{m}/proba"], f[f"{m}/y"] = proba, y
+    world = ApproachEnv(project_dir=tmp_path).world
+    assert len(world.pools.proba) == 60 and len(default.pools.proba) != 60
+    assert (world.stop_lo[0], world.stop_hi[0]) == (2.0, 2.5)
+    from approach_rl.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="no such folder"):
+        ApproachEnv(project_dir=tmp_path / "missing")
