@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from approach_rl import config
 from approach_rl.cli._common import friendly_errors
 from approach_rl.console import info
+from approach_rl.settings import Settings
 
 COMMAND_KWARGS = {"epilog": "Every stage reads its own table; unknown keys are errors."}
 
@@ -25,12 +28,9 @@ def command(
     Example: `approach-rl config` then edit `[sim]`'s `r2_form` and `approach-rl run` re-trains
     only P2 and what follows; `approach-rl config --show | less` to read it.
     """
-    from approach_rl import runner
-    from approach_rl.evaluate import configfile
-
-    text = runner.config_template()
+    text = config.template(Settings())
     if show:
         typer.echo(text, nl=False)  # plain: rich would wrap long comment lines
         return
-    configfile.write(out, text, force=force)
-    info(f"wrote {out} ({len(runner.config_tables())} tables)")
+    config.write_template(out, text, force=force)
+    info(f"wrote {out} ({len(dataclasses.fields(Settings))} tables)")

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from approach_rl import config
+from approach_rl import runner, settings
 from approach_rl.sim import derive
-from approach_rl.sim.config import SimConfig
 
 from ._common import (
     DEFAULT_PATHS,
@@ -37,6 +36,5 @@ def command(
 
     Example: `approach-rl derive-ranges --raw-dir data/raw`
     """
-    cfg = config.load(SimConfig, "sim", config_file)
-    derive.run(cfg, paths=make_paths(raw_dir=raw_dir, processed_dir=processed_dir), force=force,
-               config_file=config_file)
+    runner.run_stage(derive.STAGE, settings.load(config_file),
+                     paths=make_paths(raw_dir=raw_dir, processed_dir=processed_dir), force=force)

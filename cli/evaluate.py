@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
+from approach_rl import evaluate, runner, settings
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
     ConfigOpt,
@@ -49,8 +50,7 @@ def command(
 
     Example: `approach-rl evaluate --episodes 2000`, then open reports/report.md.
     """
-    from approach_rl import evaluate
-
-    paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
-    evaluate.run(paths=paths, force=force, config_file=config, episodes=episodes, seed=seed,
-                 confidence_level=confidence_level)
+    cfg = settings.load(config, evaluate={"episodes": episodes, "seed": seed,
+                                          "confidence_level": confidence_level})
+    runner.run_stage(evaluate.STAGE, cfg,
+                     paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir), force=force)

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 from approach_rl.cli._common import ModelsDir, friendly_errors
 from approach_rl.paths import Paths
+from approach_rl.policy import export
 
 _D = Paths()
 
@@ -40,7 +41,5 @@ def command(
 
     Example: `approach-rl export p1 --format torchscript --out robot/`
     """
-    from approach_rl.policy import export
-
     for w in which or ["p1", "p2"]:
         export(w, paths=Paths(models=models_dir), fmt=fmt, out_dir=out)  # type: ignore[arg-type]

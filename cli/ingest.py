@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from approach_rl import config, ingest
+from approach_rl import ingest, runner, settings
 
 from ._common import (
     DEFAULT_PATHS,
@@ -48,12 +48,8 @@ def command(
 
     Example: `approach-rl ingest --raw-dir data/raw --camera-stride 10`
     """
-    cfg = config.load(
-        ingest.IngestConfig,
-        "ingest",
-        config_file,
-        wearable_stride_samples=wearable_stride,
-        camera_stride_frames=camera_stride,
-        bad_frame=bad_frame,
-    )
-    ingest.run(cfg, paths=make_paths(raw_dir=raw_dir, processed_dir=processed_dir), force=force)
+    cfg = settings.load(config_file, ingest={"wearable_stride_samples": wearable_stride,
+                                             "camera_stride_frames": camera_stride,
+                                             "bad_frame": bad_frame})
+    runner.run_stage(ingest.STAGE, cfg, paths=make_paths(raw_dir=raw_dir, processed_dir=processed_dir),
+                     force=force)

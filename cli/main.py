@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
-import importlib
 from typing import Annotated
 
 import typer
 from approach_rl import __version__
+from approach_rl.cli import (
+    config_cmd,
+    derive_ranges,
+    evaluate,
+    export,
+    ingest,
+    run,
+    status,
+    synth,
+    train_ar,
+    train_policy,
+)
 from approach_rl.console import set_verbosity
 
 app = typer.Typer(
@@ -23,18 +34,18 @@ app = typer.Typer(
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
-# (command name, module in approach_rl.cli): help and options live with each command.
+# (command name, module): help and options live with each command.
 COMMANDS = [
-    ("run", "run"),
-    ("synth", "synth"),
-    ("ingest", "ingest"),
-    ("train-ar", "train_ar"),
-    ("derive-ranges", "derive_ranges"),
-    ("train-policy", "train_policy"),
-    ("evaluate", "evaluate"),
-    ("export", "export"),
-    ("status", "status"),
-    ("config", "config_cmd"),
+    ("run", run),
+    ("synth", synth),
+    ("ingest", ingest),
+    ("train-ar", train_ar),
+    ("derive-ranges", derive_ranges),
+    ("train-policy", train_policy),
+    ("evaluate", evaluate),
+    ("export", export),
+    ("status", status),
+    ("config", config_cmd),
 ]
 
 
@@ -56,14 +67,8 @@ def _main(
     set_verbosity(-1 if quiet else verbose)
 
 
-for _name, _module in COMMANDS:
-    try:
-        _mod = importlib.import_module(f"approach_rl.cli.{_module}")
-    except ModuleNotFoundError as _exc:  # a stage not built yet must not break the others
-        if _exc.name != f"approach_rl.cli.{_module}":
-            raise
-        continue
-    app.command(_name, **getattr(_mod, "COMMAND_KWARGS", {}))(_mod.command)
+for _name, _mod in COMMANDS:
+    app.command(_name, **_mod.COMMAND_KWARGS)(_mod.command)
 
 
 def main() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
+from approach_rl import runner, settings
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
     ConfigOpt,
@@ -46,7 +47,6 @@ def command(
 
     Example: `approach-rl run` (the demo, about 10 minutes on 2 cores), `approach-rl run --quick`.
     """
-    from approach_rl import runner
-
-    paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
-    runner.run(paths=paths, force=force, config_file=config, quick=quick, until=until)
+    runner.run(settings.load(config, quick=quick),
+               paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir), force=force,
+               until=until)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
+from approach_rl import runner, settings
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
     ConfigOpt,
@@ -16,6 +17,9 @@ from approach_rl.cli._common import (
     make_paths,
 )
 from approach_rl.console import console
+from rich.table import Table
+
+COMMAND_KWARGS = {"epilog": "Runs nothing; `approach-rl run` then re-runs exactly the stages listed."}
 
 
 @friendly_errors
@@ -31,18 +35,15 @@ def command(
 
     Example: `approach-rl status` after editing approach-rl.toml.
     """
-    from approach_rl import runner
-    from rich.table import Table
-
-    paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
-    rows = runner.status(paths=paths, config_file=config, quick=quick)
+    rows = runner.status(settings.load(config, quick=quick),
+                         paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir))
     table = Table(title="approach-rl status", title_justify="left")
     for col in ("stage", "state", "why", "command"):
         table.add_column(col)
     for r in rows:
         state = ("[dim]skipped[/]" if r.skipped else "[green]up to date[/]" if r.up_to_date
                  else "[yellow]would run[/]")
-        table.add_row(r.stage.name, state, r.reason, f"approach-rl {r.stage.command}")
+        table.add_row(r.stage.name, state, r.reason, f"approach-rl {r.stage.name}")
     console.print(table)
     stale = [r.stage.name for r in rows if not r.up_to_date and not r.skipped]
     console.print(f"would run: {', '.join(stale)}" if stale else "everything is up to date")

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from approach_rl import config, synth
+from approach_rl import runner, settings, synth
 
 from ._common import (
     DEFAULT_PATHS,
@@ -46,5 +46,6 @@ def command(
 
     Example: `approach-rl synth --participants 4 --minutes 2 --seed 1`
     """
-    cfg = config.load(synth.SynthConfig, "synth", config_file, participants=participants, minutes=minutes, seed=seed)
-    synth.run(cfg, paths=make_paths(raw_dir=out, processed_dir=processed_dir), force=force)
+    cfg = settings.load(config_file, synth={"participants": participants, "minutes": minutes, "seed": seed})
+    runner.run_stage(synth.STAGE, cfg, paths=make_paths(raw_dir=out, processed_dir=processed_dir),
+                     force=force)

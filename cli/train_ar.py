@@ -5,8 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from approach_rl import ar, config
-from approach_rl.ar import ArConfig
+from approach_rl import ar, runner, settings
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
     ConfigOpt,
@@ -52,9 +51,9 @@ def command(
 
     Example: `approach-rl train-ar --epochs 10 --device cpu`
     """
-    cfg = config.load(
-        ArConfig, "ar", config_file,
-        epochs_max=epochs, patience_epochs=patience, folds=folds, batch_size=batch_size,
-        wearable_steps=wearable_steps, camera_steps=camera_steps, grid=grid, seed=seed, device=device,
-    )
-    ar.run(cfg, paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir), force=force)
+    cfg = settings.load(config_file, ar={
+        "epochs_max": epochs, "patience_epochs": patience, "folds": folds, "batch_size": batch_size,
+        "wearable_steps": wearable_steps, "camera_steps": camera_steps, "grid": grid, "seed": seed,
+        "device": device})
+    runner.run_stage(ar.STAGE, cfg, paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir),
+                     force=force)

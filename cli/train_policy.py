@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
+from approach_rl import policy, runner, settings
 from approach_rl.cli._common import (
     ConfigOpt,
     ForceOpt,
@@ -67,18 +68,9 @@ def command(
     Example: `approach-rl train-policy p1`, then `approach-rl train-policy p2`
     (or `approach-rl train-policy p2 --navigator scripted`).
     """
-    from approach_rl import policy
-
-    policy.train(
-        which,  # type: ignore[arg-type]
-        paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir),
-        force=force,
-        config_file=config,
-        navigator=navigator,
-        resume=resume,
-        seeds=seeds,
-        seed=seed,
-        episodes=episodes,
-        episodes_per_update=episodes_per_update,
-        test_episodes=test_episodes,
-    )
+    stage = policy.stage(which, seeds=seeds, resume=resume)
+    cfg = settings.load(config, policy={"navigator": navigator, which: {
+        "seed": seed, "episodes": episodes, "episodes_per_update": episodes_per_update,
+        "test_episodes": test_episodes}})
+    runner.run_stage(stage, cfg, paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir),
+                     force=force)

@@ -1,24 +1,31 @@
-"""Typed stage configs, overridable from one TOML file a user can edit.
+"""Typed configs and the TOML file a user edits: reading it, building dataclasses from it, and
+writing ``approach-rl config``'s commented template.
 
 Each stage defines a dataclass (one docstring per field, units in the names). The project's
 ``approach-rl.toml`` holds one table per stage (``[ingest]``, ``[ar]``, ``[sim]``, ...); a key it
-does not know is an error, not a silent no-op. The resolved config is stored next to every
+does not know is an error, not a silent no-op. Which tables exist, and how they are resolved
+into one object, is :mod:`approach_rl.settings`. The resolved config is stored next to every
 artifact and inside every model file.
 """
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import hashlib
+import inspect
 import json
 import sys
+import textwrap
 import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
-from approach_rl.errors import ConfigError
+import tomli_w
+from approach_rl import atomic
+from approach_rl.errors import ApproachRLError, ConfigError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -46,18 +53,6 @@ def load_toml(path: str | Path | None) -> dict[str, Any]:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from None
 
 
-def section(doc: Mapping[str, Any], dotted: str) -> dict[str, Any]:
-    """The table at ``dotted`` (e.g. ``"policy.p1"``) or an empty dict."""
-    node: Any = doc
-    for part in dotted.split("."):
-        if not isinstance(node, Mapping):
-            raise ConfigError(f"[{dotted}]: expected a table, got {type(node).__name__}")
-        node = node.get(part, {})
-    if not isinstance(node, Mapping):
-        raise ConfigError(f"[{dotted}]: expected a table, got {type(node).__name__}")
-    return dict(node)
-
-
 def build(cls: type[T], values: Mapping[str, Any] | None = None, *, where: str = "") -> T:
     """Construct dataclass ``cls`` from ``values``, recursing into nested dataclasses.
 
@@ -79,22 +74,6 @@ def build(cls: type[T], values: Mapping[str, Any] | None = None, *, where: str =
         return cls(**kwargs)
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"[{where or cls.__name__}]: {exc}") from None
-
-
-def override(cfg: T, where: str = "", **changes: Any) -> T:
-    """A copy of ``cfg`` with the non-``None`` ``changes`` applied (CLI flags over TOML)."""
-    changes = {k: v for k, v in changes.items() if v is not None}
-    if not changes:
-        return cfg
-    merged = {**to_dict(cfg), **changes}
-    return build(type(cfg), merged, where=where)
-
-
-def load(cls: type[T], table: str, config_file: str | Path | None = None, **changes: Any) -> T:
-    """Defaults <- TOML table <- CLI flags: the resolved config for one stage."""
-    doc = load_toml(config_file)
-    cfg = build(cls, section(doc, table), where=table)
-    return override(cfg, table, **changes)
 
 
 def to_dict(cfg: Any) -> dict[str, Any]:
@@ -181,3 +160,93 @@ def _coerce(tp: Any, value: Any, key: str) -> Any:
             raise ConfigError(f"{key}: expected a path, got {value!r}")
         return Path(value)
     return value
+
+
+# -- `approach-rl config`: the commented template ----------------------------------------------
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """``{field: docstring}`` from the string literal under each field (base classes first)."""
+    docs: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        if not dataclasses.is_dataclass(klass):
+            continue
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
+        except (OSError, TypeError, SyntaxError):  # no source (a frozen app): no comments
+            continue
+        body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+        for node, nxt in zip(body, body[1:], strict=False):
+            if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                    and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
+                    and isinstance(nxt.value.value, str)):
+                docs[node.target.id] = inspect.cleandoc(nxt.value.value)
+    return docs
+
+
+def _comment(text: str) -> list[str]:
+    out = []
+    for para in text.splitlines():
+        out += [f"# {w}".rstrip() for w in textwrap.wrap(para, 94) or [""]]
+    return out
+
+
+def _dataclass_of(tp: Any) -> type | None:
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
+        return tp
+    for arg in typing.get_args(tp):
+        found = _dataclass_of(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _template_table(cfg: Any, where: str, lines: list[str]) -> None:
+    cls = type(cfg)
+    docs = field_docs(cls)
+    hints = typing.get_type_hints(cls)
+    doc = inspect.getdoc(cls)
+    lines.append("")
+    if doc and doc != inspect.getdoc(dataclasses.dataclass):
+        lines += _comment(doc.splitlines()[0])
+    lines.append(f"[{where}]")
+    nested = []
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        current = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(current):
+            nested.append((f.name, current))
+            continue
+        lines += _comment(docs.get(f.name, ""))
+        plain = _plain(current)
+        if plain is None:  # TOML has no null
+            lines.append(f"# {f.name} =   (unset by default)")
+        elif isinstance(plain, Mapping) and not plain:
+            inner = _dataclass_of(hints[f.name])
+            keys = f" with keys {', '.join(x.name for x in dataclasses.fields(inner))}" if inner else ""
+            lines += _comment(f"(empty by default; one table per key, e.g. "
+                              f"[{where}.{f.name}.<name>]{keys})")
+        else:
+            lines += tomli_w.dumps({f.name: plain}).rstrip().splitlines()
+    for name, current in nested:
+        _template_table(current, f"{where}.{name}", lines)
+
+
+def template(tables: Any) -> str:
+    """The commented TOML of ``tables`` (a dataclass whose fields are the tables, such as
+    :class:`approach_rl.settings.Settings`), every value as ``tables`` holds it."""
+    lines = [
+        "# approach-rl configuration: every stage's settings at their defaults.",
+        "# Edit a value to change it; delete a line to go back to the default. Unknown keys are",
+        "# errors. Command-line flags override this file. Written by `approach-rl config`.",
+    ]
+    for f in dataclasses.fields(tables):
+        _template_table(getattr(tables, f.name), f.name, lines)
+    return "\n".join(lines) + "\n"
+
+
+def write_template(target: Path, text: str, *, force: bool = False) -> Path:
+    if Path(target).exists() and not force:
+        raise ApproachRLError(f"{target} exists: pass --force to overwrite it, or --show to print")
+    return atomic.write_text(target, text)

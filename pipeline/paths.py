@@ -56,5 +56,10 @@ class Paths:
     def ar_model(self, modality: str) -> Path:
         return self.models / f"ar_{modality}.pt"
 
-    def policy_model(self, which: str) -> Path:
-        return self.models / f"{which}.pt"
+    def policy_model(self, which: str, seed: int | None = None) -> Path:
+        """``models/p1.pt``; ``seed``: the extra seeds of ``train-policy --seeds K``."""
+        return self.models / (f"{which}.pt" if seed is None else f"{which}_seed{seed}.pt")
+
+    def policy_seeds(self, which: str) -> Path:
+        """The summary of a ``train-policy --seeds K`` run: its seeds, mean and interval."""
+        return self.reports / "policy" / f"{which}_seeds.json"

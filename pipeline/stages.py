@@ -1,13 +1,10 @@
-"""Stage caching: each stage declares its config, inputs and outputs; a lock file records
-their hashes, and an unchanged stage is skipped with a one-line message (weasel-style).
+"""The stage contract and the lock file.
 
-Usage inside a stage's ``run``::
-
-    spec = StageSpec("ingest", config=to_dict(cfg), inputs=[...], outputs=[...])
-    if not force and up_to_date(spec, paths):
-        return ...  # prints "ingest: up to date (nothing changed)"
-    ... do the work, writing outputs atomically ...
-    record(spec, paths)
+A :class:`Stage` declares, for the resolved settings, what it depends on and writes
+(:class:`StageSpec`: config dict, input files, output files) and how to do the work. The lock
+file records each stage's config hash and the content hashes of its inputs and outputs;
+:func:`status` compares against it. Only :mod:`approach_rl.runner` calls :func:`status` and
+:func:`record` around a stage's ``execute``, so skipping works the same for every stage.
 """
 
 from __future__ import annotations
@@ -16,14 +13,17 @@ import hashlib
 import json
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from approach_rl import atomic
 from approach_rl.config import config_hash
-from approach_rl.console import info
 from approach_rl.paths import Paths
+
+if TYPE_CHECKING:  # for annotations only: settings imports every stage package, which import this
+    from approach_rl.settings import Settings
 
 _CHUNK = 1 << 20
 
@@ -32,15 +32,34 @@ _CHUNK = 1 << 20
 class StageSpec:
     """What a stage depends on and produces."""
 
-    name: str
     config: dict[str, Any]
+    """The settings it reads (a changed value re-runs it); only those, so others do not."""
     inputs: list[Path] = field(default_factory=list)
     outputs: list[Path] = field(default_factory=list)
 
 
+def _runs(paths: Paths) -> str | None:
+    return None
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One step of the pipeline, as the runner drives it."""
+
+    name: str
+    """Its lock entry and its subcommand: ``ingest``, ``train-policy p1``, ..."""
+    spec: Callable[[Settings, Paths], StageSpec]
+    """What it reads and writes under these settings; reads no file beyond its inputs."""
+    execute: Callable[[Settings, Paths], Any]
+    """Does the work, every output written atomically; called only when the stage is stale or
+    forced. What it returns is the stage's result for Python callers."""
+    left_out: Callable[[Paths], str | None] = _runs
+    """Why ``approach-rl run`` leaves the stage out this time (``None``: it runs). Only synth
+    has one: it never writes over a user's own data."""
+
+
 @dataclass
 class StageStatus:
-    name: str
     up_to_date: bool
     reason: str
 
@@ -95,43 +114,39 @@ def read_lock(paths: Paths) -> dict[str, Any]:
         return {}
 
 
-def status(spec: StageSpec, paths: Paths) -> StageStatus:
-    """Whether ``spec`` is up to date against the lock, and if not, why."""
-    entry = read_lock(paths).get(spec.name)
+def status(name: str, spec: StageSpec, paths: Paths) -> StageStatus:
+    """Whether stage ``name`` under ``spec`` is up to date against the lock, and if not, why."""
+    entry = read_lock(paths).get(name)
     if entry is None:
-        return StageStatus(spec.name, False, "never run")
+        return StageStatus(False, "never run")
     if entry.get("config_hash") != config_hash(spec.config):
-        return StageStatus(spec.name, False, "config changed")
+        return StageStatus(False, "config changed")
     for out in spec.outputs:
         if not Path(out).exists():
-            return StageStatus(spec.name, False, f"output {out} missing")
+            return StageStatus(False, f"output {out} missing")
         if entry.get("outputs", {}).get(_key(out)) != file_hash(out):
-            return StageStatus(spec.name, False, f"output {out} changed since it was written")
+            return StageStatus(False, f"output {out} changed since it was written")
     recorded = entry.get("inputs", {})
     if set(recorded) != {_key(p) for p in spec.inputs}:
-        return StageStatus(spec.name, False, "inputs changed")
+        return StageStatus(False, "inputs changed")
     for inp in spec.inputs:
         if not Path(inp).exists():
-            return StageStatus(spec.name, False, f"input {inp} missing")
+            return StageStatus(False, f"input {inp} missing")
         if recorded.get(_key(inp)) != file_hash(inp):
-            return StageStatus(spec.name, False, f"input {inp} changed")
-    return StageStatus(spec.name, True, "nothing changed")
+            return StageStatus(False, f"input {inp} changed")
+    return StageStatus(True, "nothing changed")
 
 
-def up_to_date(spec: StageSpec, paths: Paths, *, force: bool = False) -> bool:
-    """True (and says so) when the stage can be skipped."""
-    if force:
-        return False
-    st = status(spec, paths)
-    if st.up_to_date:
-        info(f"{spec.name}: up to date (nothing changed)")
-    return st.up_to_date
+def wrote(name: str, path: Path, paths: Paths) -> bool:
+    """Whether stage ``name``'s last recorded run wrote ``path`` as it is now."""
+    recorded = read_lock(paths).get(name, {}).get("outputs", {}).get(_key(path))
+    return Path(path).exists() and recorded == file_hash(path)
 
 
-def record(spec: StageSpec, paths: Paths) -> None:
+def record(name: str, spec: StageSpec, paths: Paths) -> None:
     """Record a finished stage's config and input/output hashes in the lock file."""
     lock = read_lock(paths)
-    lock[spec.name] = {
+    lock[name] = {
         "config_hash": config_hash(spec.config),
         "config": spec.config,
         "inputs": {_key(p): file_hash(p) for p in spec.inputs if Path(p).exists()},

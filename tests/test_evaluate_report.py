@@ -4,11 +4,11 @@ import csv
 import json
 
 import pytest
+from _fake_episodes import fake_episodes
 from approach_rl import ACTIVITIES, PAPER_CITATION, config
 from approach_rl.errors import ConfigError
 from approach_rl.evaluate import report
 from approach_rl.evaluate.config import EvaluateConfig
-from approach_rl.evaluate.fake import fake_episodes
 from approach_rl.evaluate.markdown import md_table
 from approach_rl.paths import Paths
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from approach_rl import ACTIVITIES, PAPER_CITATION
-from approach_rl.evaluate import paper, stats, tables
-from approach_rl.evaluate.fake import fake_episodes
+from _fake_episodes import fake_episodes
+from approach_rl import ACTIVITIES, PAPER_CITATION, stats
+from approach_rl.evaluate import paper, tables
 from approach_rl.evaluate.schema import LAST_STEP_METHODS, ls, required_columns
 
 

@@ -4,14 +4,14 @@ the simulation draws from.
 
 Python API::
 
-    from approach_rl import ar
-    result = ar.run()                                    # the `train-ar` stage
+    from approach_rl import ar, runner, settings
+    runner.run_stage(ar.STAGE, settings.load())          # the `train-ar` stage, cached
     rec = ar.load_recognizer("models/ar_wearable.pt")    # inference on new windows
     proba = rec.predict_proba(X)                         # (N, len(rec.activities)), float32
 """
 
 from approach_rl.ar.config import ArConfig
 from approach_rl.ar.model import Recognizer, load_recognizer
-from approach_rl.ar.stage import ArResult, run, spec, write_cache
+from approach_rl.ar.stage import STAGE, ArResult, write_cache
 
-__all__ = ["ArConfig", "ArResult", "Recognizer", "load_recognizer", "run", "spec", "write_cache"]
+__all__ = ["STAGE", "ArConfig", "ArResult", "Recognizer", "load_recognizer", "write_cache"]

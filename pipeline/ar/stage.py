@@ -7,7 +7,7 @@ import json
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5py
 import numpy as np
@@ -22,6 +22,9 @@ from approach_rl.ar.train import cpu_threads, deterministic, fit, resolve_device
 from approach_rl.console import info, progress
 from approach_rl.paths import Paths
 
+if TYPE_CHECKING:  # annotations only: settings imports this package
+    from approach_rl.settings import Settings
+
 N_CHECK_WINDOWS = 4
 """Windows whose final-fit probabilities are stored in the model file, so a reload can be
 checked against them (``Recognizer.info["check"]``)."""
@@ -29,9 +32,8 @@ checked against them (``Recognizer.info["check"]``)."""
 
 @dataclass
 class ArResult:
-    """What `train-ar` produced (``skipped`` when the stage was up to date)."""
+    """What `train-ar` produced."""
 
-    skipped: bool
     metrics: dict[str, Any] = field(default_factory=dict)
     """metrics.json's content: modality -> split kind -> accuracy_mean, ..."""
     outputs: list[Path] = field(default_factory=list)
@@ -45,15 +47,15 @@ def report_dir(paths: Paths) -> Path:
     return paths.reports / "ar"
 
 
-def spec(cfg: ArConfig, paths: Paths) -> stages.StageSpec:
+def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
     """The stage's config, inputs and outputs, for caching and `approach-rl status`."""
+    cfg = settings.ar
     outputs = [paths.ar_predictions, report_dir(paths) / "metrics.json"]
     if cfg.final_fit:
         outputs += [paths.ar_model(m) for m in cfg.modalities]
     if cfg.grid:
         outputs += [report_dir(paths) / f"grid_{m}.csv" for m in cfg.modalities]
     return stages.StageSpec(
-        "train-ar",
         config=config.to_dict(cfg),
         inputs=[input_path(paths, m) for m in cfg.modalities],
         outputs=outputs,
@@ -149,14 +151,9 @@ def _check_same_activities(windows: dict[str, Windows]) -> None:
         raise errors.InputError(f"expected the same activity list in every dataset, got {detail}: rerun `approach-rl ingest`")
 
 
-def run(cfg: ArConfig | None = None, *, paths: Paths = Paths(), force: bool = False,
-        config_file: str | Path | None = None) -> ArResult:
+def execute(settings: Settings, paths: Paths) -> ArResult:
     """Cross-validate, cache out-of-fold predictions, fit the final models, report."""
-    cfg = cfg if cfg is not None else config.load(ArConfig, "ar", config_file)
-    sp = spec(cfg, paths)
-    if stages.up_to_date(sp, paths, force=force):
-        metrics_path = report_dir(paths) / "metrics.json"
-        return ArResult(skipped=True, metrics=json.loads(metrics_path.read_text()), outputs=sp.outputs)
+    cfg = settings.ar
     readings = {}
     for m in cfg.modalities:
         try:
@@ -193,13 +190,15 @@ def run(cfg: ArConfig | None = None, *, paths: Paths = Paths(), force: bool = Fa
     final_meta = {m: {"epochs": r.info["epochs"], "n_windows": r.info["n_windows"]} for m, r in finals.items()}
     activities = {m: w.activities for m, w in windows.items()}
     outputs.append(write_reports(report_dir(paths), results, activities, config.to_dict(cfg), final_meta))
-    stages.record(sp, paths)
     metrics = json.loads((report_dir(paths) / "metrics.json").read_text())
     for m, by_kind in metrics.items():
         for k, v in by_kind.items():
             info(f"train-ar: {m} {k} folds: accuracy {v['accuracy_mean']:.2%} +- {v['accuracy_std']:.2%}, "
                  f"macro F1 {v['macro_f1']:.3f} ({v['n_windows']} windows, {v['n_participants']} participants)")
-    return ArResult(skipped=False, metrics=metrics, outputs=outputs)
+    return ArResult(metrics=metrics, outputs=outputs)
+
+
+STAGE = stages.Stage("train-ar", spec, execute)
 
 
 def _grid(w: Windows, seqs: np.ndarray, cfg: ArConfig, device: torch.device, bar: _Bar) -> list[dict[str, Any]]:

@@ -16,8 +16,8 @@ from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
-from approach_rl import ACTIVITIES
-from approach_rl.evaluate import paper, stats
+from approach_rl import ACTIVITIES, stats
+from approach_rl.evaluate import paper
 from approach_rl.evaluate.schema import LAST_STEP_METHODS, ZONES_M, ls
 
 try:

@@ -1,6 +1,6 @@
 """E4 and OpenPose parsers and windowing: ``approach-rl ingest`` (docs/data.md)."""
 
 from approach_rl.ingest.config import IngestConfig
-from approach_rl.ingest.stage import IngestResult, run, spec
+from approach_rl.ingest.stage import STAGE, IngestResult
 
-__all__ = ["IngestConfig", "IngestResult", "run", "spec"]
+__all__ = ["STAGE", "IngestConfig", "IngestResult"]

@@ -6,6 +6,7 @@ import json
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
@@ -23,6 +24,9 @@ from .config import (
     IngestConfig,
 )
 from .windows import segment_bounds, window_starts
+
+if TYPE_CHECKING:  # annotations only: settings imports this package
+    from approach_rl.settings import Settings
 
 
 @dataclass
@@ -52,11 +56,10 @@ class Windows:
 
 @dataclass
 class IngestResult:
-    """What ``run`` produced; ``skipped`` when the cache said nothing changed."""
+    """What ``execute`` produced."""
 
     wearable: Path
     camera: Path
-    skipped: bool
     windows: dict[str, int] = field(default_factory=dict)
     dropped: dict[str, dict[str, int]] = field(default_factory=dict)
 
@@ -70,30 +73,20 @@ def _segments(cfg: IngestConfig, paths: Paths) -> list[manifest.Segment]:
     return manifest.read(paths.manifest, paths.raw, cfg.activities, cfg.default_fps)
 
 
-def spec(cfg: IngestConfig, paths: Paths) -> stages.StageSpec:
+def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
     """Inputs: the manifest and every recording it names (ACC.csv files, OpenPose folders)."""
-    segs = _segments(cfg, paths)
+    segs = _segments(settings.ingest, paths)
     sources = list(dict.fromkeys(_source(paths, s) for s in segs))
     return stages.StageSpec(
-        "ingest",
-        config=config.to_dict(cfg),
+        config=config.to_dict(settings.ingest),
         inputs=[paths.manifest, *sources],
         outputs=[paths.wearable_h5, paths.camera_h5],
     )
 
 
-def run(
-    cfg: IngestConfig | None = None,
-    *,
-    paths: Paths = Paths(),
-    force: bool = False,
-    config_file: str | Path | None = None,
-) -> IngestResult:
-    """Window every manifest segment and write both datasets atomically (cached)."""
-    cfg = cfg or config.load(IngestConfig, "ingest", config_file)
-    st = spec(cfg, paths)
-    if stages.up_to_date(st, paths, force=force):
-        return IngestResult(paths.wearable_h5, paths.camera_h5, skipped=True)
+def execute(settings: Settings, paths: Paths) -> IngestResult:
+    """Window every manifest segment and write both datasets atomically."""
+    cfg = settings.ingest
     segs = _segments(cfg, paths)
     by_rec: dict[str, list[manifest.Segment]] = {}
     for s in segs:
@@ -118,15 +111,16 @@ def run(
         if not len(w):
             warn(f"ingest: no {w.modality} windows (the manifest has no usable {w.modality} segments)")
         _write(paths.wearable_h5 if w.modality == "wearable" else paths.camera_h5, w, cfg)
-    stages.record(st, paths)
     report.print_summary(out, cfg.activities)
     return IngestResult(
         paths.wearable_h5,
         paths.camera_h5,
-        skipped=False,
         windows={m: len(w) for m, w in out.items()},
         dropped={m: dict(w.dropped) for m, w in out.items()},
     )
+
+
+STAGE = stages.Stage("ingest", spec, execute)
 
 
 def _check_end(cfg: IngestConfig, paths: Paths, seg: manifest.Segment, duration_s: float) -> None:

@@ -2,9 +2,7 @@
 
 Public API::
 
-    train(which, cfg=None, *, paths, force, config_file, navigator, resume, seeds, **overrides)
-    run(cfg=None, *, paths, force, config_file)      # P1 then P2, as `approach-rl run` does
-    spec(cfg=None, paths, *, which="p1", ...)        # StageSpec of `train-policy <which>`
+    stage(which, *, seeds=1, resume=False) -> Stage  # `train-policy <which>`, for runner.run_stage
     load_policy(path) -> PolicyNet                   # .act(obs, greedy=True, rng=None), .probs(obs)
     export(which, *, paths, fmt="auto", out_dir=None) -> list[Path]
 """
@@ -14,7 +12,7 @@ from __future__ import annotations
 from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
 from approach_rl.policy.export import export
 from approach_rl.policy.net import ACTIONS, OBS_FIELDS, PolicyNet, load_policy, save_policy
-from approach_rl.policy.stage import outputs, run, spec, train
+from approach_rl.policy.stage import outputs, spec, stage, train
 
 __all__ = [
     "ACTIONS",
@@ -26,8 +24,8 @@ __all__ = [
     "export",
     "load_policy",
     "outputs",
-    "run",
     "save_policy",
     "spec",
+    "stage",
     "train",
 ]

@@ -3,19 +3,23 @@
 from __future__ import annotations
 
 import dataclasses
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from approach_rl import atomic, config, errors, stages
 from approach_rl.console import info
-from approach_rl.evaluate.stats import mean_ci
 from approach_rl.paths import Paths
 from approach_rl.policy import curves, testing
-from approach_rl.policy.config import PoliciesConfig, PolicyConfig, Which
+from approach_rl.policy.config import PolicyConfig, Which
 from approach_rl.policy.net import ACTIONS, PolicyNet, load_policy, save_policy
 from approach_rl.policy.trainer import TrainResult, train_loop
 from approach_rl.policy.world import World, approach_env, last_step_env, load_world
+from approach_rl.stats import mean_ci
+
+if TYPE_CHECKING:  # annotations only: settings imports this package
+    from approach_rl.settings import Settings
 
 
 def reports_dir(paths: Paths) -> Path:
@@ -27,26 +31,8 @@ def outputs(which: str, paths: Paths, seeds: int = 1) -> list[Path]:
     out = [paths.policy_model(which), rep / f"{which}_test.json", rep / f"{which}_curves.csv",
            rep / f"{which}_curves.png"]
     if seeds > 1:
-        out.append(rep / f"{which}_seeds.json")
+        out.append(paths.policy_seeds(which))
     return out
-
-
-def resolve(which: Which, cfg: PolicyConfig | PoliciesConfig | None,
-            config_file: str | Path | None, navigator: str | None,
-            **overrides: Any) -> tuple[PolicyConfig, str]:
-    """The policy's config (defaults <- TOML <- ``cfg`` <- ``overrides``) and the navigator
-    handing over to P2 (``p1`` or ``scripted``)."""
-    if which not in ("p1", "p2"):
-        raise errors.ConfigError(f"policy: expected p1 or p2, got {which!r}")
-    whole = cfg if isinstance(cfg, PoliciesConfig) else None
-    if whole is None:
-        whole = config.load(PoliciesConfig, "policy", config_file)
-    pcfg = cfg if isinstance(cfg, PolicyConfig) else whole.get(which)
-    pcfg = config.override(pcfg, f"policy.{which}", **overrides)
-    nav = navigator or whole.navigator
-    if nav not in ("p1", "scripted"):
-        raise errors.ConfigError(f"--navigator: expected p1 or scripted, got {nav!r}")
-    return pcfg, nav
 
 
 P2_ONLY_SIM_FIELDS: tuple[str, ...] = ("last_steps_m", "r2_form", "p2_failure_reward",
@@ -64,23 +50,27 @@ def sim_hash_config(sim_cfg: Any, which: str) -> dict[str, Any]:
     return conf
 
 
-def spec(cfg: PolicyConfig | PoliciesConfig | None = None, paths: Paths = Paths(), *,
-         which: Which = "p1", config_file: str | Path | None = None,
-         navigator: str | None = None, seeds: int = 1, sim_cfg: Any = None) -> stages.StageSpec:
+def spec(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1) -> stages.StageSpec:
     """What ``train-policy <which>`` depends on and writes (the sim config is part of it)."""
-    from approach_rl.policy.world import sim_config
-
-    pcfg, nav = resolve(which, cfg, config_file, navigator)
-    conf: dict[str, Any] = {"policy": config.to_dict(pcfg),
-                            "sim": sim_hash_config(sim_config(config_file, sim_cfg), which),
-                            "seeds": seeds}
+    conf: dict[str, Any] = {"policy": config.to_dict(settings.policy.get(which)),
+                            "sim": sim_hash_config(settings.sim, which), "seeds": seeds}
     inputs = [paths.user_model] + ([paths.ar_predictions] if paths.ar_predictions.exists() else [])
     if which == "p2":
-        conf["navigator"] = nav
+        conf["navigator"] = nav = settings.policy.navigator
         if nav == "p1":
             inputs.append(paths.policy_model("p1"))
-    return stages.StageSpec(f"train-policy {which}", config=conf, inputs=inputs,
-                            outputs=outputs(which, paths, seeds))
+    return stages.StageSpec(config=conf, inputs=inputs, outputs=outputs(which, paths, seeds))
+
+
+def stage(which: str, *, seeds: int = 1, resume: bool = False) -> stages.Stage:
+    """``train-policy <which>``: ``seeds > 1`` trains seeds ``seed .. seed + K - 1``;
+    ``resume`` continues an interrupted run from its checkpoints."""
+    if which not in ("p1", "p2"):
+        raise errors.ConfigError(f"policy: expected p1 or p2, got {which!r}")
+    if seeds < 1:
+        raise errors.ConfigError(f"--seeds: expected at least 1, got {seeds}")
+    return stages.Stage(f"train-policy {which}", partial(spec, which=which, seeds=seeds),
+                        partial(train, which=which, seeds=seeds, resume=resume))
 
 
 def _navigator(which: str, nav: str, paths: Paths) -> Any:
@@ -125,34 +115,23 @@ def _train_one(which: str, pcfg: PolicyConfig, make_env: Any, fingerprint: str, 
     return result
 
 
-def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
-          paths: Paths = Paths(), force: bool = False, config_file: str | Path | None = None,
-          navigator: str | None = None, resume: bool = False, seeds: int = 1,
-          sim_cfg: Any = None, **overrides: Any) -> dict[str, Any]:
+def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
+          resume: bool = False) -> dict[str, Any]:
     """Train policy ``which`` (``p1`` or ``p2``), test it, write ``models/<which>.pt``.
 
-    Returns the test metrics (the content of ``reports/policy/<which>_test.json``). ``seeds > 1``
-    trains seeds ``seed .. seed + K - 1``; the model file keeps the first, and
-    ``<which>_seeds.json`` the mean and 95% confidence interval over all of them.
-    ``overrides`` (e.g. ``episodes=4096``) replace fields of the policy's config.
+    Returns the test metrics (the content of ``reports/policy/<which>_test.json``). With
+    ``seeds > 1`` the model file keeps the first seed, and ``<which>_seeds.json`` the mean and
+    95% confidence interval over all of them.
     """
-    pcfg, nav = resolve(which, cfg, config_file, navigator, **overrides)
-    if seeds < 1:
-        raise errors.ConfigError(f"--seeds: expected at least 1, got {seeds}")
-    world = load_world(paths, config_file=config_file, sim_cfg=sim_cfg)
+    pcfg, nav = settings.policy.get(which), settings.policy.navigator
+    world = load_world(paths, sim_cfg=settings.sim)
     if which == "p2" and len(world.sim_config.last_steps_m) != len(ACTIONS["p2"]):
         # the network, the exports and the baselines all assume the paper's four last steps
         raise errors.ConfigError(
             f"[sim] last_steps_m: P2 has {len(ACTIONS['p2'])} actions, got "
             f"{len(world.sim_config.last_steps_m)} step sizes; give exactly "
             f"{len(ACTIONS['p2'])} (the paper's are 0.0, 0.3, 0.6, 0.9)")
-    st = spec(pcfg, paths, which=which, config_file=config_file, navigator=nav, seeds=seeds,
-              sim_cfg=world.sim_config)
-    test_json = reports_dir(paths) / f"{which}_test.json"
-    if stages.up_to_date(st, paths, force=force):
-        import json
-
-        return json.loads(test_json.read_text(encoding="utf-8"))
+    st = spec(settings, paths, which=which, seeds=seeds)
     handover = _navigator(which, nav, paths)
     make_env = _env_factory(which, world, handover)
     # the world's files too: a checkpoint trained on another user model, prediction cache or
@@ -164,7 +143,7 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
     first: dict[str, Any] = {}
     for s in range(seeds):
         seed_cfg = dataclasses.replace(pcfg, seed=pcfg.seed + s)
-        model = paths.policy_model(which) if s == 0 else paths.models / f"{which}_seed{seed_cfg.seed}.pt"
+        model = paths.policy_model(which, None if s == 0 else seed_cfg.seed)
         done = _finished(model, f"{fingerprint}:{seed_cfg.seed}") if resume else None
         if done is not None:  # --resume after an interruption: this seed had finished
             per_seed.append(done)
@@ -189,10 +168,9 @@ def train(which: Which, cfg: PolicyConfig | PoliciesConfig | None = None, *,
                              f"{which.upper()} REINFORCE, seed {seed_cfg.seed}")
             curves.write_tensorboard(result.curve, rep / "tensorboard" / f"{which}_seed{seed_cfg.seed}")
         _checkpoint(paths, which, seed_cfg.seed).unlink(missing_ok=True)
-    atomic.write_json(test_json, first)
+    atomic.write_json(rep / f"{which}_test.json", first)
     if seeds > 1:
-        atomic.write_json(rep / f"{which}_seeds.json", seed_summary(per_seed))
-    stages.record(st, paths)
+        atomic.write_json(paths.policy_seeds(which), seed_summary(per_seed))
     info(testing.headline(which, first))
     return first
 
@@ -210,13 +188,4 @@ def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def run(cfg: PoliciesConfig | None = None, *, paths: Paths = Paths(), force: bool = False,
-        config_file: str | Path | None = None, which: tuple[Which, ...] = ("p1", "p2"),
-        sim_cfg: Any = None) -> dict[str, dict[str, Any]]:
-    """Train (or skip, when up to date) P1 then P2, as ``approach-rl run`` does."""
-    cfg = cfg or config.load(PoliciesConfig, "policy", config_file)
-    return {w: train(w, cfg, paths=paths, force=force, config_file=config_file,
-                     sim_cfg=sim_cfg) for w in which}
-
-
-__all__ = ["PolicyNet", "run", "spec", "train"]
+__all__ = ["PolicyNet", "spec", "stage", "train"]

@@ -8,9 +8,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from approach_rl import config, errors
+from approach_rl import errors
 from approach_rl.console import warn
 from approach_rl.paths import Paths
+from approach_rl.sim.config import SimConfig
 
 Navigator = Callable[[np.ndarray], np.ndarray]
 
@@ -26,14 +27,7 @@ class World:
     predictions_path: Path | None
 
 
-def sim_config(config_file: str | Path | None = None, sim_cfg: Any = None) -> Any:
-    from approach_rl.sim.config import SimConfig
-
-    return sim_cfg if sim_cfg is not None else config.load(SimConfig, "sim", config_file)
-
-
-def load_world(paths: Paths, *, config_file: str | Path | None = None, sim_cfg: Any = None,
-               quiet: bool = False) -> World:
+def load_world(paths: Paths, *, sim_cfg: SimConfig | None = None, quiet: bool = False) -> World:
     """Read the user model (required) and the prediction cache (optional) for the envs.
 
     Without ``user_model.json``: run derive-ranges first. Without the prediction cache the
@@ -52,8 +46,7 @@ def load_world(paths: Paths, *, config_file: str | Path | None = None, sim_cfg: 
     elif not quiet:
         warn(f"{paths.ar_predictions} not found: using the simulation's stand-in recognizer "
              "(run `approach-rl train-ar` for the real one)")
-    return World(sim_config(config_file, sim_cfg), user_model, predictions, paths.user_model,
-                 pred_path)
+    return World(sim_cfg or SimConfig(), user_model, predictions, paths.user_model, pred_path)
 
 
 def _load_predictions(path: Path) -> Any:

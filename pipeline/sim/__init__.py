@@ -4,7 +4,6 @@ derive-ranges``, the Gymnasium environments ``approach_rl/Approach-v0`` and
 
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.core import END_REASONS
-from approach_rl.sim.derive import run, spec
 from approach_rl.sim.user_model import UserModel
 
-__all__ = ["END_REASONS", "SimConfig", "UserModel", "run", "spec"]
+__all__ = ["END_REASONS", "SimConfig", "UserModel"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from approach_rl import ACTIVITIES, config, stages
 from approach_rl.console import info
@@ -19,6 +20,9 @@ from approach_rl.errors import InputError, finite_number
 from approach_rl.paths import Paths
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.user_model import UserModel
+
+if TYPE_CHECKING:  # annotations only: settings imports this package
+    from approach_rl.settings import Settings
 
 HEADER = ("participant", "activity", "distance_m", "disengagement")
 SCORE_MAX = 100.0
@@ -31,29 +35,18 @@ def _stage_config(cfg: SimConfig) -> dict:
     return {k: full[k] for k in ("near_recording_m", "far_recording_m", "user_model")}
 
 
-def spec(cfg: SimConfig | None, paths: Paths) -> stages.StageSpec:
-    cfg = cfg or SimConfig()
+def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
     csv_path = paths.disengagement_csv
     return stages.StageSpec(
-        "derive-ranges",
-        config=_stage_config(cfg),
+        config=_stage_config(settings.sim),
         inputs=[csv_path] if csv_path.exists() else [],
         outputs=[paths.user_model],
     )
 
 
-def run(
-    cfg: SimConfig | None = None,
-    *,
-    paths: Paths = Paths(),
-    force: bool = False,
-    config_file: str | Path | None = None,
-) -> UserModel:
-    """Write ``paths.user_model`` and return it (read back when nothing changed)."""
-    cfg = cfg or config.load(SimConfig, "sim", config_file)
-    s = spec(cfg, paths)
-    if stages.up_to_date(s, paths, force=force):
-        return UserModel.load(paths.user_model)
+def execute(settings: Settings, paths: Paths) -> UserModel:
+    """Write ``paths.user_model`` and return it."""
+    cfg = settings.sim
     paper = UserModel.paper()
     csv_path = paths.disengagement_csv
     if csv_path.exists():
@@ -66,9 +59,11 @@ def run(
         where = f"the paper's Tables 1-2 ({csv_path} not found)"
     model = replace(model.with_overrides(cfg.user_model), extra={"config": _stage_config(cfg)})
     model.save(paths.user_model)
-    stages.record(s, paths)
     info(f"derive-ranges: wrote {paths.user_model} ({where})")
     return model
+
+
+STAGE = stages.Stage("derive-ranges", spec, execute)
 
 
 def read_ranges(path: Path, cfg: SimConfig) -> dict[str, dict[str, tuple[float, float]]]:

@@ -9,6 +9,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from approach_rl import ACTIVITIES, atomic, config, stages
@@ -20,6 +21,9 @@ from approach_rl.seeding import rng
 from . import camera, disengagement, wearable
 from .config import SynthConfig
 
+if TYPE_CHECKING:  # annotations only: settings imports this package
+    from approach_rl.settings import Settings
+
 MARKER = ".approach-rl-synth"
 """Marks a raw folder as written by synth, so a re-run may replace it (and never a user's)."""
 SUBDIRS = ("wearable", "camera")
@@ -30,37 +34,34 @@ SESSION_EPOCH = 1_680_000_000.0
 @dataclass
 class SynthResult:
     out: Path
-    skipped: bool
-    recordings: int = 0
-    camera_frames: int = 0
+    recordings: int
+    camera_frames: int
 
 
-def spec(cfg: SynthConfig, paths: Paths) -> stages.StageSpec:
+def spec(cfg: Settings, paths: Paths) -> stages.StageSpec:
     return stages.StageSpec(
-        "synth",
-        config=config.to_dict(cfg),
+        config=config.to_dict(cfg.synth),
         inputs=[],
         outputs=[paths.manifest, paths.disengagement_csv, *(paths.raw / d for d in SUBDIRS)],
     )
+
+
+def users_data(paths: Paths) -> str | None:
+    """Why ``approach-rl run`` leaves synth out: data/raw holds a manifest synth did not write
+    (synth's own data it regenerates when ``[synth]`` changes)."""
+    if paths.manifest.exists() and "synth" not in stages.read_lock(paths):
+        return f"{paths.manifest} holds your own data"
+    return None
 
 
 def participant_ids(n: int) -> list[str]:
     return [f"P{i + 1:02d}" for i in range(n)]
 
 
-def run(
-    cfg: SynthConfig | None = None,
-    *,
-    paths: Paths = Paths(),
-    force: bool = False,
-    config_file: str | Path | None = None,
-) -> SynthResult:
-    """Write the demo dataset into ``paths.raw`` (cached; never over a raw folder synth did not write)."""
-    cfg = cfg or config.load(SynthConfig, "synth", config_file)
+def execute(settings: Settings, paths: Paths) -> SynthResult:
+    """Write the demo dataset into ``paths.raw`` (never over a raw folder synth did not write)."""
+    cfg = settings.synth
     out = paths.raw
-    st = spec(cfg, paths)
-    if stages.up_to_date(st, paths, force=force):
-        return SynthResult(out, skipped=True)
     if paths.manifest.exists() and not (out / MARKER).exists():
         raise InputError(
             f"{paths.manifest}: expected a folder written by `approach-rl synth`, got a user's "
@@ -82,10 +83,12 @@ def run(
         atomic.write_text(paths.manifest, _manifest_csv(rows))  # last: its presence means complete
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    stages.record(st, paths)
     n_rec = len({r[0] for r in rows})
     info(f"synth: {cfg.participants} participants, {n_rec} recordings ({frames} OpenPose frames) in {out}")
-    return SynthResult(out, skipped=False, recordings=n_rec, camera_frames=frames)
+    return SynthResult(out, recordings=n_rec, camera_frames=frames)
+
+
+STAGE = stages.Stage("synth", spec, execute, left_out=users_data)
 
 
 def _manifest_csv(rows: list[tuple]) -> str:

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from approach_rl import ACTIVITIES, seeding
-from approach_rl.evaluate.schema import LAST_STEP_METHODS, ZONES_M, ls
+from approach_rl.evaluate.schema import ZONES_M, ls
+from approach_rl.sim.config import SimConfig
 
 _RANGES_M = {"PC": (0.3, 1.5), "Phone": (1.2, 2.4), "TV": (0.6, 1.8), "Coffee": (1.5, 2.7),
              "Iron": (1.8, 3.0), "Couch": (0.9, 2.1)}
@@ -48,7 +49,7 @@ def fake_episodes(n: int = 600, *, seed: int = 0, seeds: int = 1) -> pd.DataFram
             good = ok & (dist >= lo)
             dis = np.where(a > 0, dis_near, df["p1_disengagement"].to_numpy())
             A = df["p1_A"].to_numpy() * (1 - np.maximum(dist, 0) / 10)
-            reward = np.where(good, -(1 - A) * dis, -1.5)
+            reward = np.where(good, -(1 - A) * dis, SimConfig().p2_failure_reward)
             cols = {"action": a, "end_reason": np.where(good, "success", "too_close"),
                     "success": good, "distance_m": dist, "disengagement": dis, "A": A,
                     "reward": reward}
@@ -65,5 +66,3 @@ def fake_episodes(n: int = 600, *, seed: int = 0, seeds: int = 1) -> pd.DataFram
         frames.append(df)
     return pd.concat(frames, ignore_index=True)
 
-
-__all__ = ["fake_episodes", "LAST_STEP_METHODS"]
