@@ -19,10 +19,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 import torch
-from approach_rl import ingest, synth
+from approach_rl import ingest, runner, synth
 from approach_rl.console import set_verbosity
 from approach_rl.ingest import e4, manifest, openpose
 from approach_rl.paths import Paths
+from approach_rl.settings import Settings
 
 
 def main() -> None:
@@ -39,11 +40,11 @@ def main() -> None:
         if raw is None:
             raw = tmp / "raw"
             t0 = time.perf_counter()
-            synth.run(synth.SynthConfig(), paths=Paths(raw=raw, processed=tmp / "synth-lock"))
+            runner.run_stage(synth.STAGE, Settings(), paths=Paths(raw=raw, processed=tmp / "synth-lock"))
             print(f"synth (default demo): {time.perf_counter() - t0:.1f} s")
         paths = Paths(raw=raw, processed=tmp / "processed")
-        cfg = ingest.IngestConfig()
-        segs = manifest.read(paths.manifest, raw, cfg.activities, cfg.default_fps)
+        cfg = Settings()
+        segs = manifest.read(paths.manifest, raw, cfg.ingest.activities, cfg.ingest.default_fps)
         samples = sum(
             e4.read_acc(e4.acc_file(raw / r)).xyz_g.shape[0]
             for r in dict.fromkeys(s.recording for s in segs if s.modality == "wearable")
@@ -54,7 +55,7 @@ def main() -> None:
         )
         for i in range(args.repeats):
             t0 = time.perf_counter()
-            res = ingest.run(cfg, paths=paths, force=True)
+            res = runner.run_stage(ingest.STAGE, cfg, paths=paths, force=True).result
             wall = time.perf_counter() - t0
             print(
                 f"ingest run {i + 1}: {wall:.1f} s wall for {samples:,} E4 samples and {frames:,} OpenPose "
@@ -65,7 +66,7 @@ def main() -> None:
             _only(paths, cfg, modality, tmp)
             print(f"{name}: {n / (time.perf_counter() - t0):,.0f} (ingest of the {modality} rows alone)")
         t0 = time.perf_counter()
-        ingest.run(cfg, paths=paths)
+        runner.run_stage(ingest.STAGE, cfg, paths=paths)
         print(f"cached re-run (hashing every input): {time.perf_counter() - t0:.1f} s")
         if args.difficulty:
             for modality in ("wearable", "camera"):
@@ -74,7 +75,7 @@ def main() -> None:
                       f"{100 * np.mean(accs):.1f}% +- {100 * np.std(accs):.1f}%")
 
 
-def _only(paths: Paths, cfg: ingest.IngestConfig, modality: str, tmp: Path) -> None:
+def _only(paths: Paths, cfg: Settings, modality: str, tmp: Path) -> None:
     """Ingest one modality's manifest rows alone (a filtered copy of the manifest)."""
     sub = tmp / f"only-{modality}"
     sub.mkdir(exist_ok=True)
@@ -85,7 +86,8 @@ def _only(paths: Paths, cfg: ingest.IngestConfig, modality: str, tmp: Path) -> N
         link = sub / child.name
         if child.name != "manifest.csv" and not link.exists():
             link.symlink_to(child.resolve())
-    ingest.run(cfg, paths=Paths(raw=sub, processed=tmp / f"processed-{modality}"), force=True)
+    runner.run_stage(ingest.STAGE, cfg, paths=Paths(raw=sub, processed=tmp / f"processed-{modality}"),
+                     force=True)
 
 
 def _features(X: np.ndarray, modality: str) -> np.ndarray:

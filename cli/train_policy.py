@@ -68,7 +68,7 @@ def command(
     Example: `approach-rl train-policy p1`, then `approach-rl train-policy p2`
     (or `approach-rl train-policy p2 --navigator scripted`).
     """
-    stage = policy.stage(which, seeds=seeds, resume=resume)
+    stage = policy.train_stage(which, seeds=seeds, resume=resume)
     cfg = settings.load(config, policy={"navigator": navigator, which: {
         "seed": seed, "episodes": episodes, "episodes_per_update": episodes_per_update,
         "test_episodes": test_episodes}})

@@ -31,8 +31,8 @@ STAGES: tuple[stages.Stage, ...] = (
     ingest.STAGE,
     ar.STAGE,
     derive.STAGE,
-    policy.stage("p1"),
-    policy.stage("p2"),
+    policy.train_stage("p1"),
+    policy.train_stage("p2"),
     evaluate.STAGE,
 )
 """The pipeline in order."""

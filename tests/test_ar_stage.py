@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 from _ar_data import tiny_config, write_both, write_windows
 from approach_rl import ACTIVITIES, ar, errors
+from approach_rl import runner as pipeline
 from approach_rl.cli.main import app
 from approach_rl.paths import Paths
+from approach_rl.settings import Settings
 from typer.testing import CliRunner
 
 runner = CliRunner()
@@ -18,19 +20,22 @@ def _paths(root):
     return Paths(raw=root / "raw", processed=root / "processed", models=root / "models", reports=root / "reports")
 
 
+def _run(cfg, paths) -> ar.ArResult:
+    return pipeline.run_stage(ar.STAGE, Settings(ar=cfg), paths=paths).result
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """One tiny end-to-end run (both modalities, 3 folds, both split kinds), shared."""
     root = tmp_path_factory.mktemp("ar")
     paths = _paths(root)
     write_both(paths.processed)
-    result = ar.run(tiny_config(), paths=paths)
+    result = _run(tiny_config(), paths)
     return paths, result
 
 
 def test_end_to_end_outputs_and_metrics_schema(trained):
     paths, result = trained
-    assert not result.skipped
     metrics = json.loads((paths.reports / "ar" / "metrics.json").read_text())
     assert metrics == result.metrics
     assert set(metrics) == {"wearable", "camera"}
@@ -81,9 +86,11 @@ def test_saved_model_reproduces_the_final_fit(trained):
 
 def test_unchanged_stage_is_skipped_and_force_reruns(trained, capsys):
     paths, result = trained
-    again = ar.run(tiny_config(), paths=paths)
-    assert again.skipped and again.metrics == result.metrics
+    again = pipeline.run_stage(ar.STAGE, Settings(ar=tiny_config()), paths=paths)
+    assert (again.action, again.result) == ("up to date", None)
     assert "train-ar: up to date (nothing changed)" in capsys.readouterr().out
+    forced = pipeline.run_stage(ar.STAGE, Settings(ar=tiny_config()), paths=paths, force=True)
+    assert forced.action == "ran" and forced.result.metrics == result.metrics
 
 
 def test_same_seed_same_metrics_and_cache(tmp_path):
@@ -93,7 +100,7 @@ def test_same_seed_same_metrics_and_cache(tmp_path):
         cfg = tiny_config(modalities=("wearable",), final_fit=False, fold_workers=workers)
         paths = _paths(tmp_path / name)
         write_windows(paths.wearable_h5, "wearable")
-        res = ar.run(cfg, paths=paths)
+        res = _run(cfg, paths)
         with h5py.File(paths.ar_predictions) as f:
             runs.append((res.metrics, f["wearable"]["proba"][()]))
     assert runs[0][0] == runs[1][0]
@@ -103,17 +110,17 @@ def test_same_seed_same_metrics_and_cache(tmp_path):
 def test_missing_and_empty_inputs_name_the_command(tmp_path):
     paths = _paths(tmp_path)
     with pytest.raises(errors.MissingArtifactError, match="wearable.h5 not found: run `approach-rl ingest` first"):
-        ar.run(tiny_config(), paths=paths)
+        _run(tiny_config(), paths)
     write_windows(paths.wearable_h5, "wearable", participants=0)
     with pytest.raises(errors.MissingArtifactError, match="wearable.h5: has no windows: run `approach-rl ingest`"):
-        ar.run(tiny_config(modalities=("wearable",)), paths=paths)
+        _run(tiny_config(modalities=("wearable",)), paths)
 
 
 def test_too_few_participants_for_the_folds(tmp_path):
     paths = _paths(tmp_path)
     write_windows(paths.wearable_h5, "wearable", participants=2)
     with pytest.raises(errors.InputError, match="expected at least 3 participants for 3 grouped folds, got 2"):
-        ar.run(tiny_config(modalities=("wearable",)), paths=paths)
+        _run(tiny_config(modalities=("wearable",)), paths)
 
 
 def test_cli_runs_and_reports_errors(in_tmp):
@@ -137,7 +144,7 @@ def test_grid_search_writes_a_table(tmp_path):
     write_windows(paths.wearable_h5, "wearable")
     cfg = tiny_config(modalities=("wearable",), split_kinds=("grouped",), final_fit=False, grid=True,
                       grid_units=(4, 6, 2), epochs_max=1)
-    ar.run(cfg, paths=paths)
+    _run(cfg, paths)
     lines = (paths.reports / "ar" / "grid_wearable.csv").read_text().splitlines()
     assert lines[0] == "units1,units2,accuracy_mean,accuracy_std,macro_f1"
     assert sorted(tuple(map(int, row.split(",")[:2])) for row in lines[1:]) == [(4, 4), (4, 6), (6, 4), (6, 6)]

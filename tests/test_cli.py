@@ -13,10 +13,19 @@ def test_version():
     assert __version__ in result.output
 
 
+COMMANDS = ["run", "synth", "ingest", "train-ar", "derive-ranges", "train-policy", "evaluate",
+            "export", "status", "config"]
+
+
 def test_help_lists_commands():
-    result = runner.invoke(app, ["--help"])
+    assert [c.name for c in app.registered_commands] == COMMANDS
+    result = runner.invoke(app, ["--help"], terminal_width=200)
     assert result.exit_code == 0
-    assert "approach-rl run" in result.output or "run" in result.output
+    for name in COMMANDS:
+        summary = next(c.callback.__doc__ for c in app.registered_commands if c.name == name)
+        # each command's row shows its name and the start of its docstring
+        assert any(f" {name} " in line and summary.split()[0] in line
+                   for line in result.output.splitlines()), name
 
 
 def test_error_keeps_table_name_and_exits_nonzero(in_tmp):

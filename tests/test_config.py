@@ -4,7 +4,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import pytest
-from approach_rl import config
+from approach_rl import config, settings
 from approach_rl.errors import ConfigError
 
 
@@ -41,9 +41,9 @@ def test_wrong_type_names_key():
 
 def test_load_toml_and_cli_override(tmp_path):
     f = tmp_path / "c.toml"
-    f.write_text('[x]\nseed = 5\nmode = "product"\n')
-    cfg = config.load(Outer, "x", f, seed=9, name=None)
-    assert cfg.seed == 9 and cfg.mode == "product" and cfg.name is None
+    f.write_text('[evaluate]\nseed = 5\nepisodes = 100\n[sim]\nr2_form = "product"\n')
+    cfg = settings.load(f, evaluate={"seed": 9, "episodes": None})
+    assert (cfg.evaluate.seed, cfg.evaluate.episodes, cfg.sim.r2_form) == (9, 100, "product")
 
 
 def test_missing_or_bad_toml(tmp_path):

@@ -4,14 +4,20 @@ import json
 
 import pytest
 from approach_rl import ACTIVITIES
+from approach_rl import runner as pipeline
 from approach_rl.cli.main import app
 from approach_rl.errors import InputError
 from approach_rl.paths import Paths
+from approach_rl.settings import Settings
 from approach_rl.sim import derive
 from approach_rl.sim.user_model import UserModel
 from typer.testing import CliRunner
 
 runner = CliRunner()
+
+
+def _run(paths: Paths) -> UserModel:
+    return pipeline.run_stage(derive.STAGE, Settings(), paths=paths).result
 
 
 def _csv(path, rows):
@@ -30,7 +36,7 @@ def _full_rows():
 def test_ranges_from_a_small_csv(tmp_path):
     paths = Paths(raw=tmp_path / "raw", processed=tmp_path / "processed")
     _csv(paths.disengagement_csv, _full_rows() + [("p3", "Iron", 2.4, 100), ("p3", "Iron", 1.4, 0)])
-    um = derive.run(paths=paths)
+    um = _run(paths)
     assert um.activities["PC"].near == (0.10, 0.50) and um.activities["PC"].far == (0.30, 0.90)
     assert um.activities["Iron"].near == (0.0, 0.54) and um.activities["Iron"].far == (0.30, 1.0)
     # thresholds and stopping ranges are the paper's
@@ -41,7 +47,7 @@ def test_ranges_from_a_small_csv(tmp_path):
 
 def test_without_csv_writes_the_paper_tables(tmp_path):
     paths = Paths(raw=tmp_path / "raw", processed=tmp_path / "processed")
-    um = derive.run(paths=paths)
+    um = _run(paths)
     assert um.activities == UserModel.paper().activities
     assert json.loads(paths.user_model.read_text())["source"] == "paper"
 

@@ -109,26 +109,29 @@ def test_missing_policy_names_the_command(in_tmp, world):
 
 def test_extra_policy_seeds_are_tested_and_get_intervals(in_tmp, world, monkeypatch):
     import json
-    import os
 
     import approach_rl.policy.net as net
+    from approach_rl import stages
     from approach_rl.evaluate.seeds import policy_pairs
 
     paths = Paths()
     world(paths)
     _fake_models(paths, monkeypatch)
     for which, k in (("p1", 3), ("p2", 4)):
-        net.save_policy(net.PolicyNet(k, 12), paths.models / f"{which}_seed5.pt", {})
-        summary = paths.reports / "policy" / f"{which}_seeds.json"
+        net.save_policy(net.PolicyNet(k, 12), paths.policy_model(which, 5), {})
+        summary = paths.policy_seeds(which)
         summary.parent.mkdir(parents=True, exist_ok=True)
         summary.write_text(json.dumps({"seeds": [0, 5]}))
+        # as `train-policy --seeds 2` records it
+        stages.record(f"train-policy {which}", stages.StageSpec(
+            {}, outputs=[paths.policy_model(which), summary]), paths)
     (in_tmp / "approach-rl.toml").write_text("[evaluate]\nfigures = []\nhtml = false\n")
     assert [s for s, _, _ in policy_pairs(paths)] == [0, 5]
     result = runner.invoke(app, ["evaluate", "--episodes", "60"])
     assert result.exit_code == 0, result.output
     assert set(pd.read_csv("reports/tables/episodes.csv")["seed"]) == {0, 5}
     assert "p1_success_rate_pct_seeds_lo" in pd.read_csv("reports/tables/table3.csv").columns
-    # a later one-seed training run rewrites p1.pt after the summary: the extra seed is stale
-    later = paths.reports.stat().st_mtime + 10
-    os.utime(paths.policy_model("p1"), (later, later))
+    # a later one-seed training run of P1 leaves the summary behind: the extra seed is stale
+    stages.record("train-policy p1", stages.StageSpec({}, outputs=[paths.policy_model("p1")]),
+                  paths)
     assert [s for s, _, _ in policy_pairs(paths)] == [0]

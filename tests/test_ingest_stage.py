@@ -8,9 +8,11 @@ import h5py
 import numpy as np
 import pytest
 from approach_rl import ACTIVITIES, ingest
+from approach_rl import runner as pipeline
 from approach_rl.cli.main import app
 from approach_rl.errors import InputError
 from approach_rl.paths import Paths
+from approach_rl.settings import Settings
 from typer.testing import CliRunner
 
 FIX = Path(__file__).parent / "fixtures" / "openpose"
@@ -46,8 +48,12 @@ def _paths(raw: Path) -> Paths:
     return Paths(raw=raw, processed=raw.parent / "processed")
 
 
+def _run(paths: Paths) -> ingest.IngestResult:
+    return pipeline.run_stage(ingest.STAGE, Settings(), paths=paths).result
+
+
 def test_windows_shapes_and_attributes(raw):
-    res = ingest.run(paths=_paths(raw))
+    res = _run(_paths(raw))
     assert res.windows == {"wearable": 5, "camera": 5}
     assert res.dropped["camera"] == {"too many frames without a person (windows)": 1}
     with h5py.File(res.wearable) as f:
@@ -86,7 +92,7 @@ def test_cached_rerun_and_force(raw, in_tmp):
 def test_bad_input_stops_without_partial_artifacts(raw):
     (raw / "e4 P1" / "ACC.csv").write_text("-34,-23,45\n-38,-21,47\n")
     with pytest.raises(InputError, match=r"ACC.csv:1: expected the E4 header row"):
-        ingest.run(paths=_paths(raw))
+        _run(_paths(raw))
     processed = raw.parent / "processed"
     assert not processed.exists() or not any(processed.glob("*.h5*"))
 
@@ -95,7 +101,7 @@ def test_end_past_the_recording(raw):
     m = raw / "manifest.csv"
     m.write_text(m.read_text().replace("45,93.75", "45,200"))
     with pytest.raises(InputError, match=r"manifest.csv:3: expected end_s within recording 'e4 P1' \(93.8 s long\), got 200"):
-        ingest.run(paths=_paths(raw))
+        _run(_paths(raw))
 
 
 def test_cli_error_is_one_line(raw):

@@ -1,9 +1,11 @@
 from __future__ import annotations
 
 import pytest
-from approach_rl import config
+from approach_rl import config, policy, runner, settings
 from approach_rl.errors import ConfigError
+from approach_rl.paths import Paths
 from approach_rl.policy.config import PoliciesConfig
+from approach_rl.sim import derive
 
 
 @pytest.mark.parametrize(
@@ -21,13 +23,11 @@ def test_bad_policy_values_are_one_line_config_errors(values, message):
 
 
 def test_p2_refuses_a_step_table_it_cannot_act_on(in_tmp):
-    from approach_rl import policy
-    from approach_rl.paths import Paths
-    from approach_rl.sim import derive
-
     (in_tmp / "approach-rl.toml").write_text("[sim]\nlast_steps_m = [0.0, 0.3, 0.6]\n")
     paths = Paths()
-    derive.run(paths=paths, config_file=in_tmp / "approach-rl.toml")
+    cfg = settings.load(policy={"navigator": "scripted",
+                                "p2": {"episodes": 256, "episodes_per_update": 256,
+                                       "test_episodes": 64}})
+    runner.run_stage(derive.STAGE, cfg, paths=paths)
     with pytest.raises(ConfigError, match=r"\[sim\] last_steps_m: P2 has 4 actions, got 3"):
-        policy.train("p2", paths=paths, config_file=in_tmp / "approach-rl.toml",
-                     navigator="scripted", episodes=256, episodes_per_update=256, test_episodes=64)
+        runner.run_stage(policy.train_stage("p2"), cfg, paths=paths)

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from approach_rl import config
+from approach_rl import config, policy, runner, settings
 from approach_rl.errors import ConfigError
 from approach_rl.paths import Paths
-from approach_rl.policy import train
 from approach_rl.policy.config import P2Config, PoliciesConfig
 from approach_rl.policy.net import PolicyNet
 from approach_rl.policy.p2_batch import all_action_weights, leave_one_out, p2_batch, reward_scale
@@ -19,6 +18,11 @@ from approach_rl.sim.user_model import UserModel
 SHORT = {"episodes": 24_576, "episodes_per_update": 1_024, "test_episodes": 1_500,
          "epsilon_decay_episodes": 4_096, "lr_schedule": "constant", "entropy_coef": 0.01,
          "entropy_schedule": "constant", "checkpoint_every_updates": 0}
+
+
+def train(which, *, paths, navigator, force=False, **overrides):
+    cfg = settings.load(policy={"navigator": navigator, which: overrides})
+    return runner.run_stage(policy.train_stage(which), cfg, paths=paths, force=force).result
 
 
 @pytest.fixture

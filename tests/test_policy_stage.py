@@ -7,10 +7,11 @@ import json
 import numpy as np
 import pytest
 import torch
-from approach_rl import errors
+from approach_rl import errors, policy, settings, stages
+from approach_rl import runner as pipeline
 from approach_rl.cli.main import app
 from approach_rl.paths import Paths
-from approach_rl.policy import PolicyConfig, PolicyNet, load_policy, save_policy, spec, train
+from approach_rl.policy import PolicyNet, load_policy, save_policy, spec
 from approach_rl.sim.navigator import scripted_actions
 from approach_rl.sim.user_model import UserModel
 from typer.testing import CliRunner
@@ -19,6 +20,18 @@ runner = CliRunner()
 
 TINY = {"episodes": 512, "episodes_per_update": 256, "test_episodes": 200,
         "epsilon_decay_episodes": 256}
+
+
+def run(which, *, paths, seeds=1, resume=False, force=False, toml=None, navigator=None,
+        **overrides) -> pipeline.StageOutcome:
+    """``approach-rl train-policy <which>`` from Python: flags over the TOML, cached."""
+    stage = policy.train_stage(which, seeds=seeds, resume=resume)
+    cfg = settings.load(toml, policy={"navigator": navigator, which: overrides})
+    return pipeline.run_stage(stage, cfg, paths=paths, force=force)
+
+
+def train(which, **kwargs):
+    return run(which, **kwargs).result
 
 
 def scripted_p1(paths: Paths) -> None:
@@ -61,9 +74,8 @@ def test_p1_writes_model_test_metrics_and_curves(project, capsys):
     blob = torch.load(project.policy_model("p1"), weights_only=False)
     assert all(torch.equal(blob["state_dict"][k], v) for k, v in net.state_dict().items())
     capsys.readouterr()
-    assert train("p1", paths=project, **TINY) == metrics
-    assert "up to date" in capsys.readouterr().out
-    assert spec(PolicyConfig(**{**PolicyConfig().__dict__, **TINY}), project).name == "train-policy p1"
+    assert run("p1", paths=project, **TINY).action == "up to date"
+    assert "train-policy p1: up to date (nothing changed)" in capsys.readouterr().out
 
 
 def test_hand_built_p1_is_the_scripted_navigator(tmp_path):
@@ -127,31 +139,28 @@ def test_seeds_report_mean_and_confidence_interval(project):
 def test_toml_table_sets_the_policy_config(project, tmp_path):
     toml = tmp_path / "approach-rl.toml"
     toml.write_text("[policy.p1]\nepisodes = 512\nepisodes_per_update = 256\ntest_episodes = 100\n")
-    train("p1", paths=project, config_file=toml)
+    train("p1", paths=project, toml=toml)
     assert load_policy(project.policy_model("p1")).meta["config"]["episodes"] == 512
 
 
 
 def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(project, tmp_path):
-    from approach_rl import stages
-    from approach_rl.policy.config import P2Config
-
-    c1, c2 = PolicyConfig(**TINY), P2Config(**TINY)
     train("p1", paths=project, **TINY)
     train("p2", paths=project, navigator="scripted", **TINY)
-    p1_spec = spec(c1, project, which="p1")
-    p2_spec = spec(c2, project, which="p2", navigator="scripted")
-    assert stages.status(p1_spec, project).up_to_date and stages.status(p2_spec, project).up_to_date
+
+    def state(which, toml=None):
+        cfg = settings.load(toml, policy={"navigator": "scripted", which: TINY})
+        return stages.status(f"train-policy {which}", spec(cfg, project, which=which), project)
+
+    assert state("p1").up_to_date and state("p2").up_to_date
     toml = tmp_path / "approach-rl.toml"
     toml.write_text('[sim]\nr2_form = "product"\np2_failure_reward = -0.5\n'
                     "last_steps_m = [0.0, 0.3, 0.6, 0.9, 1.2]\nnavigator_max_attempts = 100\n")
-    assert stages.status(spec(c1, project, which="p1", config_file=toml), project).up_to_date
-    p2_status = stages.status(spec(c2, project, which="p2", navigator="scripted",
-                                   config_file=toml), project)
-    assert not p2_status.up_to_date and p2_status.reason == "config changed"
+    assert state("p1", toml).up_to_date
+    assert state("p2", toml) == stages.StageStatus(False, "config changed")
     # an option the approach does read still re-trains P1
     toml.write_text("[sim]\nstep_m = 0.5\n")
-    assert not stages.status(spec(c1, project, which="p1", config_file=toml), project).up_to_date
+    assert state("p1", toml) == stages.StageStatus(False, "config changed")
 
 
 def test_resume_of_several_seeds_keeps_the_seeds_that_had_finished(project, monkeypatch):

@@ -2,110 +2,131 @@
 
 from __future__ import annotations
 
-import sys
-import types
-from dataclasses import dataclass
-
 import pytest
-from approach_rl import atomic, config, runner, stages
+from approach_rl import atomic, errors, runner, settings, stages
 from approach_rl.cli.main import app
 from approach_rl.paths import Paths
+from approach_rl.settings import Settings
 from typer.testing import CliRunner
 
 cli = CliRunner()
 
 
-@dataclass(frozen=True)
-class ToyConfig:
-    value: int = 1
-    """A number written into the stage's output."""
+class Toy:
+    """A stage writing one number from a real table: toy_a reads [synth] seed, toy_b [evaluate]
+    seed and toy_a's output."""
 
+    def __init__(self, name: str, table: str, upstream: str | None) -> None:
+        self.calls: list[int] = []
+        self.table, self.upstream = table, upstream
+        self.stage = stages.Stage(name, self.spec, self.execute)
 
-def _toy_module(name: str, upstream: str | None) -> types.ModuleType:
-    mod = types.ModuleType(name)
-    mod.ToyConfig = ToyConfig
-    mod.calls = []
+    def value(self, cfg: Settings) -> int:
+        return getattr(cfg, self.table).seed
 
-    def spec(cfg, paths):
-        inputs = [paths.processed / f"{upstream}.txt"] if upstream else []
-        return stages.StageSpec(name, config=config.to_dict(cfg), inputs=inputs,
-                                outputs=[paths.processed / f"{name}.txt"])
+    def spec(self, cfg: Settings, paths: Paths) -> stages.StageSpec:
+        inputs = [paths.processed / f"{self.upstream}.txt"] if self.upstream else []
+        return stages.StageSpec({"value": self.value(cfg)}, inputs=inputs,
+                                outputs=[paths.processed / f"{self.stage.name}.txt"])
 
-    def run(cfg=None, *, paths=Paths(), force=False, config_file=None):
-        cfg = cfg or config.load(ToyConfig, name, config_file)
-        st = spec(cfg, paths)
-        if stages.up_to_date(st, paths, force=force):
-            return None
-        mod.calls.append(cfg.value)
-        atomic.write_text(paths.processed / f"{name}.txt", f"{cfg.value}\n")
-        stages.record(st, paths)
-        return None
-
-    mod.spec, mod.run = spec, run
-    return mod
+    def execute(self, cfg: Settings, paths: Paths) -> int:
+        self.calls.append(self.value(cfg))
+        atomic.write_text(paths.processed / f"{self.stage.name}.txt", f"{self.value(cfg)}\n")
+        return self.value(cfg)
 
 
 @pytest.fixture
 def toys(monkeypatch, in_tmp):
-    a, b = _toy_module("toy_a", None), _toy_module("toy_b", "toy_a")
-    monkeypatch.setitem(sys.modules, "toy_a", a)
-    monkeypatch.setitem(sys.modules, "toy_b", b)
-    monkeypatch.setattr(runner, "STAGES", (
-        runner.Stage("toy_a", "toy-a", "toy_a", "toy_a", "toy_a:ToyConfig"),
-        runner.Stage("toy_b", "toy-b", "toy_b", "toy_b", "toy_b:ToyConfig"),
-    ))
-    monkeypatch.setattr(runner, "QUICK", {"toy_b": {"value": 7, "not_a_field": 1}})
+    a, b = Toy("toy_a", "synth", None), Toy("toy_b", "evaluate", "toy_a")
+    monkeypatch.setattr(runner, "STAGES", (a.stage, b.stage))
+    monkeypatch.setattr(settings, "QUICK", {"evaluate": {"seed": 7}})
     return a, b
 
 
 def test_second_run_does_nothing_and_says_so(toys):
     a, b = toys
-    first = runner.run()
-    assert first.ran == ["toy_a", "toy_b"]
+    first = runner.run(settings.load())
+    assert first.ran == ["toy_a", "toy_b"] and [o.result for o in first.outcomes] == [0, 900001]
     second = cli.invoke(app, ["run"])
     assert second.exit_code == 0, second.output
+    assert "toy_a: up to date (nothing changed)" in second.output
     assert "Nothing to do: every stage is up to date" in second.output
-    assert a.calls == [1] and b.calls == [1]
+    assert a.calls == [0] and b.calls == [900001]
 
 
 def test_changed_value_reruns_only_dependents(toys, in_tmp):
     a, b = toys
-    runner.run()
-    (in_tmp / "approach-rl.toml").write_text("[toy_b]\nvalue = 5\n")
-    assert [s.up_to_date for s in runner.status()] == [True, False]
-    res = runner.run()
-    assert res.ran == ["toy_b"] and a.calls == [1] and b.calls == [1, 5]
-    (in_tmp / "approach-rl.toml").write_text("[toy_a]\nvalue = 2\n[toy_b]\nvalue = 5\n")
-    st = runner.status()
+    runner.run(settings.load())
+    (in_tmp / "approach-rl.toml").write_text("[evaluate]\nseed = 5\n")
+    assert [s.up_to_date for s in runner.status(settings.load())] == [True, False]
+    res = runner.run(settings.load())
+    assert res.ran == ["toy_b"] and a.calls == [0] and b.calls == [900001, 5]
+    (in_tmp / "approach-rl.toml").write_text("[synth]\nseed = 2\n[evaluate]\nseed = 5\n")
+    st = runner.status(settings.load())
     assert st[0].reason == "config changed"
-    assert not st[1].up_to_date and "toy_a" in st[1].reason
-    assert runner.run().ran == ["toy_a", "toy_b"]
+    assert not st[1].up_to_date and st[1].reason == "will re-run if toy_a changes its outputs"
+    assert runner.run(settings.load()).ran == ["toy_a", "toy_b"]
 
 
-def test_quick_overrides_skip_unknown_keys_and_force_reruns(toys):
+def test_quick_applies_over_the_file_and_force_reruns(toys):
     a, b = toys
-    runner.run(quick=True)
+    runner.run(settings.load(quick=True))
     assert b.calls == [7]
-    assert runner.run(quick=True).ran == []
-    assert runner.run(quick=True, force=True).ran == ["toy_a", "toy_b"]
+    assert runner.run(settings.load(quick=True)).ran == []
+    assert runner.run(settings.load(quick=True), force=True).ran == ["toy_a", "toy_b"]
+    assert [o.reason for o in runner.run(settings.load(quick=True), force=True).outcomes] == [
+        "forced", "forced"]
+
+
+def test_a_single_stage_runs_through_the_same_check(toys, capsys):
+    a, _ = toys
+    cfg = settings.load()
+    assert runner.run_stage(a.stage, cfg).action == "ran"
+    again = runner.run_stage(a.stage, cfg)
+    assert (again.action, again.result) == ("up to date", None)
+    assert capsys.readouterr().out.strip().endswith("toy_a: up to date (nothing changed)")
+    assert runner.run_stage(a.stage, cfg, force=True).action == "ran" and a.calls == [0, 0]
 
 
 def test_until_stops_early_and_rejects_unknown_stage(toys):
-    assert runner.run(until="toy_a").ran == ["toy_a"]
+    assert runner.run(settings.load(), until="toy_a").ran == ["toy_a"]
     result = cli.invoke(app, ["run", "--until", "nope"])
     assert result.exit_code == 1 and "--until: expected one of toy_a, toy_b" in result.output
 
 
 def test_failed_stage_is_reported_with_its_message(toys, monkeypatch):
-    from approach_rl import errors
-
     a, _ = toys
 
-    def broken(cfg=None, **kwargs):
+    def broken(cfg, paths):
         raise errors.missing("data/raw/manifest.csv", "synth")
 
-    monkeypatch.setattr(a, "run", broken)
+    monkeypatch.setattr(runner, "STAGES", (stages.Stage("toy_a", a.spec, broken),))
     result = cli.invoke(app, ["run"])
     assert result.exit_code == 3
     assert "Stopped at toy_a" in result.output
     assert "run `approach-rl synth` first" in result.output
+
+
+def test_an_attribute_error_in_a_spec_is_a_bug_not_a_missing_stage(toys, monkeypatch):
+    def spec(cfg, paths):
+        return cfg.no_such_table
+
+    monkeypatch.setattr(runner, "STAGES", (stages.Stage("toy_a", spec, lambda c, p: None),))
+    with pytest.raises(AttributeError, match="no_such_table"):
+        runner.status(settings.load())
+
+
+def test_quick_lands_over_the_file_and_flags_over_both(in_tmp):
+    (in_tmp / "approach-rl.toml").write_text("[policy.p1]\nepisodes = 10\nlr = 0.5\n")
+    cfg = settings.load(quick=True, policy={"p1": {"lr": 0.25, "gamma": None}})
+    assert cfg.policy.p1.episodes == settings.QUICK["policy"]["p1"]["episodes"]
+    assert (cfg.policy.p1.lr, cfg.policy.p1.gamma) == (0.25, Settings().policy.p1.gamma)
+    assert cfg.evaluate.episodes == settings.QUICK["evaluate"]["episodes"]
+
+
+def test_unknown_tables_and_keys_are_errors(in_tmp):
+    with pytest.raises(errors.ConfigError, match=r"\[evaluate\]: unknown key\(s\) sed"):
+        settings.load(evaluate={"sed": 1})
+    (in_tmp / "approach-rl.toml").write_text("[evluate]\nseed = 1\n")
+    with pytest.raises(errors.ConfigError, match=r"approach-rl.toml: unknown table\(s\) evluate"):
+        settings.load()

@@ -161,15 +161,15 @@ def test_rendering():
 
 
 def test_config_errors_name_the_key(tmp_path):
-    from approach_rl.config import load
     from approach_rl.errors import ConfigError
+    from approach_rl.settings import load
 
     toml = tmp_path / "c.toml"
     toml.write_text("[sim]\nturn_deg = 200\n")
     with pytest.raises(ConfigError, match=r"\[sim\]: turn_deg must be in \(0, 180\), got 200"):
-        load(SimConfig, "sim", toml)
+        load(toml)
     toml.write_text("[sim]\nfov = 50\n")
     with pytest.raises(ConfigError, match="unknown key"):
-        load(SimConfig, "sim", toml)
+        load(toml)
     with pytest.raises(ConfigError, match="too_far_m must exceed the farthest start"):
         ApproachEnv(config=SimConfig(too_far_m=5.0))

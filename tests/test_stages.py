@@ -4,25 +4,27 @@ from approach_rl import atomic, stages
 from approach_rl.paths import Paths
 
 
-def test_skip_when_unchanged_and_rerun_on_change(tmp_path, capsys):
+def test_skip_when_unchanged_and_rerun_on_change(tmp_path):
     paths = Paths(raw=tmp_path / "raw", processed=tmp_path / "p")
     inp = tmp_path / "in.txt"
     out = tmp_path / "out.txt"
     inp.write_text("a")
     out.write_text("b")
-    spec = stages.StageSpec("demo", {"k": 1}, inputs=[inp], outputs=[out])
-    assert stages.status(spec, paths).reason == "never run"
-    stages.record(spec, paths)
-    assert stages.up_to_date(spec, paths)
-    assert "demo: up to date (nothing changed)" in capsys.readouterr().out
-    assert not stages.up_to_date(spec, paths, force=True)
+    spec = stages.StageSpec({"k": 1}, inputs=[inp], outputs=[out])
+    assert stages.status("demo", spec, paths).reason == "never run"
+    stages.record("demo", spec, paths)
+    assert stages.status("demo", spec, paths) == stages.StageStatus(True, "nothing changed")
+    assert stages.wrote("demo", out, paths) and not stages.wrote("other", out, paths)
     inp.write_text("changed")
-    assert stages.status(spec, paths).reason.startswith("input")
-    stages.record(spec, paths)
-    spec2 = stages.StageSpec("demo", {"k": 2}, inputs=[inp], outputs=[out])
-    assert stages.status(spec2, paths).reason == "config changed"
+    assert stages.status("demo", spec, paths).reason == f"input {inp} changed"
+    stages.record("demo", spec, paths)
+    spec2 = stages.StageSpec({"k": 2}, inputs=[inp], outputs=[out])
+    assert stages.status("demo", spec2, paths).reason == "config changed"
+    out.write_text("edited")
+    assert not stages.wrote("demo", out, paths)
+    assert stages.status("demo", spec, paths).reason == f"output {out} changed since it was written"
     out.unlink()
-    assert "missing" in stages.status(spec, paths).reason
+    assert stages.status("demo", spec, paths).reason == f"output {out} missing"
 
 
 def test_atomic_path_leaves_nothing_on_failure(tmp_path):

@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from approach_rl import runner
+from approach_rl import runner, settings
 from approach_rl.cli.main import app
 from typer.testing import CliRunner
 
@@ -8,7 +8,7 @@ cli = CliRunner()
 
 
 def test_status_on_an_empty_project_lists_every_stage(in_tmp):
-    rows = runner.status()
+    rows = runner.status(settings.load())
     assert [r.stage.name for r in rows] == [s.name for s in runner.STAGES]
     assert rows[0].stage.name == "synth" and not rows[0].skipped
     assert all(not r.up_to_date for r in rows)
@@ -24,7 +24,7 @@ def test_status_skips_synth_for_the_users_own_data(in_tmp):
     (in_tmp / "data" / "raw").mkdir(parents=True)
     (in_tmp / "data" / "raw" / "manifest.csv").write_text(
         "recording,modality,participant,activity,start_s,end_s,fps\n")
-    rows = runner.status()
+    rows = runner.status(settings.load())
     assert rows[0].skipped and "your own data" in rows[0].reason
     assert "expected at least one segment row" in rows[1].reason
 

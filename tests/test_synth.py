@@ -8,9 +8,11 @@ import h5py
 import numpy as np
 import pytest
 from approach_rl import ACTIVITIES, synth
+from approach_rl import runner as pipeline
 from approach_rl.cli.main import app
 from approach_rl.errors import InputError
 from approach_rl.paths import Paths
+from approach_rl.settings import Settings
 from approach_rl.synth.disengagement import TABLE1_RANGES
 from typer.testing import CliRunner
 
@@ -109,16 +111,20 @@ def test_windows_are_neither_trivial_nor_hopeless(project):
         assert any(a[0] < b[1] and b[0] < a[1] for i, a in enumerate(ranges) for b in ranges[i + 1 :])
 
 
+def _run(cfg: synth.SynthConfig, paths: Paths) -> pipeline.StageOutcome:
+    return pipeline.run_stage(synth.STAGE, Settings(synth=cfg), paths=paths)
+
+
 def test_deterministic_for_a_seed(tmp_path):
     cfg = synth.SynthConfig(participants=1, minutes=0.6, seed=3, camera_clip_fraction=0.1)
-    a = synth.run(cfg, paths=Paths(raw=tmp_path / "a", processed=tmp_path / "pa"))
-    b = synth.run(cfg, paths=Paths(raw=tmp_path / "b", processed=tmp_path / "pb"))
-    assert not a.skipped and not b.skipped
+    a = _run(cfg, Paths(raw=tmp_path / "a", processed=tmp_path / "pa"))
+    b = _run(cfg, Paths(raw=tmp_path / "b", processed=tmp_path / "pb"))
+    assert a.action == b.action == "ran" and a.result.recordings == b.result.recordings == 13
     for rel in ("manifest.csv", "disengagement.csv", "wearable/P01/ACC.csv", "camera/P01/Iron 1.5m/P01 Iron 1.5m_000000000007_keypoints.json"):
         assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes(), rel
-    c = synth.run(synth.SynthConfig(participants=1, minutes=0.6, seed=4, camera_clip_fraction=0.1),
-                  paths=Paths(raw=tmp_path / "c", processed=tmp_path / "pc"))
-    assert not c.skipped
+    c = _run(synth.SynthConfig(participants=1, minutes=0.6, seed=4, camera_clip_fraction=0.1),
+             Paths(raw=tmp_path / "c", processed=tmp_path / "pc"))
+    assert c.action == "ran"
     assert (tmp_path / "a" / "wearable/P01/ACC.csv").read_bytes() != (tmp_path / "c" / "wearable/P01/ACC.csv").read_bytes()
 
 
@@ -131,7 +137,7 @@ def test_cached_and_never_overwrites_a_users_raw_folder(tmp_path, in_tmp):
     user.mkdir()
     (user / "manifest.csv").write_text("recording,modality,participant,activity,start_s,end_s,fps\n")
     with pytest.raises(InputError, match=r"mine/manifest.csv: expected a folder written by `approach-rl synth`"):
-        synth.run(synth.SynthConfig(participants=1, minutes=0.6), paths=Paths(raw=user, processed=tmp_path / "p2"))
+        _run(synth.SynthConfig(participants=1, minutes=0.6), Paths(raw=user, processed=tmp_path / "p2"))
     assert (user / "manifest.csv").read_text().count("\n") == 1
 
 

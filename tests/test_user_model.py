@@ -4,9 +4,8 @@ import json
 
 import pytest
 from approach_rl import ACTIVITIES
-from approach_rl.config import load
 from approach_rl.errors import InputError
-from approach_rl.sim.config import SimConfig
+from approach_rl.settings import load
 from approach_rl.sim.user_model import UserModel, resolve
 
 
@@ -47,10 +46,10 @@ def test_load_errors(tmp_path):
 def test_toml_edits_the_user_model(tmp_path):
     toml = tmp_path / "approach-rl.toml"
     toml.write_text('[sim]\nfov_deg = 60\n[sim.user_model.Phone]\nfar = [0.4, 0.5]\nthreshold_m = 2.0\n')
-    cfg = load(SimConfig, "sim", toml)
+    cfg = load(toml).sim
     um = resolve(None, cfg.user_model)
     assert um.activities["Phone"].far == (0.4, 0.5) and um.activities["Phone"].threshold_m == 2.0
     assert um.activities["Phone"].near == UserModel.paper().activities["Phone"].near
     toml.write_text("[sim.user_model.Yoga]\nthreshold_m = 1.0\n")
     with pytest.raises(InputError, match="got 'Yoga'"):
-        resolve(None, load(SimConfig, "sim", toml).user_model)
+        resolve(None, load(toml).sim.user_model)

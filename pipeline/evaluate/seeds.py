@@ -15,7 +15,7 @@ def _extra_seeds(paths: Paths, which: str) -> list[int]:
     that summary as it is now. A later one-seed run rewrites the model and its lock entry but
     not the summary, which then no longer describes it; content hashes, not file times, tell."""
     summary = paths.policy_seeds(which)
-    if not stages.wrote(policy.stage(which).name, summary, paths):
+    if not stages.wrote(policy.train_stage(which).name, summary, paths):
         return []
     return [int(s) for s in json.loads(summary.read_text(encoding="utf-8"))["seeds"][1:]]
 

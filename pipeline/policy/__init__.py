@@ -2,7 +2,7 @@
 
 Public API::
 
-    stage(which, *, seeds=1, resume=False) -> Stage  # `train-policy <which>`, for runner.run_stage
+    train_stage(which, *, seeds=1, resume=False)     # `train-policy <which>`, for runner.run_stage
     load_policy(path) -> PolicyNet                   # .act(obs, greedy=True, rng=None), .probs(obs)
     export(which, *, paths, fmt="auto", out_dir=None) -> list[Path]
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
 from approach_rl.policy.export import export
 from approach_rl.policy.net import ACTIONS, OBS_FIELDS, PolicyNet, load_policy, save_policy
-from approach_rl.policy.stage import outputs, spec, stage, train
+from approach_rl.policy.stage import outputs, spec, train, train_stage
 
 __all__ = [
     "ACTIONS",
@@ -26,6 +26,6 @@ __all__ = [
     "outputs",
     "save_policy",
     "spec",
-    "stage",
     "train",
+    "train_stage",
 ]

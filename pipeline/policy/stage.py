@@ -62,7 +62,7 @@ def spec(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1) -> s
     return stages.StageSpec(config=conf, inputs=inputs, outputs=outputs(which, paths, seeds))
 
 
-def stage(which: str, *, seeds: int = 1, resume: bool = False) -> stages.Stage:
+def train_stage(which: str, *, seeds: int = 1, resume: bool = False) -> stages.Stage:
     """``train-policy <which>``: ``seeds > 1`` trains seeds ``seed .. seed + K - 1``;
     ``resume`` continues an interrupted run from its checkpoints."""
     if which not in ("p1", "p2"):
@@ -188,4 +188,4 @@ def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-__all__ = ["PolicyNet", "spec", "stage", "train"]
+__all__ = ["PolicyNet", "spec", "train", "train_stage"]
