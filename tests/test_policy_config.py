@@ -1,9 +1,11 @@
 from __future__ import annotations
 
 import pytest
-from approach_rl import config
+from approach_rl import config, policy, runner, settings
 from approach_rl.errors import ConfigError
+from approach_rl.paths import Paths
 from approach_rl.policy.config import PoliciesConfig
+from approach_rl.sim import derive
 
 
 @pytest.mark.parametrize(
@@ -24,24 +26,24 @@ def test_the_action_table_in_the_toml_alone_changes_both_policies_end_to_end(in_
     """A fourth P1 action (a 0.2 m half step) and three last steps, set in approach-rl.toml
     only: train-policy p1 and p2 and evaluate use them everywhere."""
     import pandas as pd
-    from approach_rl import evaluate, policy
-    from approach_rl.paths import Paths
-    from approach_rl.sim import derive
+    from approach_rl import evaluate
 
     toml = in_tmp / "approach-rl.toml"
     toml.write_text("[sim]\nlast_steps_m = [0.0, 0.3, 0.6]\n"
                     "[sim.actions]\nFWD = [0.4, 0.0]\nL = [0.0, 30.0]\nR = [0.0, -30.0]\n"
                     "HALF = [0.2, 0.0]\n")
     paths = Paths()
-    derive.run(paths=paths, config_file=toml)
     kw = {"episodes": 8192, "episodes_per_update": 256, "test_episodes": 300,
           "epsilon_decay_episodes": 2048}  # run --quick's P1 budget: near 100% success
-    p1 = policy.train("p1", paths=paths, config_file=toml, **kw)
-    policy.train("p2", paths=paths, config_file=toml, **kw)
+    cfg = settings.load(toml, policy={"p1": kw, "p2": kw},
+                        evaluate={"episodes": 300, "batch_episodes": 300})
+    runner.run_stage(derive.STAGE, cfg, paths=paths)
+    p1 = runner.run_stage(policy.train_stage("p1"), cfg, paths=paths).result
+    runner.run_stage(policy.train_stage("p2"), cfg, paths=paths)
     assert policy.load_policy(paths.policy_model("p1")).n_actions == 4
     assert policy.load_policy(paths.policy_model("p2")).meta["actions"] == [
         "last_step_0.0m", "last_step_0.3m", "last_step_0.6m"]
-    rep = evaluate.run(paths=paths, config_file=toml, episodes=300, batch_episodes=300)
+    rep = runner.run_stage(evaluate.STAGE, cfg, paths=paths).result
     df = pd.read_csv(paths.reports / "tables" / "episodes.csv")
     letters = set("".join(df["p1_actions"].fillna("")))
     assert letters <= set("FLRH") and "H" in letters, letters  # the half step was taken

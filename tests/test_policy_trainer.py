@@ -7,10 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
-from approach_rl import config, errors, seeding
+from approach_rl import config, errors, policy, runner, seeding, settings
 from approach_rl.errors import ConfigError
 from approach_rl.paths import Paths
-from approach_rl.policy import train
 from approach_rl.policy.collect import P1Collector, P2Collector, leave_one_out
 from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
 from approach_rl.policy.net import PolicyNet, sample
@@ -186,6 +185,12 @@ def test_k_samples_share_the_hand_overs_and_their_random_draws():
     r = np.stack([apply_last_step(states, batch.actions[k * 64:(k + 1) * 64], world=WORLD)["reward"]
                   for k in range(4)])
     assert batch.weights == pytest.approx(leave_one_out(r).reshape(-1))
+
+
+def train(which, *, paths, navigator=None, force=False, **overrides):
+    """``approach-rl train-policy <which>`` from Python, flags over the defaults."""
+    cfg = settings.load(None, policy={"navigator": navigator, which: overrides})
+    return runner.run_stage(policy.train_stage(which), cfg, paths=paths, force=force).result
 
 
 @pytest.fixture

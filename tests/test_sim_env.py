@@ -161,16 +161,16 @@ def test_rendering():
 
 
 def test_config_errors_name_the_key(tmp_path):
-    from approach_rl.config import load
     from approach_rl.errors import ConfigError
+    from approach_rl.settings import load
 
     toml = tmp_path / "c.toml"
     toml.write_text("[sim.actions]\nFWD = [0.4, 0.0]\nL = [0.0, 200.0]\nR = [0.0, -30.0]\n")
     with pytest.raises(ConfigError, match=r"\[sim\]: actions: turns must be in \(-180, 180\)"):
-        load(SimConfig, "sim", toml)
+        load(toml)
     toml.write_text("[sim]\nfov = 50\n")
     with pytest.raises(ConfigError, match="unknown key"):
-        load(SimConfig, "sim", toml)
+        load(toml)
     with pytest.raises(ConfigError, match="too_far_m must exceed the farthest start"):
         ApproachEnv(config=SimConfig(too_far_m=5.0))
 
