@@ -10,10 +10,8 @@ re-runs exactly the stages whose spec reads it.
 from __future__ import annotations
 
 import json
-import os
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from approach_rl import ar, evaluate, ingest, policy, stages, synth
@@ -96,19 +94,15 @@ def status(cfg: Settings, *, paths: Paths = Paths()) -> list[StageState]:
             continue
         st = stages.status(stage.name, spec, paths)
         reason = st.reason
-        upstream = sorted({stale_outputs[k] for k in map(_key, spec.inputs)
+        upstream = sorted({stale_outputs[k] for k in map(stages.key, spec.inputs)
                            if k in stale_outputs})
         if upstream and st.up_to_date:
             reason = f"will re-run if {', '.join(upstream)} changes its outputs"
         out.append(StageState(stage, st.up_to_date and not upstream, reason))
         if not st.up_to_date or upstream:
             for o in spec.outputs:
-                stale_outputs[_key(o)] = stage.name
+                stale_outputs[stages.key(o)] = stage.name
     return out
-
-
-def _key(path: Path) -> str:
-    return os.path.normpath(str(path))
 
 
 # -- run --------------------------------------------------------------------------------------

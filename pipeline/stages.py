@@ -103,7 +103,8 @@ def _cached_file_hash(path: Path) -> str:
     return digest
 
 
-def _key(path: Path) -> str:
+def key(path: Path) -> str:
+    """How the lock names a file (and how status matches one stage's outputs to another's inputs)."""
     return os.path.normpath(str(path))
 
 
@@ -124,22 +125,22 @@ def status(name: str, spec: StageSpec, paths: Paths) -> StageStatus:
     for out in spec.outputs:
         if not Path(out).exists():
             return StageStatus(False, f"output {out} missing")
-        if entry.get("outputs", {}).get(_key(out)) != file_hash(out):
+        if entry.get("outputs", {}).get(key(out)) != file_hash(out):
             return StageStatus(False, f"output {out} changed since it was written")
     recorded = entry.get("inputs", {})
-    if set(recorded) != {_key(p) for p in spec.inputs}:
+    if set(recorded) != {key(p) for p in spec.inputs}:
         return StageStatus(False, "inputs changed")
     for inp in spec.inputs:
         if not Path(inp).exists():
             return StageStatus(False, f"input {inp} missing")
-        if recorded.get(_key(inp)) != file_hash(inp):
+        if recorded.get(key(inp)) != file_hash(inp):
             return StageStatus(False, f"input {inp} changed")
     return StageStatus(True, "nothing changed")
 
 
 def wrote(name: str, path: Path, paths: Paths) -> bool:
     """Whether stage ``name``'s last recorded run wrote ``path`` as it is now."""
-    recorded = read_lock(paths).get(name, {}).get("outputs", {}).get(_key(path))
+    recorded = read_lock(paths).get(name, {}).get("outputs", {}).get(key(path))
     return Path(path).exists() and recorded == file_hash(path)
 
 
@@ -149,7 +150,7 @@ def record(name: str, spec: StageSpec, paths: Paths) -> None:
     lock[name] = {
         "config_hash": config_hash(spec.config),
         "config": spec.config,
-        "inputs": {_key(p): file_hash(p) for p in spec.inputs if Path(p).exists()},
-        "outputs": {_key(p): file_hash(p) for p in spec.outputs},
+        "inputs": {key(p): file_hash(p) for p in spec.inputs if Path(p).exists()},
+        "outputs": {key(p): file_hash(p) for p in spec.outputs},
     }
     atomic.write_json(paths.lock, lock)
