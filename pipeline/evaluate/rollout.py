@@ -45,7 +45,7 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
     predictions); ``p1``/``p2`` loaded policies (``act(obs, greedy, rng)``). Test episode i has
     the key of seed ``eval_reset_seed(cfg.seed) + i``: the worlds train-policy tests on."""
     sim_cfg = world.sim_config
-    w = core.World.build(sim_cfg, world.user_model, world.predictions)
+    w = world.sim
     frames, examples = [], []
     # one draw per test episode, so the batch size never changes which step Random takes
     random_actions = seeding.rng(cfg.seed, "evaluate", "random-last-step").integers(

@@ -46,7 +46,7 @@ def summary(ep: rollout.Played) -> dict[str, Any]:
 
 def score_p1(net: PolicyNet, cfg: PolicyConfig, world: Any) -> dict[str, Any]:
     """Greedy P1 and the scripted navigator on the same ``test_episodes`` worlds."""
-    w = core.World.build(world.sim_config, world.user_model, world.predictions)
+    w = world.sim
     keys = rollout.seed_keys(rollout.eval_reset_seed(cfg.test_seed), cfg.test_episodes)
     out = {"policy": "p1", "test_seed": cfg.test_seed,
            **summary(rollout.play(w, keys, lambda obs: net.act(obs, greedy=True)))}

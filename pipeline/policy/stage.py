@@ -17,7 +17,6 @@ from approach_rl.policy.config import PolicyConfig, Which
 from approach_rl.policy.net import PolicyNet, action_names, load_policy, save_policy
 from approach_rl.policy.trainer import TrainResult, train_loop
 from approach_rl.policy.world import World, load_world
-from approach_rl.sim import core
 from approach_rl.stats import mean_ci
 
 if TYPE_CHECKING:  # annotations only: settings imports this package
@@ -87,10 +86,9 @@ def _navigator(which: str, nav: str, paths: Paths) -> Any:
 
 
 def _collector(which: str, pcfg: PolicyConfig, world: World, navigator: Any) -> Any:
-    w = core.World.build(world.sim_config, world.user_model, world.predictions)
     if which == "p1":
-        return P1Collector(w, pcfg)
-    return P2Collector(w, pcfg, navigator)
+        return P1Collector(world.sim, pcfg)
+    return P2Collector(world.sim, pcfg, navigator)
 
 
 def _checkpoint(paths: Paths, which: str, seed: int) -> Path:

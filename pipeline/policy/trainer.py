@@ -77,7 +77,7 @@ def train_loop(collect: Any, n_actions: int, cfg: PolicyConfig, *, which: str,
     stopped = bool(state and state["stopped"])
     with progress() as bar:
         task = bar.add_task(label or f"train {which}", total=n_updates, completed=start, status="")
-        for k in range(start, n_updates if not stopped else start):
+        for k in range(start, start if stopped else n_updates):  # a stopped run resumes done
             eps = reinforce.epsilon(cfg, k * batch_size)
             rng = seeding.rng(cfg.seed, "policy", which, "explore", k)
             batch, stats = collect(k, net.probs,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,7 +12,10 @@ import numpy as np
 from approach_rl import errors
 from approach_rl.console import warn
 from approach_rl.paths import Paths
+from approach_rl.sim import core
 from approach_rl.sim.config import SimConfig
+from approach_rl.sim.predictions import PredictionPools
+from approach_rl.sim.user_model import UserModel
 
 Navigator = Callable[[np.ndarray], np.ndarray]
 
@@ -26,6 +30,11 @@ class World:
     user_model_path: Path
     predictions_path: Path | None
 
+    @functools.cached_property
+    def sim(self) -> core.World:
+        """The batch kernel's lookup tables for this world (built on first use, once)."""
+        return core.World.build(self.sim_config, self.user_model, self.predictions)
+
 
 def load_world(paths: Paths, *, sim_cfg: SimConfig | None = None, quiet: bool = False) -> World:
     """Read the user model (required) and the prediction cache (optional) for the envs.
@@ -33,8 +42,6 @@ def load_world(paths: Paths, *, sim_cfg: SimConfig | None = None, quiet: bool = 
     Without ``user_model.json``: run derive-ranges first. Without the prediction cache the
     simulation's stand-in recognizer is used, with a warning, so policies train before train-ar.
     """
-    from approach_rl.sim.user_model import UserModel
-
     if not paths.user_model.exists():
         raise errors.missing(paths.user_model, "derive-ranges")
     user_model = UserModel.load(paths.user_model)
@@ -42,14 +49,8 @@ def load_world(paths: Paths, *, sim_cfg: SimConfig | None = None, quiet: bool = 
     pred_path: Path | None = None
     if paths.ar_predictions.exists():
         pred_path = paths.ar_predictions
-        predictions = _load_predictions(pred_path)
+        predictions = PredictionPools.load(pred_path)
     elif not quiet:
         warn(f"{paths.ar_predictions} not found: using the simulation's stand-in recognizer "
              "(run `approach-rl train-ar` for the real one)")
     return World(sim_cfg or SimConfig(), user_model, predictions, paths.user_model, pred_path)
-
-
-def _load_predictions(path: Path) -> Any:
-    from approach_rl.sim.predictions import PredictionPools
-
-    return PredictionPools.load(path)

@@ -68,12 +68,6 @@ class HandoverStates:
         for f in fields(self):
             getattr(self, f.name)[idx] = getattr(other, f.name)
 
-    @classmethod
-    def concat(cls, parts: list[HandoverStates]) -> HandoverStates:
-        return cls(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(cls)})
-
-    def info(self) -> dict[str, np.ndarray]:
-        return {"activity": self.activity.copy(), "distance": self.distance}
 
 
 class FinalStates(HandoverStates):

@@ -234,7 +234,6 @@ class LastStepVectorEnv(_Base):
         project_dir=None,
         navigator: str | Navigator = "scripted",
         render_mode=None,
-        autoreset: bool = True,
     ) -> None:
         super().__init__(
             num_envs,
@@ -247,17 +246,6 @@ class LastStepVectorEnv(_Base):
         )
         self.navigator: Callable[[np.ndarray], np.ndarray] = resolve_navigator(navigator, self.world.cfg)
         self._states: HandoverStates | None = None
-        self.autoreset = autoreset
-        """False: ``step`` returns the final observations and the next ``step`` needs a
-        ``reset``. For trainers that reset every batch: each auto-reset runs the navigator
-        through a whole approach per row, work such a trainer would throw away."""
-
-    @property
-    def states(self) -> HandoverStates | None:
-        """The current hand-over states (what the next ``step`` acts on), or None before a
-        ``reset``. Read-only by convention: ``apply_last_step(env.states, actions, world=
-        env.world)`` replays them with other actions and the same random draws."""
-        return self._states
 
     def _handovers(self, keys: np.ndarray, idx: np.ndarray | None = None) -> HandoverStates:
         return generate_handovers(self.world, keys, self.navigator, activity=self._fixed(idx))
@@ -282,11 +270,7 @@ class LastStepVectorEnv(_Base):
             "end_code": out["end_code"],
         }, n)
         done = np.ones(n, dtype=bool)
-        # a copy: with autoreset=False out["obs"] is also the returned observation
-        _final(info, out["obs"].copy(), np.arange(n), done, {k: info[k] for k in _LAST_STEP_INFO})
-        if not self.autoreset:
-            self._states = None
-            return out["obs"], out["reward"], done, ~done, info
+        _final(info, out["obs"], np.arange(n), done, {k: info[k] for k in _LAST_STEP_INFO})
         idx = np.arange(self.num_envs)
         self._states = self._handovers(self._next_keys(idx), idx)
         return self._states.obs.copy(), out["reward"], done, ~done, info
