@@ -22,8 +22,14 @@ def test_oracle_matches_monte_carlo(form):
     expected = expected_last_step_rewards(states, world=world)
     assert expected.shape == (300, 4)
     g = np.random.default_rng(0)
+
+    def fresh():  # the same states with other episode keys: fresh draws after the step
+        s = states.take(np.arange(300))
+        s.key = g.integers(0, 2**63, size=300).astype(np.uint64)
+        return s
+
     for k in range(4):
-        draws = [apply_last_step(states, np.full(300, k), rng=g, world=world)["reward"] for _ in range(200)]
+        draws = [apply_last_step(fresh(), np.full(300, k), world=world)["reward"] for _ in range(200)]
         mc = np.mean(draws, axis=0)
         assert np.abs(mc - expected[:, k]).max() < 0.05
         assert abs(mc.mean() - expected[:, k].mean()) < 0.005

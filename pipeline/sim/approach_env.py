@@ -85,8 +85,7 @@ class ApproachEnv(gym.Env):
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
         self.action_space = gym.spaces.Discrete(len(self.world.move))
-        self._base: np.ndarray | None = None
-        self._episode = 0
+        self._episodes = rng.EpisodeStream()
         self._batch: core.Batch | None = None
         self._user: tuple[complex, complex] = (0j, 1 + 0j)
         self._path: list[tuple[float, float, float]] = []
@@ -94,14 +93,8 @@ class ApproachEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        if seed is not None:
-            self._base, self._episode = rng.seed_key(seed), 0
-        elif self._base is None:
-            self._base, self._episode = rng.seed_key(int(self.np_random.integers(0, 2**63))), 0
-        else:
-            self._episode += 1
+        keys = self._episodes.next(seed, self.np_random)
         act = (options or {}).get("activity")
-        keys = rng.episode_keys(self._base, np.array([self._episode], dtype=np.uint64))
         self._batch, obs, a, dis = core.start(self.world, keys, act)
         # at the start the robot's frame is the world frame: keep the user there for pictures
         b = self._batch

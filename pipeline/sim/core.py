@@ -134,25 +134,43 @@ class World:
         high = self.obs_high
         return np.concatenate([[0.0], -high[1:6], np.zeros(N_ACT)]).astype(np.float32)
 
-    # -- the user's reaction, shared with the last step ------------------------------------
-    def recognition(self, d: np.ndarray, activity: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pool rows drawn (from the high bits of hashes ``h``) at distance ``d``, and A(t) of
-        Eq. 7 (camera: max p x (1 - d/10)) or Sect. 4.1 (wearable: max p x 0.75)."""
+    # -- the user's reaction and the stopping rule, shared with the last step and the oracle --
+    def a_scale(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Whether the wearable is in use at distance ``d``, and the factor A(t) multiplies the
+        drawn window's max probability by: Eq. 7 (camera, 1 - d/10) or Sect. 4.1 (wearable, 0.75)."""
         wear = d > self.cfg.wearable_above_m
-        rows = self.pools.draw(activity + wear * N_ACT, h)
-        scale = np.where(wear, self.cfg.wearable_scale, 1.0 - d * (1.0 / self.cfg.camera_falloff_m))
-        scale *= np.take(self.pools.max_proba, rows)
-        return rows, scale
+        return wear, np.where(wear, self.cfg.wearable_scale, 1.0 - d * (1.0 / self.cfg.camera_falloff_m))
 
-    def disengagement(self, d: np.ndarray, activity2: np.ndarray, threshold: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """Uniform (from the low bits of ``h``) in the near range below the activity's
-        threshold, else in the far range (``activity2`` = 2 x activity, ``threshold`` per row)."""
-        idx = activity2 + (d >= threshold)
+    def recognition(self, d: np.ndarray, activity: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pool rows drawn (from the high bits of hashes ``h``) at distance ``d``, and A(t)."""
+        wear, scale = self.a_scale(d)
+        rows = self.pools.draw(activity + wear * N_ACT, h)
+        return rows, scale * np.take(self.pools.max_proba, rows)
+
+    def dis_index(self, d: np.ndarray, activity: np.ndarray) -> np.ndarray:
+        """Index into ``dis_lo`` / ``dis_span``: the near range below the activity's threshold,
+        else the far range."""
+        return activity * 2 + (d >= np.take(self.threshold, activity))
+
+    def disengagement(self, d: np.ndarray, activity: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Uniform (from the low bits of ``h``) in the range :meth:`dis_index` picks."""
+        idx = self.dis_index(d, activity)
         return np.take(self.dis_lo, idx) + rng.low_uniform(h) * np.take(self.dis_span, idx)
 
-    def behind(self, x: np.ndarray, y: np.ndarray, fx: np.ndarray, fy: np.ndarray, d: np.ndarray) -> np.ndarray:
-        """Robot behind the user: with the user at (x, y) facing (fx, fy) and the robot at 0."""
-        return -(fx * x + fy * y) < self.cos_behind * d
+    def r2(self, a: np.ndarray, dis: np.ndarray) -> np.ndarray:
+        """P2's reward after a successful last step: ``literal`` Eq. 6, -(1 - A) x
+        disengagement, or ``product``, A x disengagement (docs/simulation.md)."""
+        return -(1.0 - a) * dis if self.cfg.r2_form == "literal" else a * dis
+
+    def stop_code(self, x, y, fx, fy, d, alpha, activity) -> np.ndarray:
+        """Outcome of stopping with the user at (x, y) facing (fx, fy): too_close, too_far
+        (of the stopping range), out_of_view, behind, in that order; else success."""
+        code = np.full(len(x), SUCCESS, dtype=np.int64)
+        code[-(fx * x + fy * y) < self.cos_behind * d] = BEHIND
+        code[np.abs(alpha) > self.half_fov] = OUT_OF_VIEW
+        code[d > np.take(self.stop_hi, activity)] = TOO_FAR
+        code[d < np.take(self.stop_lo, activity)] = TOO_CLOSE
+        return code
 
 
 @dataclass
@@ -165,10 +183,8 @@ class Batch:
     """uint64 steps taken in the episode."""
     activity: np.ndarray
     """int64 target activity."""
-    activity2: np.ndarray
-    """2 x activity (the disengagement table index), cached per row."""
-    threshold: np.ndarray
     stop_lo: np.ndarray
+    """The activity's stopping range, per row (read every step)."""
     stop_hi: np.ndarray
     x: np.ndarray
     """Shoulder centre ahead of the robot (m)."""
@@ -181,6 +197,14 @@ class Batch:
     """Distance to the shoulder centre (m)."""
     alpha: np.ndarray
     """Bearing atan2(y, x) (rad)."""
+
+    @classmethod
+    def at(cls, world: World, key, t, activity, x, y, fx, fy) -> Batch:
+        """Episodes ``key`` at step ``t`` with the user at (x, y) facing (fx, fy)."""
+        d = distance(x, y)
+        return cls(key=np.asarray(key, np.uint64), t=t, activity=activity,
+                   stop_lo=world.stop_lo[activity], stop_hi=world.stop_hi[activity],
+                   x=x, y=y, fx=fx, fy=fy, d=d, alpha=np.arctan2(y, x))
 
     def __len__(self) -> int:
         return len(self.key)
@@ -215,24 +239,8 @@ def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = No
     d0 = world.stop_hi[act] + gap_lo + u_gap * (gap_hi - gap_lo)
     bearing = (2.0 * u_bear - 1.0) * np.deg2rad(cfg.start_bearing_deg)
     facing = bearing + np.pi + (2.0 * u_face - 1.0) * np.deg2rad(cfg.start_facing_spread_deg)
-    sin_b, cos_b = np.sin(bearing), np.cos(bearing)
-    x = d0 * cos_b
-    y = d0 * sin_b
-    b = Batch(
-        key=keys.copy(),
-        t=np.zeros(n, np.uint64),
-        activity=act,
-        activity2=act * 2,
-        threshold=world.threshold[act],
-        stop_lo=world.stop_lo[act],
-        stop_hi=world.stop_hi[act],
-        x=x,
-        y=y,
-        fx=np.cos(facing),
-        fy=np.sin(facing),
-        d=distance(x, y),
-        alpha=np.arctan2(y, x),
-    )
+    b = Batch.at(world, keys, np.zeros(n, np.uint64), act, d0 * np.cos(bearing),
+                 d0 * np.sin(bearing), np.cos(facing), np.sin(facing))
     obs, a, dis = observe(world, b)
     return b, obs, a, dis
 
@@ -253,7 +261,7 @@ def observe(world: World, b: Batch) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     np.subtract(b.y, gx, out=obs[:, 3], casting="same_kind")
     np.subtract(b.x, gy, out=obs[:, 4], casting="same_kind")
     np.add(b.y, gx, out=obs[:, 5], casting="same_kind")
-    return obs, a, world.disengagement(d, b.activity2, b.threshold, h)
+    return obs, a, world.disengagement(d, b.activity, h)
 
 
 def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -289,12 +297,10 @@ def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.nd
 
 
 def terminal_codes(world: World, b: Batch, idx: np.ndarray, in_range: np.ndarray, too_far: np.ndarray) -> np.ndarray:
-    """End codes of the ended rows ``idx``: in the stopping range, out_of_view before behind."""
+    """End codes of the ended rows ``idx``: in the stopping range the stopping rule decides."""
     code = np.where(too_far, TOO_FAR, TIMEOUT)
     ir = idx[in_range]
     if ir.size:
-        behind = world.behind(b.x[ir], b.y[ir], b.fx[ir], b.fy[ir], b.d[ir])
-        code[in_range] = np.where(
-            np.abs(b.alpha[ir]) > world.half_fov, OUT_OF_VIEW, np.where(behind, BEHIND, SUCCESS)
-        )
+        code[in_range] = world.stop_code(b.x[ir], b.y[ir], b.fx[ir], b.fy[ir], b.d[ir],
+                                         b.alpha[ir], b.activity[ir])
     return code

@@ -63,20 +63,13 @@ class LastStepEnv(gym.Env):
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
         self.action_space = gym.spaces.Discrete(len(self.world.last_steps))
-        self._base: np.ndarray | None = None
-        self._episode = 0
+        self._episodes = rng.EpisodeStream()
         self._state: HandoverStates | None = None
         self._result: dict[str, np.ndarray] | None = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        if seed is not None:
-            self._base, self._episode = rng.seed_key(seed), 0
-        elif self._base is None:
-            self._base, self._episode = rng.seed_key(int(self.np_random.integers(0, 2**63))), 0
-        else:
-            self._episode += 1
-        keys = rng.episode_keys(self._base, np.array([self._episode], dtype=np.uint64))
+        keys = self._episodes.next(seed, self.np_random)
         act = (options or {}).get("activity")
         self._state = generate_handovers(self.world, keys, self.navigator, activity=act)
         self._result = None

@@ -10,40 +10,27 @@ from __future__ import annotations
 
 import numpy as np
 from approach_rl.sim import core
-from approach_rl.sim.config import SimConfig
-from approach_rl.sim.last_step import HandoverStates, end_codes
-from approach_rl.sim.predictions import PredictionPools
-from approach_rl.sim.user_model import UserModel
+from approach_rl.sim.last_step import HandoverStates
 
 
-def expected_last_step_rewards(
-    states: HandoverStates,
-    *,
-    config: SimConfig | None = None,
-    user_model: UserModel | str | None = None,
-    predictions: PredictionPools | str | None = None,
-    world: core.World | None = None,
-) -> np.ndarray:
+def expected_last_step_rewards(states: HandoverStates, *, world: core.World) -> np.ndarray:
     """(n, n_last_steps) expected r2 of each last step; ``argmax(axis=1)`` is the oracle."""
-    w = world or core.World.build(config, user_model, predictions)
-    cfg = w.cfg
-    mean_max = w.pools.mean_max_proba
+    w = world
     out = np.empty((len(states), len(w.last_steps)))
     act = states.activity
-    for j, step_m in enumerate(w.last_steps):  # a loop over the 4 actions, not over states
+    for j, step_m in enumerate(w.last_steps):  # a loop over the last steps, not over states
         x = states.x - step_m
         d = core.distance(x, states.y)
-        code = end_codes(w, x, states.y, states.fx, states.fy, d, np.arctan2(states.y, x), act)
-        wear = d > cfg.wearable_above_m
-        scale = np.where(wear, cfg.wearable_scale, 1.0 - d / cfg.camera_falloff_m)
-        e_a = mean_max[wear.astype(np.int64), act] * scale
-        idx = act * 2 + (d >= w.threshold[act])
-        e_dis = w.dis_lo[idx] + 0.5 * w.dis_span[idx]
-        e_r = -(1.0 - e_a) * e_dis if cfg.r2_form == "literal" else e_a * e_dis
-        out[:, j] = np.where(code == core.SUCCESS, e_r, cfg.p2_failure_reward)
+        code = w.stop_code(x, states.y, states.fx, states.fy, d, np.arctan2(states.y, x), act)
+        wear, scale = w.a_scale(d)
+        e_a = w.pools.mean_max_proba[wear.astype(np.int64), act] * scale
+        idx = w.dis_index(d, act)
+        # r2 is linear in A and in disengagement, which are drawn independently
+        e_r = w.r2(e_a, w.dis_lo[idx] + 0.5 * w.dis_span[idx])
+        out[:, j] = np.where(code == core.SUCCESS, e_r, w.cfg.p2_failure_reward)
     return out
 
 
-def oracle_actions(states: HandoverStates, **kwargs) -> np.ndarray:
+def oracle_actions(states: HandoverStates, *, world: core.World) -> np.ndarray:
     """The last step with the highest expected r2 (ties: the shorter step)."""
-    return expected_last_step_rewards(states, **kwargs).argmax(axis=1)
+    return expected_last_step_rewards(states, world=world).argmax(axis=1)

@@ -56,16 +56,6 @@ def low_uniform(h: np.ndarray) -> np.ndarray:
     return (h & _LOW32).astype(np.float64) * _INV32
 
 
-def uniforms(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two independent uniforms in [0, 1) from one hash (its high and low 32 bits)."""
-    return (h >> _S32).astype(np.float64) * _INV32, (h & _LOW32).astype(np.float64) * _INV32
-
-
-def random_hashes(g: np.random.Generator, n: int) -> np.ndarray:
-    """``n`` uniform 64-bit words from a numpy Generator, in place of counter-based hashes."""
-    return g.integers(0, np.iinfo(np.uint64).max, size=n, dtype=np.uint64, endpoint=True)
-
-
 def uniforms16(h: np.ndarray) -> np.ndarray:
     """Four uniforms in [0, 1) of 16-bit resolution from one hash: rows of a (4, n) array
     (enough for a start state; one hash instead of two)."""
@@ -82,3 +72,20 @@ def seed_key(seeds: int | list[int] | np.ndarray) -> np.ndarray:
 def episode_keys(base: np.ndarray, episode: np.ndarray) -> np.ndarray:
     """The key of episode number ``episode`` of envs with base keys ``base``."""
     return mix(base, episode)
+
+
+class EpisodeStream:
+    """A single env's episode keys: ``reset(seed=s)`` restarts at episode 0 of seed s (what
+    env i of a vector env reset with s - i plays), a plain ``reset()`` plays the next episode."""
+
+    def __init__(self) -> None:
+        self.base: np.ndarray | None = None
+        self.episode = 0
+
+    def next(self, seed: int | None, np_random: np.random.Generator) -> np.ndarray:
+        if seed is not None or self.base is None:
+            s = seed if seed is not None else int(np_random.integers(0, 2**63))
+            self.base, self.episode = seed_key(s), 0
+        else:
+            self.episode += 1
+        return episode_keys(self.base, np.array([self.episode], dtype=np.uint64))

@@ -24,11 +24,7 @@ from approach_rl import ACTIVITIES
 from approach_rl.errors import ConfigError
 from approach_rl.sim import core, rng
 from approach_rl.sim.config import SimConfig
-from approach_rl.sim.last_step import (
-    FinalStates,
-    HandoverStates,
-    apply_last_step,
-)
+from approach_rl.sim.last_step import HandoverStates, apply_last_step
 from approach_rl.sim.navigator import Navigator, resolve_navigator
 from approach_rl.sim.predictions import PredictionPools
 from approach_rl.sim.rollout import generate_handovers
@@ -200,9 +196,8 @@ class ApproachVectorEnv(_Base):
             idx = np.flatnonzero(done)
             final = obs[idx]  # a copy: obs[idx] is overwritten by the new episodes below
             _final(info, final, idx, done, {k: info[k][idx] for k in _STEP_INFO})
-            ended = (idx, {"obs": final, "x": b.x[idx], "y": b.y[idx], "fx": b.fx[idx], "fy": b.fy[idx],
-                           "activity": b.activity[idx], "key": b.key[idx], "t": b.t[idx]})
-            info["final_state"] = FinalStates(n, lambda: ended)
+            info["final_state"] = HandoverStates.zeros(n)
+            info["final_state"].put(idx, HandoverStates.from_batch(b.take(idx), final))
             nb, nobs, _, _ = core.start(self.world, self._next_keys(idx), self._fixed(idx))
             b.put(idx, nb)
             obs[idx] = nobs
