@@ -32,10 +32,6 @@ def set_verbosity(level: int) -> None:
     log.setLevel(logging.DEBUG if level > 0 else logging.WARNING if level < 0 else logging.INFO)
 
 
-def verbosity() -> int:
-    return _verbosity
-
-
 def info(message: str) -> None:
     """A normal progress message (hidden by -q)."""
     console.print(message)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import random
 import zlib
 
 import numpy as np
@@ -16,16 +15,6 @@ def rng(seed: int, *stream: str | int) -> np.random.Generator:
     """
     keys = [zlib.crc32(s.encode()) if isinstance(s, str) else int(s) for s in stream]
     return np.random.default_rng(np.random.SeedSequence([int(seed), *keys]))
-
-
-def seed_everything(seed: int) -> None:
-    """Seed Python, numpy's legacy global state and torch (CPU and CUDA) for library code we
-    do not control; our own code draws from :func:`rng` generators instead."""
-    random.seed(seed)
-    np.random.seed(seed % 2**32)  # noqa: NPY002 -- the legacy global state other libraries draw from
-    import torch
-
-    torch.manual_seed(seed)
 
 
 def torch_generator(seed: int, *stream: str | int):

@@ -8,7 +8,7 @@ import pytest
 from _fake_episodes import fake_episodes
 from approach_rl import ACTIVITIES, PAPER_CITATION, stats
 from approach_rl.evaluate import paper, tables
-from approach_rl.evaluate.schema import LAST_STEP_METHODS, ls, required_columns
+from approach_rl.evaluate.schema import last_step_methods, ls, required_columns
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +82,7 @@ def test_table3_definitions_by_hand():
 
 def test_table4_rows_in_paper_order(episodes):
     t = tables.table4(episodes)
-    assert list(t["last_step"]) == list(LAST_STEP_METHODS)
+    assert list(t["last_step"]) == last_step_methods(4)
     assert t.columns[0] == "last_step"
     for col in ("mean_distance_m", "mean_disengagement", "success_rate_pct", "mean_reward",
                 "paper_success_rate_pct", "diff_mean_distance_m"):

@@ -10,7 +10,7 @@ One row per test episode (written to ``reports/tables/episodes.csv``). Columns:
 | ``p1_actions`` | P1's actions as letters: the first letter of each name in ``[sim] actions`` (F forward, L, R) |
 | ``p1_steps``, ``p1_end_reason``, ``p1_success`` | how P1's navigation ended |
 | ``p1_distance_m``, ``p1_disengagement``, ``p1_A`` | at P1's last state |
-| ``ls_<m>_action``, ``_end_reason``, ``_success``, ``_distance_m``, ``_disengagement``, ``_A``, ``_reward`` | the last step by method ``<m>`` (see :data:`LAST_STEP_METHODS`) from P1's hand-over state; empty when P1 failed |
+| ``ls_<m>_action``, ``_end_reason``, ``_success``, ``_distance_m``, ``_disengagement``, ``_A``, ``_reward`` | the last step by method ``<m>`` (see :func:`last_step_methods`) from P1's hand-over state; empty when P1 failed |
 | ``steps_intimate`` ... ``steps_public``, ``path_length_m`` | where P1+P2 stood after each action (proxemic zones), metres travelled |
 """
 
@@ -29,9 +29,6 @@ def methods_in(df) -> list[str]:
     n = sum(1 for c in df.columns if c.startswith("ls_a") and c.endswith("_action"))
     return last_step_methods(n)
 
-
-LAST_STEP_METHODS = last_step_methods(4)
-"""The paper's rows (its four last steps 0.0, 0.3, 0.6, 0.9 m)."""
 
 LAST_STEP_FIELDS: tuple[str, ...] = (
     "action",

@@ -19,13 +19,9 @@ import pandas as pd
 from approach_rl import ACTIVITIES, stats
 from approach_rl.evaluate import paper
 from approach_rl.evaluate.schema import ZONES_M, ls, methods_in
+from approach_rl.sim.core import END_REASONS as _CODES
 
-try:
-    from approach_rl.sim import END_REASONS as _SIM_END_REASONS
-except ImportError:  # pragma: no cover - the simulation not built yet
-    _SIM_END_REASONS = ("", "success", "too_far", "too_close", "out_of_view", "behind", "timeout")
-
-END_REASONS: tuple[str, ...] = tuple(r for r in _SIM_END_REASONS if r)
+END_REASONS: tuple[str, ...] = _CODES[1:]
 
 Selector = Callable[[pd.DataFrame], np.ndarray]
 
