@@ -124,3 +124,36 @@ def test_headline(episodes):
     assert h["paper_p1_success_rate_pct"] == 82.11
     assert h["oracle_mean_reward"] >= h["random_mean_reward"]
     assert 0 <= h["handovers"] <= h["episodes"] == len(episodes)
+
+
+def test_headline_shares_measure_p2_against_the_strongest_baselines(episodes):
+    t4 = tables.table4(episodes).set_index("last_step")
+    r = t4["mean_reward"]
+    h = tables.headline(episodes, p1_training={"success_rate": 0.9})
+    best = max("0123", key=lambda j: r[j])
+    assert h["best_constant_last_step"] == best
+    assert h["p2_share_best_constant_to_oracle"] == pytest.approx(
+        (r["P2"] - r[best]) / (r["Oracle"] - r[best]))
+    assert h["p2_share_lookup_to_bayes"] == pytest.approx(
+        (r["P2"] - r["Lookup"]) / (r["Bayes"] - r["Lookup"]))
+    assert h["p2_share_random_to_oracle"] == pytest.approx(t4.loc["P2", "share_random_to_oracle"])
+    assert t4.loc["Oracle", "share_best_constant_to_oracle"] == pytest.approx(1.0)
+    assert t4.loc[best, "share_best_constant_to_oracle"] == pytest.approx(0.0)
+    assert h["p1_training_success_rate_pct"] == pytest.approx(90.0)
+    # the paper's implied per-hand-over success: its row over its row 0
+    assert t4.loc["3", "paper_last_step_success_rate_pct"] == pytest.approx(100 * 58.04 / 84.19)
+
+
+def test_lookup_takes_the_best_constant_step_per_predicted_activity(episodes):
+    from approach_rl.evaluate.rollout import _with_lookup
+
+    df = _with_lookup(episodes.drop(columns=[c for c in episodes if c.startswith("ls_lookup_")]), 4)
+    handed = df["p1_success"].to_numpy(bool)
+    for act, g in df[handed].groupby("handover_predicted"):
+        means = [g[ls(str(j), "reward")].mean() for j in range(4)]
+        chosen = g[ls("Lookup", "action")].unique()
+        assert list(chosen) == [int(np.argmax(means))], act
+        assert g[ls("Lookup", "reward")].mean() == pytest.approx(max(means))
+    assert df.loc[~handed, ls("Lookup", "action")].isna().all()
+    r = tables.table4(df).set_index("last_step")["mean_reward"]
+    assert r["Lookup"] >= max(r[j] for j in "0123")

@@ -91,7 +91,8 @@ def test_hand_built_p1_is_the_scripted_navigator(tmp_path):
 def test_p2_after_the_scripted_navigator(project):
     metrics = train("p2", paths=project, navigator="scripted", **TINY)
     for key in ("success_rate", "per_activity", "mean_distance", "success_distance", "mean_reward",
-                "random_mean_reward", "oracle_mean_reward", "gap_closed", "table4"):
+                "random_mean_reward", "oracle_mean_reward", "p2_share_best_constant_to_oracle",
+                "p2_share_lookup_to_bayes", "table4"):
         assert key in metrics
     assert metrics["oracle_mean_reward"] >= metrics["random_mean_reward"]
     assert load_policy(project.policy_model("p2")).meta["navigator"] == "scripted"
@@ -191,6 +192,7 @@ def test_p2_test_json_and_the_report_print_the_same_figures(project):
     cfg = settings.load(evaluate={"episodes": TINY["test_episodes"],
                                   "batch_episodes": TINY["test_episodes"], "all_seeds": False})
     rep = pipeline.run_stage(evaluate.STAGE, cfg, paths=project).result
-    for key in ("p2_mean_reward", "random_mean_reward", "oracle_mean_reward", "p2_gap_closed",
-                "p1p2_success_rate_pct", "impact_pct"):
+    for key in ("p2_mean_reward", "random_mean_reward", "oracle_mean_reward",
+                "p2_share_best_constant_to_oracle", "p2_share_lookup_to_bayes",
+                "p2_share_random_to_oracle", "p1p2_success_rate_pct", "impact_pct"):
         assert p2[key] == rep.headline[key], key

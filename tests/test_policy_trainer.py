@@ -206,7 +206,7 @@ def test_p2_trains_and_beats_a_uniform_random_last_step(project):
                     entropy_coef=0.01, entropy_schedule="constant", checkpoint_every_updates=0)
     gain = metrics["mean_reward"] - metrics["random_mean_reward"]
     gap = metrics["oracle_mean_reward"] - metrics["random_mean_reward"]
-    assert gain > 0.5 * gap, metrics["gap_closed"]
+    assert gain > 0.5 * gap, metrics["p2_share_random_to_oracle"]
 
 
 def test_p2_runs_are_reproducible(project):

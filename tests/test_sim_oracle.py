@@ -2,11 +2,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from approach_rl.sim import core, rng
+from approach_rl.sim import core, oracle, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import apply_last_step
 from approach_rl.sim.navigator import resolve_navigator
 from approach_rl.sim.oracle import expected_last_step_rewards, oracle_actions
+from approach_rl.sim.predictions import PredictionPools
 from approach_rl.sim.rollout import generate_handovers
 
 
@@ -62,3 +63,33 @@ def test_last_step_is_a_pure_function_of_the_states():
         apply_last_step(states, np.zeros(3, int), world=world)
     with pytest.raises(ValueError, match="must be in 0..3"):
         apply_last_step(states, np.full(50, 7), world=world)
+
+
+def test_bayes_rule_is_the_oracle_when_every_vector_names_its_pool():
+    world = core.World.build()
+    states = _states(world, 2000)
+    post = oracle.activity_posterior(states, world=world)
+    assert np.allclose(post.sum(axis=1), 1) and (post.argmax(axis=1) == states.activity).all()
+    assert np.array_equal(oracle.bayes_actions(states, world=world),
+                          oracle_actions(states, world=world))
+
+
+def test_bayes_rule_weighs_activities_that_share_a_vector():
+    """Pools whose vectors are all alike tell P2 nothing: the posterior is the prior (uniform
+    over the activities whose stopping range holds the distance), and the Bayes rule's
+    expected reward falls between the lookup's and the oracle's."""
+    k = len(core.ACTIVITIES)
+    same = np.full((k * 8, k), 1.0 / k, np.float32)
+    y = np.repeat(np.arange(k), 8)
+    pools = PredictionPools.from_arrays({"camera": (same, y), "wearable": (same, y)}, source="flat")
+    world = core.World.build(predictions=pools)
+    states = _states(world, 3000)
+    post = oracle.activity_posterior(states, world=world)
+    d = states.distance[:, None]
+    inside = (d >= world.stop_lo) & (d <= world.stop_hi)
+    assert np.allclose(post, inside / inside.sum(axis=1, keepdims=True))
+    expected = expected_last_step_rewards(states, world=world)
+    rows = np.arange(len(states))
+    bayes = expected[rows, oracle.bayes_actions(states, world=world)].mean()
+    best_constant = expected.mean(axis=0).max()
+    assert best_constant <= bayes + 1e-12 and bayes < expected.max(axis=1).mean()

@@ -81,8 +81,9 @@ def execute(settings: Settings, paths: Paths) -> Report:
                                          user_model=world.user_model,
                                          target=figures_dir(paths) / "trajectories.png")
     ranges = {a: tuple(m.stopping_range_m) for a, m in world.user_model.activities.items()}
+    p1_training = net.load_policy(pairs[0][1]).meta.get("test", {}).get("training")
     rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj,
-                       ranges_m=ranges)
+                       ranges_m=ranges, p1_training=p1_training)
     h = rep.headline
     info(f"evaluate: P1 success {h['p1_success_rate_pct']:.1f}% (paper 82.11), P1+P2 "
          f"{h['p1p2_success_rate_pct']:.1f}% (paper 82.46); report in {report_md(paths)}")

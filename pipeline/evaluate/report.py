@@ -14,6 +14,7 @@ from approach_rl.config import to_dict
 from approach_rl.evaluate import figures, paper, tables
 from approach_rl.evaluate.config import EvaluateConfig
 from approach_rl.evaluate.markdown import md_table
+from approach_rl.evaluate.schema import BASELINES
 from approach_rl.paths import Paths
 
 TABLES: tuple[str, ...] = ("table3", "table4", "fig4", "proxemics", "end_reasons")
@@ -83,6 +84,7 @@ def write_report(
     paths: Paths,
     trajectory_figure: Path | None = None,
     ranges_m: dict[str, tuple[float, float]] | None = None,
+    p1_training: dict[str, Any] | None = None,
 ) -> Report:
     """All of reports/ that evaluate owns, from the per-episode table (``ranges_m``: each
     activity's stopping range, for Table 3's range column)."""
@@ -94,7 +96,7 @@ def write_report(
     with atomic.atomic_path(episodes_csv(paths)) as tmp:
         episodes.to_csv(tmp, index=False, float_format="%.6g")
     files.append(episodes_csv(paths))
-    head = _clean(tables.headline(episodes, level))
+    head = _clean(tables.headline(episodes, level, p1_training))
     atomic.write_json(headline_json(paths), head)
     files.append(headline_json(paths))
 
@@ -155,12 +157,24 @@ def render(
         "",
         "| | ours | paper |",
         "|---|---|---|",
-        f"| P1 success rate (%) | {_fmt(head['p1_success_rate_pct'], 1)} | {_fmt(head['paper_p1_success_rate_pct'])} |",
+        f"| P1 success rate, test (%) | {_fmt(head['p1_success_rate_pct'], 1)} | {_fmt(head['paper_p1_success_rate_pct'])} |",
+        f"| P1 success rate over its training episodes, the paper's count (%) | {_fmt(head['p1_training_success_rate_pct'], 1)} | {_fmt(head['paper_p1_training_success_rate_pct'])} |",
         f"| P1+P2 success rate (%) | {_fmt(head['p1p2_success_rate_pct'], 1)} | {_fmt(head['paper_p1p2_success_rate_pct'])} |",
         f"| P2 brings successful episodes closer by (m) | {_fmt(head['p2_closer_m'])} | {_fmt(head['paper_p2_closer_m'])} |",
         f"| Impact: successful episodes where P2 moved closer (%) | {_fmt(head['impact_pct'], 1)} | {_fmt(head['paper_impact_pct'])} |",
-        f"| P2 mean reward (random last step / oracle) | {_fmt(head['p2_mean_reward'], 3)} ({_fmt(head['random_mean_reward'], 3)} / {_fmt(head['oracle_mean_reward'], 3)}) | n/a |",
-        f"| Share of the random-to-oracle reward gap P2 closes | {_fmt(head['p2_gap_closed'], 3)} | n/a |",
+        "",
+        "How good is P2's last step? Mean reward on the same hand-overs, and the share of the "
+        "gap between a simple rule and a ceiling that P2 closes (1 = as good as the ceiling):",
+        "",
+        "| | mean reward | P2 closes (greedy) | P2 closes (sampled) |",
+        "|---|---|---|---|",
+        f"| P2 (greedy / sampled) | {_fmt(head['p2_mean_reward'], 3)} / {_fmt(head['p2_sampled_mean_reward'], 3)} | | |",
+        f"| best constant step ({head['best_constant_last_step']}) to Oracle | {_fmt(head['best_constant_mean_reward'], 3)} to {_fmt(head['oracle_mean_reward'], 3)} | {_fmt(head['p2_share_best_constant_to_oracle'], 3)} | {_fmt(head['p2_sampled_share_best_constant_to_oracle'], 3)} |",
+        f"| Lookup to Bayes (the ceiling of P2's inputs) | {_fmt(head['lookup_mean_reward'], 3)} to {_fmt(head['bayes_mean_reward'], 3)} | {_fmt(head['p2_share_lookup_to_bayes'], 3)} | {_fmt(head['p2_sampled_share_lookup_to_bayes'], 3)} |",
+        f"| Random to Oracle (flatters: a random step often fails) | {_fmt(head['random_mean_reward'], 3)} to {_fmt(head['oracle_mean_reward'], 3)} | {_fmt(head['p2_share_random_to_oracle'], 3)} | |",
+        "",
+        "The Bayes rule closes " + _fmt(head['bayes_share_best_constant_to_oracle'], 3) + " of "
+        "the best-constant-to-Oracle gap: what a perfect learner with P2's inputs could reach.",
         "",
         "## Table 3: P1 alone against P1+P2",
         "",
@@ -176,8 +190,12 @@ def render(
         "Each method takes the last step from the same hand-over states (the episodes where P1 "
         "succeeded, `handovers`). Mean distance, disengagement and reward over those hand-overs; "
         "`success_rate_pct` over all test episodes, like the paper's (whose `0` row equals P1's "
-        "success rate); `last_step_success_rate_pct` over the hand-overs. `Oracle` knows the user "
-        "model and takes the action of best expected reward; the paper has no such row.",
+        "success rate); `last_step_success_rate_pct` over the hand-overs, the paper's implied "
+        "figure being its row over its row `0`. `share_*`: the part of the reward gap from "
+        "Random, or from the best constant step, to the Oracle that the row closes. The rows "
+        "the paper does not have:",
+        "",
+        *[f"- `{m}`: {text}" for m, text in BASELINES.items() if m != "Random"],
         "",
         md_table(built["table4"]),
         "",

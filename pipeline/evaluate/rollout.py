@@ -34,9 +34,12 @@ def _last_step_actions(method: str, states: Any, world: Any, p2: Any, cfg: Evalu
         return random_actions
     if method.isdigit():
         return np.full(m, int(method), dtype=np.int64)
-    if method == "P2":
-        g = None if cfg.greedy else seeding.rng(cfg.seed, "evaluate", "p2", batch)
-        return np.asarray(p2.act(states.obs, greedy=cfg.greedy, rng=g), dtype=np.int64)
+    if method in ("P2", "P2 sampled"):
+        greedy = cfg.greedy and method == "P2"
+        g = None if greedy else seeding.rng(cfg.seed, "evaluate", method, batch)
+        return np.asarray(p2.act(states.obs, greedy=greedy, rng=g), dtype=np.int64)
+    if method == "Bayes":
+        return oracle.bayes_actions(states, world=world).astype(np.int64)
     return oracle.oracle_actions(states, world=world).astype(np.int64)
 
 
@@ -64,7 +67,12 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
         states = ep.final.take(handed)
         final_d = np.full(n, np.nan)
         step_m = np.zeros(n)
+        predicted = np.full(n, None, dtype=object)
+        predicted[handed] = np.asarray(ACTIVITIES, dtype=object)[states.obs[:, 6:].argmax(axis=1)]
+        frame["handover_predicted"] = predicted
         for method in last_step_methods(len(w.last_steps)):
+            if method == "Lookup":  # fitted on every batch's hand-overs: filled in below
+                continue
             actions = _last_step_actions(method, states, w, p2, cfg,
                                          random_actions[done + handed], batch=done)
             res = apply_last_step(states, actions, world=w)
@@ -92,7 +100,31 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
         examples += _examples(frame, ep, limit=cfg.trajectories - len(examples),
                               seen={e["activity"] for e in examples})
         done += n
-    return Rollout(pd.concat(frames, ignore_index=True), examples)
+    return Rollout(_with_lookup(pd.concat(frames, ignore_index=True), len(w.last_steps)),
+                   examples)
+
+
+def _with_lookup(df: pd.DataFrame, n_steps: int) -> pd.DataFrame:
+    """The ``Lookup`` method's columns: in every hand-over, the constant last step with the
+    best mean reward over the hand-overs of the same predicted activity. It is fitted on the
+    test hand-overs themselves, which can only flatter the baseline, not P2."""
+    reward = np.stack([df[ls(str(j), "reward")].to_numpy(float) for j in range(n_steps)], axis=1)
+    handed = df["p1_success"].to_numpy(bool)
+    pred = df["handover_predicted"].to_numpy(object)
+    choice = np.full(len(df), -1, dtype=np.int64)
+    for k in pd.unique(pred[handed]):
+        rows = handed & (pred == k)
+        choice[rows] = int(np.argmax(reward[rows].mean(axis=0)))
+    rows = np.flatnonzero(choice >= 0)
+    cols = {}
+    for fld in ("action", "end_reason", "success", "distance_m", "disengagement", "A", "reward"):
+        values = np.stack([df[ls(str(j), fld)].to_numpy(object) for j in range(n_steps)], axis=1)
+        col = _empty(fld, len(df))
+        col[rows] = values[rows, choice[rows]]
+        cols[ls("Lookup", fld)] = col
+    out = df.assign(**cols)
+    out[ls("Lookup", "action")] = pd.array(out[ls("Lookup", "action")], dtype="Int64")
+    return out
 
 
 def _empty(fld: str, n: int) -> np.ndarray:

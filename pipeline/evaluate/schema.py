@@ -10,24 +10,42 @@ One row per test episode (written to ``reports/tables/episodes.csv``). Columns:
 | ``p1_actions`` | P1's actions as letters: the first letter of each name in ``[sim] actions`` (F forward, L, R) |
 | ``p1_steps``, ``p1_end_reason``, ``p1_success`` | how P1's navigation ended |
 | ``p1_distance_m``, ``p1_disengagement``, ``p1_A`` | at P1's last state |
+| ``handover_predicted`` | the activity P2's observed probabilities rank first at the hand-over; empty when P1 failed |
 | ``ls_<m>_action``, ``_end_reason``, ``_success``, ``_distance_m``, ``_disengagement``, ``_A``, ``_reward`` | the last step by method ``<m>`` (see :func:`last_step_methods`) from P1's hand-over state; empty when P1 failed |
 | ``steps_intimate`` ... ``steps_public``, ``path_length_m`` | where P1+P2 stood after each action (proxemic zones), metres travelled |
 """
 
 from __future__ import annotations
 
-_KEYS = {"Random": "random", "P2": "p2", "Oracle": "oracle"}
+_KEYS = {"Random": "random", "Lookup": "lookup", "P2": "p2", "P2 sampled": "p2_sampled",
+         "Bayes": "bayes", "Oracle": "oracle"}
+
+BASELINES: dict[str, str] = {
+    "Random": "a last step uniform at random (the paper's baseline)",
+    "Lookup": "the best constant last step per predicted activity (argmax of the observed "
+              "probabilities), chosen on these hand-overs: a 6-entry table",
+    "P2 sampled": "P2 sampling its last step from its probabilities instead of taking the likeliest",
+    "Bayes": "the best expected reward given only what P2 observes (position and probabilities), "
+             "exact under the simulator: the ceiling of any learner with P2's inputs",
+    "Oracle": "the best expected reward knowing the true activity as well",
+}
+"""Table 4's rows beyond the paper's (its rows are Random, the constant steps and P2)."""
 
 
 def last_step_methods(n_last_steps: int) -> list[str]:
-    """Table 4's rows as the paper labels them: Random, each constant step 0..n-1, P2, Oracle."""
-    return ["Random", *map(str, range(n_last_steps)), "P2", "Oracle"]
+    """Table 4's rows: the paper's (Random, each constant step 0..n-1, P2), then ours."""
+    return ["Random", *map(str, range(n_last_steps)), "Lookup", "P2", "P2 sampled", "Bayes",
+            "Oracle"]
+
+
+def constant_steps(df) -> int:
+    """How many constant last steps a per-episode table has (its ``ls_a<k>_action`` columns)."""
+    return sum(1 for c in df.columns if c.startswith("ls_a") and c.endswith("_action"))
 
 
 def methods_in(df) -> list[str]:
-    """The last-step methods of a per-episode table (its ``ls_a<k>_action`` columns)."""
-    n = sum(1 for c in df.columns if c.startswith("ls_a") and c.endswith("_action"))
-    return last_step_methods(n)
+    """The last-step methods of a per-episode table."""
+    return last_step_methods(constant_steps(df))
 
 
 LAST_STEP_FIELDS: tuple[str, ...] = (
@@ -67,7 +85,8 @@ def ls(method: str, field: str) -> str:
 
 def required_columns(n_last_steps: int = 4) -> list[str]:
     cols = ["episode", "seed", "activity", *START_COLUMNS, "p1_actions", "p1_steps",
-            "p1_end_reason", "p1_success", "p1_distance_m", "p1_disengagement", "p1_A"]
+            "p1_end_reason", "p1_success", "p1_distance_m", "p1_disengagement", "p1_A",
+            "handover_predicted"]
     cols += [ls(m, f) for m in last_step_methods(n_last_steps) for f in LAST_STEP_FIELDS]
     cols += [f"steps_{z}" for z in ZONES_M] + ["path_length_m"]
     return cols

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 from approach_rl import ACTIVITIES, stats
 from approach_rl.evaluate import paper
-from approach_rl.evaluate.schema import ZONES_M, ls, methods_in
+from approach_rl.evaluate.schema import ZONES_M, constant_steps, ls, methods_in
 from approach_rl.sim.core import END_REASONS as _CODES
 
 END_REASONS: tuple[str, ...] = _CODES[1:]
@@ -192,16 +192,44 @@ def _table4_metrics(method: str) -> list[Metric]:
     ]
 
 
+def _paper_table4() -> dict[str, dict[str, Any]]:
+    """The paper's Table 4 with the per-hand-over success each row implies: its success rate
+    over its row 0's, since always stepping 0 m fails only where P1 failed."""
+    rows = paper.table_rows("table4")
+    base = rows["0"]["success_rate_pct"]
+    return {m: {**r, "last_step_success_rate_pct": 100.0 * r["success_rate_pct"] / base}
+            for m, r in rows.items()}
+
+
+def _share(r: pd.Series, method: str, low: str, high: str) -> float:
+    """How much of the reward gap from method ``low`` to ``high`` ``method`` closes."""
+    gap = r[high] - r[low]
+    return float((r[method] - r[low]) / gap) if gap > 0 else np.nan
+
+
+def best_constant(t4: pd.DataFrame) -> str:
+    """The constant last step with the highest mean reward (Table 4 indexed by method)."""
+    consts = [m for m in t4.index if str(m).isdigit()]
+    return str(t4.loc[consts, "mean_reward"].astype(float).idxmax())
+
+
 def table4(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
-    """Table 4: the last-step methods from the same hand-over states (P1's successes)."""
+    """Table 4: the last-step methods from the same hand-over states (P1's successes), each
+    with the share of the reward gap it closes from Random and from the best constant step to
+    the oracle."""
     handed = int(_bool(df["p1_success"]).sum())
     parts = []
     for method in methods_in(df):
         t = build_table([(method, df)], _table4_metrics(method), label="last_step", level=level,
-                        paper_rows=paper.table_rows("table4"))
+                        paper_rows=_paper_table4())
         t.insert(2, "handovers", handed)
         parts.append(t)
-    return pd.concat(parts, ignore_index=True)
+    t4 = pd.concat(parts, ignore_index=True)
+    r = t4.set_index("last_step")["mean_reward"]
+    best = best_constant(t4.set_index("last_step"))
+    t4["share_random_to_oracle"] = [_share(r, m, "Random", "Oracle") for m in r.index]
+    t4["share_best_constant_to_oracle"] = [_share(r, m, best, "Oracle") for m in r.index]
+    return t4
 
 
 def fig4(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
@@ -215,7 +243,7 @@ def fig4(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
     rows = []
     for name, sub in by_activity(ok):
         actions = sub[ls("P2", "action")].to_numpy(float)
-        for a in range(len(methods_in(df)) - 3):
+        for a in range(constant_steps(df)):
             pick = sub[actions == a]
             k, n = len(pick), len(sub)
             lo, hi = stats.wilson(k, n, level)
@@ -267,20 +295,26 @@ def end_reasons(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True)
 
 
-def headline(df: pd.DataFrame, level: float = 0.95) -> dict[str, Any]:
-    """The few numbers `approach-rl run` prints beside the paper's."""
+def headline(df: pd.DataFrame, level: float = 0.95,
+             p1_training: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The few numbers `approach-rl run` prints beside the paper's. P2's shares measure it
+    against the strongest simple baselines and the ceiling of its inputs (docs/evaluation.md);
+    ``p1_training``: P1's training record (its model's ``meta["test"]["training"]``)."""
     t3 = table3(df, level).set_index("activity").loc["All"]
     t4 = table4(df, level).set_index("last_step")
     r = t4["mean_reward"]
-    gap = r["Oracle"] - r["Random"]
+    best = best_constant(t4)
     p1_ok = _bool(df["p1_success"])
     closer = float(np.nanmean(df["p1_distance_m"].to_numpy(float)[final_success(df)]
                               - final_distance(df)[final_success(df)])) if final_success(df).any() else np.nan
     ref = paper.load()
+    train = (p1_training or {}).get("success_rate")
     return {
         "episodes": len(df),
         "p1_success_rate_pct": float(t3["p1_success_rate_pct"]),
         "paper_p1_success_rate_pct": ref["table3"]["rows"]["All"]["p1_success_rate_pct"],
+        "p1_training_success_rate_pct": None if train is None else 100.0 * train,
+        "paper_p1_training_success_rate_pct": ref["text"]["p1_final_training_success_rate_pct"],
         "p1p2_success_rate_pct": float(t3["p1p2_success_rate_pct"]),
         "paper_p1p2_success_rate_pct": ref["table3"]["rows"]["All"]["p1p2_success_rate_pct"],
         "p1_success_distance_m": float(t3["p1_success_distance_m"]),
@@ -290,8 +324,18 @@ def headline(df: pd.DataFrame, level: float = 0.95) -> dict[str, Any]:
         "impact_pct": float(t3["impact_pct"]),
         "paper_impact_pct": ref["table3"]["rows"]["All"]["impact_pct"],
         "p2_mean_reward": float(r["P2"]),
+        "p2_sampled_mean_reward": float(r["P2 sampled"]),
         "random_mean_reward": float(r["Random"]),
+        "best_constant_last_step": best,
+        "best_constant_mean_reward": float(r[best]),
+        "lookup_mean_reward": float(r["Lookup"]),
+        "bayes_mean_reward": float(r["Bayes"]),
         "oracle_mean_reward": float(r["Oracle"]),
-        "p2_gap_closed": float((r["P2"] - r["Random"]) / gap) if gap > 0 else np.nan,
+        "p2_share_best_constant_to_oracle": _share(r, "P2", best, "Oracle"),
+        "p2_share_lookup_to_bayes": _share(r, "P2", "Lookup", "Bayes"),
+        "p2_sampled_share_best_constant_to_oracle": _share(r, "P2 sampled", best, "Oracle"),
+        "p2_sampled_share_lookup_to_bayes": _share(r, "P2 sampled", "Lookup", "Bayes"),
+        "bayes_share_best_constant_to_oracle": _share(r, "Bayes", best, "Oracle"),
+        "p2_share_random_to_oracle": _share(r, "P2", "Random", "Oracle"),
         "handovers": int(p1_ok.sum()),
     }

@@ -86,7 +86,7 @@ def score_p2(net: PolicyNet, cfg: PolicyConfig, world: Any, navigator: Any) -> d
             "per_activity": {a: (float(rate[a]) if a in rate.index else None) for a in ACTIVITIES},
             "mean_distance": float(t3.loc["All", "p1p2_mean_distance_m"]),
             "success_distance": float(t3.loc["All", "p1p2_success_distance_m"]),
-            "mean_reward": head["p2_mean_reward"], "gap_closed": head["p2_gap_closed"],
+            "mean_reward": head["p2_mean_reward"],
             "last_step_success_rate": float(t4.loc["P2", "last_step_success_rate_pct"]) / 100,
             "mean_disengagement": float(t4.loc["P2", "mean_disengagement"]),
             "table4": {m: {c: float(t4.loc[m, c]) for c in ("mean_reward", "mean_distance_m",
@@ -105,6 +105,7 @@ def headline(which: str, m: dict[str, Any]) -> str:
         return (f"train-policy p1: test success {100 * m['success_rate']:.2f}% on "
                 f"{m['episodes']} episodes (scripted {100 * m['scripted']['success_rate']:.2f}%), "
                 f"mean distance {m['mean_distance']:.2f} m")
-    return (f"train-policy p2: mean reward {m['mean_reward']:.4f} (random "
-            f"{m['random_mean_reward']:.4f}, oracle {m['oracle_mean_reward']:.4f}), gap closed "
-            f"{100 * m['gap_closed']:.1f}%")
+    return (f"train-policy p2: mean reward {m['mean_reward']:.4f} (best constant step "
+            f"{m['best_constant_mean_reward']:.4f}, oracle {m['oracle_mean_reward']:.4f}): "
+            f"{100 * m['p2_share_best_constant_to_oracle']:.1f}% of that gap closed, "
+            f"{100 * m['p2_share_lookup_to_bayes']:.1f}% of lookup-to-Bayes")

@@ -148,7 +148,9 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
         metrics = scoring.score(which, result.net, seed_cfg, world, handover)
         metrics["training"] = {"episodes": result.episodes, "updates": result.updates,
                                "stopped_early": result.stopped_early, "seed": seed_cfg.seed,
-                               "final_train_success_rate": result.curve[-1]["success_rate"]}
+                               "final_train_success_rate": result.curve[-1]["success_rate"],
+                               # the paper's count: successes over every training episode
+                               "success_rate": float(np.mean([r["success_rate"] for r in result.curve]))}
         meta = {"which": which, "actions": list(action_names(which, world.sim_config)), "fingerprint": f"{fingerprint}:{seed_cfg.seed}",
                 "config": config.to_dict(seed_cfg),
                 "sim_config": config.to_dict(world.sim_config),
@@ -172,7 +174,7 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
 def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
     """Mean and 95% t confidence interval of each headline metric over seeds."""
     keys = [k for k in ("success_rate", "mean_distance", "success_distance", "mean_reward",
-                        "gap_closed") if all(isinstance(m.get(k), (int, float)) for m in per_seed)]
+                        "p2_share_best_constant_to_oracle", "p2_share_lookup_to_bayes") if all(isinstance(m.get(k), (int, float)) for m in per_seed)]
     out: dict[str, Any] = {"seeds": [m["training"]["seed"] for m in per_seed], "metrics": {}}
     for k in keys:
         x = np.array([m[k] for m in per_seed], dtype=float)

@@ -54,6 +54,17 @@ class PredictionPools:
         return rows
 
     @cached_property
+    def members(self) -> dict[bytes, dict[int, int]]:
+        """Each distinct probability vector (float32 bytes) -> {pool: multiplicity}, pools
+        numbered ``modality * 6 + activity`` (the observation-only Bayes rule's likelihood)."""
+        pool = np.repeat(np.arange(self.count.size), self.count.ravel())
+        out: dict[bytes, dict[int, int]] = {}
+        for row, k in zip(self.proba, pool.tolist(), strict=True):
+            counts = out.setdefault(row.tobytes(), {})
+            counts[k] = counts.get(k, 0) + 1
+        return out
+
+    @cached_property
     def _flat_start(self) -> np.ndarray:
         return self.start.reshape(-1).astype(np.uint64)
 
