@@ -53,7 +53,7 @@ def fake_episodes(n: int = 600, *, seed: int = 0, seeds: int = 1) -> pd.DataFram
             good = ok & (dist >= lo)
             dis = np.where(a > 0, dis_near, df["p1_disengagement"].to_numpy())
             A = df["p1_A"].to_numpy() * (1 - np.maximum(dist, 0) / 10)
-            reward = np.where(good, -(1 - A) * dis, SimConfig().p2_failure_reward)
+            reward = np.where(good, -(1 - A) * dis, SimConfig(r2_form="literal").last_step_failure_reward)
             cols = {"action": a, "end_reason": np.where(good, "success", "too_close"),
                     "success": good, "distance_m": dist, "disengagement": dis, "A": A,
                     "reward": reward}

@@ -153,7 +153,7 @@ def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(project, tmp_path)
 
     assert state("p1").up_to_date and state("p2").up_to_date
     toml = tmp_path / "approach-rl.toml"
-    toml.write_text('[sim]\nr2_form = "product"\np2_failure_reward = -0.5\n'
+    toml.write_text('[sim]\nr2_form = "literal"\np2_failure_reward = -2.0\n'
                     "last_steps_m = [0.0, 0.3, 0.6, 0.9, 1.2]\nnavigator_max_attempts = 100\n")
     assert state("p1", toml).up_to_date
     assert state("p2", toml) == stages.StageStatus(False, "config changed")

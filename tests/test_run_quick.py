@@ -48,7 +48,7 @@ def test_run_quick_end_to_end_then_cached_then_only_dependents(in_tmp, capsys):
     assert _actions(third)["train-policy p2"] == "up to date"
 
     (in_tmp / "approach-rl.toml").write_text(
-        '[evaluate]\nconfidence_level = 0.9\n[sim]\nr2_form = "product"\n')
+        '[evaluate]\nconfidence_level = 0.9\n[sim]\nr2_form = "literal"\n')
     fourth = runner.run(settings.load(quick=True))
     assert {"train-policy p2", "evaluate"} <= set(fourth.ran)
     assert not set(fourth.ran) & {"synth", "ingest", "train-ar", "derive-ranges"}

@@ -82,6 +82,39 @@ def test_start_never_inside_the_stopping_range():
     assert (info["distance"] > hi).all()
 
 
+def test_room_starts_cover_the_room():
+    cfg = SimConfig(start="room")
+    v = ApproachVectorEnv(4000, config=cfg)
+    _, info = v.reset(seed=0)
+    d = info["distance"]
+    assert cfg.shoulder_width_m <= d.min() and d.max() <= cfg.room_radius_m
+    # uniform over the disc's area: a quarter of the starts within half the radius
+    assert abs((d < cfg.room_radius_m / 2).mean() - 0.25) < 0.03
+    act = info["activity"]
+    inside = (d >= v.world.stop_lo[act]) & (d <= v.world.stop_hi[act])
+    assert 0.1 < inside.mean() < 0.5  # starts inside the stopping range happen
+    obs, _ = v.reset(seed=1)
+    assert (np.abs(obs[:, 1]) > np.deg2rad(150)).mean() > 0.1  # users behind the robot too
+    with pytest.raises(Exception, match="room_radius_m"):
+        ApproachEnv(config=SimConfig(start="room", room_radius_m=7.5))
+
+
+@pytest.mark.parametrize("check, reason", [("every_step", "out_of_view"), ("end", "timeout")])
+def test_view_check_every_step_ends_when_the_user_leaves_the_view(check, reason):
+    env = ApproachEnv(config=SimConfig(view_check=check, start_bearing_deg=0.0,
+                                       start_facing_spread_deg=0.0))
+    obs, _ = env.reset(seed=0)
+    assert abs(obs[1]) < 1e-6  # the user straight ahead, in view
+    steps = 0
+    while True:  # spin away in place: the user leaves the view on the first turn
+        obs, r, term, trunc, info = env.step(1)
+        steps += 1
+        if term or trunc:
+            break
+    assert info["end_reason"] == reason and r == -10.0
+    assert steps == (1 if check == "every_step" else env.world.cfg.max_steps)
+
+
 def _run(env: ApproachEnv, policy, seed: int, options=None) -> tuple[str, list[float]]:
     obs, _ = env.reset(seed=seed, options=options)
     rewards = []
@@ -130,7 +163,7 @@ def test_last_step_too_close():
     env = LastStepEnv(config=cfg)
     env.reset(seed=0, options={"activity": 4})  # Iron, 1.8-3.0 m: 1.5 m lands below 1.8
     _, r, term, trunc, info = env.step(3)
-    assert info["end_reason"] == "too_close" and r == cfg.p2_failure_reward and term and not trunc
+    assert info["end_reason"] == "too_close" and r == cfg.last_step_failure_reward and term and not trunc
 
 
 def test_every_end_reason_named():

@@ -36,21 +36,14 @@ def test_oracle_matches_monte_carlo(form):
         assert abs(mc.mean() - expected[:, k].mean()) < 0.005
 
 
-def test_default_failure_reward_keeps_the_oracle_from_failing():
-    world = core.World.build(SimConfig())
+@pytest.mark.parametrize("form", ["product", "literal"])
+def test_default_failure_reward_keeps_the_oracle_from_failing(form):
+    world = core.World.build(SimConfig(r2_form=form))
     states = _states(world, 2000)
     out = apply_last_step(states, oracle_actions(states, world=world), world=world)
     assert out["success"].all()
     moved = oracle_actions(states, world=world) > 0
     assert 0.3 < moved.mean() < 1.0  # it does step closer, often
-
-
-def test_zero_failure_reward_teaches_failure():
-    """Under Eq. 6 every success earns [-1, 0]: a failure worth 0 beats all of them."""
-    world = core.World.build(SimConfig(p2_failure_reward=0.0))
-    states = _states(world, 2000)
-    out = apply_last_step(states, oracle_actions(states, world=world), world=world)
-    assert 1.0 - out["success"].mean() > 0.2
 
 
 def test_last_step_is_a_pure_function_of_the_states():

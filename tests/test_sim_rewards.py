@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from approach_rl.errors import ConfigError
 from approach_rl.sim.approach_env import ApproachEnv
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step_env import LastStepEnv
@@ -115,7 +116,10 @@ def test_failed_last_step_gets_the_failure_reward():
     assert info["end_reason"] != "success" and r == -3.0
 
 
-def test_default_failure_reward_is_below_every_success():
-    cfg = SimConfig()
-    assert cfg.p2_failure_reward < -1.0 + 1e-12  # literal r2 lies in [-1, 0]
-    assert cfg.p2_failure_reward < 0.0  # product r2 lies in [0, 1]
+def test_default_failure_reward_is_never_above_a_success():
+    assert SimConfig().last_step_failure_reward == 0.0  # product r2 lies in [0, 1]
+    assert SimConfig(r2_form="literal").last_step_failure_reward == -10.0  # literal: [-1, 0]
+    for form, above in (("product", 0.1), ("literal", -0.5)):
+        with pytest.raises(ConfigError, match="lowest reward a successful last step earns"):
+            SimConfig(r2_form=form, p2_failure_reward=above)
+    assert SimConfig(r2_form="literal", p2_failure_reward=-1.0).last_step_failure_reward == -1.0

@@ -28,14 +28,16 @@ not increase, else -A(t) - |D(t)| with A(t) = max p x (1 - d/10) (camera) or max
 (wearable) (Eq. 7) and |D(t)| the distance gained (``r1_distance_term``).
 
 ## Starting state
-The user's centre at distance stopping-range far edge + U(start_gap_m), bearing
-U(+-start_bearing_deg), facing the robot +- U(start_facing_spread_deg). Never inside the
-stopping range.
+``start = "constrained"`` (default): the user's centre at distance stopping-range far edge +
+U(start_gap_m), bearing U(+-start_bearing_deg), facing the robot +- U(start_facing_spread_deg);
+never inside the stopping range. ``start = "room"``: uniform over a disc of ``room_radius_m``
+around the robot, any bearing, any facing.
 
 ## Episode end (``info["end_reason"]``)
 Terminated when the robot enters the activity's stopping range (Table 2): ``success`` if the
 user is within the field of view (|alpha| <= fov_deg / 2) and the robot is not ``behind``
-them, else ``out_of_view`` / ``behind``; ``too_far`` when d > too_far_m. Truncated after
+them, else ``out_of_view`` / ``behind``; ``too_far`` when d > too_far_m; with
+``view_check = "every_step"`` also ``out_of_view`` on the step the user leaves the view. Truncated after
 max_steps (``timeout``, rewarded as a failure). ``too_close`` is reachable only by a last step.
 The limit lives in the env (the vector twin needs it too); the registration's
 ``max_episode_steps`` is the same number, so under ``gym.make``'s TimeLimit both end the same

@@ -78,14 +78,28 @@ class SimConfig:
     r1_distance_term: Literal["magnitude", "literal"] = "magnitude"
     """Eq. 5's D(t) when d increased: ``magnitude`` = |d(t-1) - d(t)| (the text says both terms
     lie in [0, 1], so the penalty is -A - |D|); ``literal`` = d(t-1) - d(t) as printed."""
-    r2_form: Literal["literal", "product"] = "literal"
-    """P2's reward: ``literal`` = -(1 - A) x disengagement (Eq. 6); ``product`` =
-    A x disengagement (the objective the text states in words)."""
-    p2_failure_reward: float = -10.0
-    """P2's reward for a last step that fails. Must lie below every success reward (literal:
-    [-1, 0]; product: [0, 1]) or an optimal P2 learns to fail. -10, the paper's penalty for a
-    failed approach (Eq. 5): a last step that fails is one; with -1 P2 traded a ~1% risk of
-    ending too close to the user for a centimetre; see docs/simulation.md."""
+    r2_form: Literal["product", "literal"] = "product"
+    """P2's reward: ``product`` = A x disengagement, the objective the text states ("the
+    maximization of the product between disengagement and prediction probability", Sect.
+    3.4.2), which reproduces Table 3's Impact; ``literal`` = -(1 - A) x disengagement, Eq. 6 as
+    printed, which rewards low disengagement (docs/simulation.md; the report shows both)."""
+    p2_failure_reward: float | None = None
+    """P2's reward for a last step that fails; unset: the form's default, 0 under ``product``
+    (every success earns [0, 1]) and -10 under ``literal`` (successes earn [-1, 0]; -10 is the
+    paper's penalty for a failed approach, Eq. 5). It may not exceed the lowest reward a
+    success can earn (0 / -1), or an optimal P2 learns to fail (docs/simulation.md)."""
+    start: Literal["constrained", "room"] = "constrained"
+    """Start states: ``constrained`` (``start_gap_m``, ``start_bearing_deg``,
+    ``start_facing_spread_deg``), or ``room``: the user's shoulder centre uniform over a disc
+    of radius ``room_radius_m`` around the robot, any bearing and facing, starts inside the
+    stopping range and out of view included. Open in the paper; docs/simulation.md."""
+    room_radius_m: float = 6.0
+    """``start = "room"``: the farthest start (the constrained starts' farthest, 3 + 3 m)."""
+    view_check: Literal["end", "every_step"] = "end"
+    """When losing sight of the user ends an episode: ``end`` checks the view only on entering
+    the stopping range; ``every_step`` also ends it (``out_of_view``, a failure) on the step
+    the user leaves the field of view, having been in it (Sect. 3.2, "the user disappears from
+    the robot's view"). Open in the paper; docs/simulation.md."""
     navigator_max_attempts: int = 200
     """LastStep-v0 retries a failed navigation this many times before giving up with an error."""
     near_recording_m: float = 1.5
@@ -120,10 +134,27 @@ class SimConfig:
             (self.max_steps >= 1, f"max_steps must be >= 1, got {self.max_steps}"),
             (self.camera_falloff_m > 0, "camera_falloff_m must be > 0"),
             (self.near_recording_m < self.far_recording_m, "near_recording_m must be < far_recording_m"),
+            (self.last_step_failure_reward <= self.lowest_success_reward,
+             f"p2_failure_reward = {self.p2_failure_reward} is above {self.lowest_success_reward}, "
+             f"the lowest reward a successful last step earns under r2_form = "
+             f"{self.r2_form!r}: P2 would learn to fail"),
+            (self.room_radius_m > self.shoulder_width_m, "room_radius_m must exceed shoulder_width_m"),
         ]
         for ok, message in checks:
             if not ok:
                 raise ConfigError(f"[sim]: {message}")
+
+    @property
+    def lowest_success_reward(self) -> float:
+        """The least r2 a successful last step can earn (A and disengagement lie in [0, 1])."""
+        return 0.0 if self.r2_form == "product" else -1.0
+
+    @property
+    def last_step_failure_reward(self) -> float:
+        """``p2_failure_reward``, or the form's default when unset."""
+        if self.p2_failure_reward is not None:
+            return self.p2_failure_reward
+        return 0.0 if self.r2_form == "product" else -10.0
 
     @property
     def n_last_steps(self) -> int:

@@ -92,12 +92,12 @@ class World:
         um = _um.resolve(user_model, cfg.user_model)
         pools = _pred.resolve(predictions)
         stop = um.table("stopping_range_m")
-        farthest = stop[:, 1].max() + cfg.start_gap_m[1]
+        farthest, rule = ((cfg.room_radius_m, "room_radius_m") if cfg.start == "room" else
+                          (stop[:, 1].max() + cfg.start_gap_m[1],
+                           "largest stopping range edge + start_gap_m[1]"))
         if cfg.too_far_m <= farthest:
-            raise ConfigError(
-                f"[sim]: too_far_m must exceed the farthest start ({farthest:.2f} m = largest "
-                f"stopping range edge + start_gap_m[1]), got {cfg.too_far_m}"
-            )
+            raise ConfigError(f"[sim]: too_far_m must exceed the farthest start ({farthest:.2f} m "
+                              f"= {rule}), got {cfg.too_far_m}")
         near, far = um.table("near"), um.table("far")
         lo = np.stack([near[:, 0], far[:, 0]], axis=1).ravel()
         hi = np.stack([near[:, 1], far[:, 1]], axis=1).ravel()
@@ -235,10 +235,15 @@ def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = No
         act = np.broadcast_to(np.asarray(activity, dtype=np.int64), (n,)).copy()
         if act.size and (act.min() < 0 or act.max() >= N_ACT):
             raise ValueError(f"activity must be in 0..{N_ACT - 1}, got {np.unique(act).tolist()}")
-    gap_lo, gap_hi = cfg.start_gap_m
-    d0 = world.stop_hi[act] + gap_lo + u_gap * (gap_hi - gap_lo)
-    bearing = (2.0 * u_bear - 1.0) * np.deg2rad(cfg.start_bearing_deg)
-    facing = bearing + np.pi + (2.0 * u_face - 1.0) * np.deg2rad(cfg.start_facing_spread_deg)
+    if cfg.start == "room":  # uniform over the disc's area, any bearing, any facing
+        r_lo, r_hi = cfg.shoulder_width_m, cfg.room_radius_m
+        d0 = np.sqrt(r_lo * r_lo + u_gap * (r_hi * r_hi - r_lo * r_lo))
+        bearing, facing = (2.0 * u_bear - 1.0) * np.pi, (2.0 * u_face - 1.0) * np.pi
+    else:
+        gap_lo, gap_hi = cfg.start_gap_m
+        d0 = world.stop_hi[act] + gap_lo + u_gap * (gap_hi - gap_lo)
+        bearing = (2.0 * u_bear - 1.0) * np.deg2rad(cfg.start_bearing_deg)
+        facing = bearing + np.pi + (2.0 * u_face - 1.0) * np.deg2rad(cfg.start_facing_spread_deg)
     b = Batch.at(world, keys, np.zeros(n, np.uint64), act, d0 * np.cos(bearing),
                  d0 * np.sin(bearing), np.cos(facing), np.sin(facing))
     obs, a, dis = observe(world, b)
@@ -278,7 +283,7 @@ def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.nd
     b.fx = c * fx + s * fy
     b.fy = c * fy - s * fx
     b.t += np.uint64(1)
-    d_prev = b.d
+    d_prev, alpha_prev = b.d, b.alpha
     d = b.d = distance(b.x, b.y)
     b.alpha = np.arctan2(b.y, b.x)
     obs, a, dis = observe(world, b)
@@ -287,11 +292,16 @@ def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.nd
     reward = np.where(delta > NO_CHANGE_M, -penalty, 0.0)
     in_range = (d >= b.stop_lo) & (d <= b.stop_hi)
     too_far = d > cfg.too_far_m
-    done = in_range | too_far | (b.t >= np.uint64(cfg.max_steps))
+    lost = False
+    if cfg.view_check == "every_step":  # the user left the field of view on this step
+        lost = (np.abs(alpha_prev) <= world.half_fov) & (np.abs(b.alpha) > world.half_fov)
+    done = in_range | too_far | lost | (b.t >= np.uint64(cfg.max_steps))
     code = np.zeros(len(d), dtype=np.int64)
     if done.any():
         idx = np.flatnonzero(done)
         code[idx] = terminal_codes(world, b, idx, in_range[idx], too_far[idx])
+        if cfg.view_check == "every_step":
+            code[idx] = np.where((code[idx] == TIMEOUT) & lost[idx], OUT_OF_VIEW, code[idx])
         reward[idx] = np.where(code[idx] == SUCCESS, cfg.r1_success, cfg.r1_failure)
     return obs, reward, code, a, dis
 

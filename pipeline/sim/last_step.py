@@ -84,6 +84,6 @@ def apply_last_step(states: HandoverStates, actions: np.ndarray, *, world: core.
     obs, a, dis = core.observe(w, b)
     code = w.stop_code(b.x, b.y, b.fx, b.fy, b.d, b.alpha, b.activity)
     success = code == core.SUCCESS
-    reward = np.where(success, w.r2(a, dis), w.cfg.p2_failure_reward)
+    reward = np.where(success, w.r2(a, dis), w.cfg.last_step_failure_reward)
     return {"reward": reward, "success": success, "end_code": code, "distance": b.d,
             "disengagement": dis, "A": a, "obs": obs, "step_m": step_m}

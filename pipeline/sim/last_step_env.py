@@ -15,9 +15,9 @@ A last step forward of ``last_steps_m`` = 0.0, 0.3, 0.6 or 0.9 m (actions 0..3).
 ## Reward: r2
 After the step, A(t) and disengagement(t) are drawn at the new distance. If the robot is still
 inside the stopping range, the user in view and the robot not behind them:
-``literal`` (default) -(1 - A) x disengagement (Eq. 6), or ``product`` A x disengagement.
-Otherwise ``p2_failure_reward`` (default -10, below every success reward: see
-docs/simulation.md) and ``end_reason`` says why (``too_close``, ``too_far``, ``out_of_view``,
+``product`` (default) A x disengagement, or ``literal`` -(1 - A) x disengagement (Eq. 6).
+Otherwise ``p2_failure_reward`` (default 0 under ``product``, -10 under ``literal``: never
+above a success reward, see docs/simulation.md) and ``end_reason`` says why (``too_close``, ``too_far``, ``out_of_view``,
 ``behind``).
 
 ## Arguments

@@ -27,7 +27,7 @@ def expected_last_step_rewards(states: HandoverStates, *, world: core.World) -> 
         idx = w.dis_index(d, act)
         # r2 is linear in A and in disengagement, which are drawn independently
         e_r = w.r2(e_a, w.dis_lo[idx] + 0.5 * w.dis_span[idx])
-        out[:, j] = np.where(code == core.SUCCESS, e_r, w.cfg.p2_failure_reward)
+        out[:, j] = np.where(code == core.SUCCESS, e_r, w.cfg.last_step_failure_reward)
     return out
 
 
