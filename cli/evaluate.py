@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from approach_rl import evaluate, runner, settings
+from approach_rl import evaluate, policy, runner, settings
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
     ConfigOpt,
@@ -46,11 +46,14 @@ def command(
 ) -> None:
     """Play test episodes with P1 then P2 (and every baseline last step) and write Tables 3
     and 4, Fig. 4, proxemics and end reasons beside the paper's numbers, with confidence
-    intervals.
+    intervals. Trains P2 under the other reading of Eq. 6 first when it is not yet cached
+    (`train-policy p2-other`), for the report's Readings section.
 
     Example: `approach-rl evaluate --episodes 2000`, then open reports/report.md.
     """
     cfg = settings.load(config, evaluate={"episodes": episodes, "seed": seed,
                                           "confidence_level": confidence_level})
-    runner.run_stage(evaluate.STAGE, cfg,
-                     paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir), force=force)
+    paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
+    # the report shows P2 under both readings of Eq. 6: the other one is trained (once, cached)
+    runner.run_stage(policy.other_reading_stage(), cfg, paths=paths)
+    runner.run_stage(evaluate.STAGE, cfg, paths=paths, force=force)

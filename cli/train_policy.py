@@ -17,6 +17,7 @@ from approach_rl.cli._common import (
     friendly_errors,
     make_paths,
 )
+from approach_rl.errors import ConfigError
 from approach_rl.paths import Paths
 
 _D = Paths()
@@ -32,7 +33,8 @@ COMMAND_KWARGS = {
 
 @friendly_errors
 def command(
-    which: Annotated[str, typer.Argument(help="p1 (navigation) or p2 (last step).")],
+    which: Annotated[str, typer.Argument(help="p1 (navigation), p2 (last step), or p2-other "
+                                         "(P2 under the other r2_form, for the report).")],
     navigator: Annotated[
         str | None,
         typer.Option("--navigator", help="Who hands over to P2: p1 (models/p1.pt) or scripted.",
@@ -68,7 +70,12 @@ def command(
     Example: `approach-rl train-policy p1`, then `approach-rl train-policy p2`
     (or `approach-rl train-policy p2 --navigator scripted`).
     """
-    stage = policy.train_stage(which, seeds=seeds, resume=resume)
+    other = which == "p2-other"
+    if other and (seeds != 1 or resume):
+        raise ConfigError("train-policy p2-other: --seeds and --resume apply to p1 and p2 only")
+    stage = policy.other_reading_stage() if other else policy.train_stage(which, seeds=seeds,
+                                                                          resume=resume)
+    which = "p2" if other else which
     cfg = settings.load(config, policy={"navigator": navigator, which: {
         "seed": seed, "episodes": episodes, "episodes_per_update": episodes_per_update,
         "test_episodes": test_episodes}})

@@ -31,6 +31,7 @@ STAGES: tuple[stages.Stage, ...] = (
     derive.STAGE,
     policy.train_stage("p1"),
     policy.train_stage("p2"),
+    policy.other_reading_stage(),
     evaluate.STAGE,
 )
 """The pipeline in order."""
@@ -177,7 +178,9 @@ def _summary(outcomes: list[StageOutcome], headline: dict[str, Any] | None, seco
         ]
         for label, ours, ref, d in rows:
             h.add_row(label, _num(headline.get(ours), d), _num(headline.get(ref), 2))
-        h.add_row("P2 share of random-to-oracle gap", _num(headline.get("p2_gap_closed"), 3), "")
+        h.add_row("P2 share, best constant step to oracle",
+                  _num(headline.get("p2_share_best_constant_to_oracle"), 3), "")
+        h.add_row("P2 share, lookup to Bayes rule", _num(headline.get("p2_share_lookup_to_bayes"), 3), "")
         console.print(h)
     failed = [o.stage for o in outcomes if o.action == "failed"]
     if failed:

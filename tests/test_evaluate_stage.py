@@ -69,6 +69,11 @@ def test_each_slot_plays_one_episode_and_batches_do_not_matter(tmp_path, world):
     assert set(a["activity"]) <= set(ACTIVITIES)
 
 
+TINY_P2 = ('[policy]\nnavigator = "scripted"\n'
+           "[policy.p2]\nepisodes = 2048\nepisodes_per_update = 1024\ntest_episodes = 200\n")
+"""evaluate trains P2 under the other reading first: a small one, after the scripted navigator."""
+
+
 def _fake_models(paths: Paths, monkeypatch) -> None:
     """Policy files that exist (for the stage's inputs); loading them gives scripted actors."""
     import approach_rl.policy.net as net
@@ -85,9 +90,13 @@ def test_evaluate_cli_writes_tables_and_caches(in_tmp, world, monkeypatch):
     world(paths)
     _fake_models(paths, monkeypatch)
     # figures are tested once, here; the report's own test covers the rest
-    (in_tmp / "approach-rl.toml").write_text('[evaluate]\nfigures = ["trajectories"]\n')
+    (in_tmp / "approach-rl.toml").write_text('[evaluate]\nfigures = ["trajectories"]\n' + TINY_P2)
     result = runner.invoke(app, ["evaluate", "--episodes", "200"])
     assert result.exit_code == 0, result.output
+    # the other reading's P2 was trained first, for the report's Readings section
+    assert "train-policy p2: mean reward" in result.output and paths.policy_model("p2_other").exists()
+    summary = pd.read_csv("reports/tables/readings/summary.csv")
+    assert list(summary.columns) == ["figure", "paper", "product", "literal"]
     rows = [r[0] for r in csv.reader(open("reports/tables/table3.csv"))]
     assert rows == ["activity", "All", *ACTIVITIES]
     t3 = pd.read_csv("reports/tables/table3.csv", keep_default_na=False)
@@ -102,7 +111,7 @@ def test_evaluate_cli_writes_tables_and_caches(in_tmp, world, monkeypatch):
     again = runner.invoke(app, ["evaluate", "--episodes", "200"])
     assert again.exit_code == 0 and "evaluate: up to date (nothing changed)" in again.output
     other = runner.invoke(app, ["evaluate", "--episodes", "150"])
-    assert "up to date" not in other.output
+    assert "evaluate: up to date" not in other.output
     assert len(pd.read_csv("reports/tables/episodes.csv")) == 150
 
 
@@ -131,7 +140,7 @@ def test_extra_policy_seeds_are_tested_and_get_intervals(in_tmp, world, monkeypa
         # as `train-policy --seeds 2` records it
         stages.record(f"train-policy {which}", stages.StageSpec(
             {}, outputs=[paths.policy_model(which), summary]), paths)
-    (in_tmp / "approach-rl.toml").write_text("[evaluate]\nfigures = []\nhtml = false\n")
+    (in_tmp / "approach-rl.toml").write_text("[evaluate]\nfigures = []\nhtml = false\n" + TINY_P2)
     assert [s for s, _, _ in policy_pairs(paths)] == [0, 5]
     result = runner.invoke(app, ["evaluate", "--episodes", "60"])
     assert result.exit_code == 0, result.output

@@ -43,6 +43,7 @@ def test_the_action_table_in_the_toml_alone_changes_both_policies_end_to_end(in_
     assert policy.load_policy(paths.policy_model("p1")).n_actions == 4
     assert policy.load_policy(paths.policy_model("p2")).meta["actions"] == [
         "last_step_0.0m", "last_step_0.3m", "last_step_0.6m"]
+    runner.run_stage(policy.other_reading_stage(), cfg, paths=paths)
     rep = runner.run_stage(evaluate.STAGE, cfg, paths=paths).result
     df = pd.read_csv(paths.reports / "tables" / "episodes.csv")
     letters = set("".join(df["p1_actions"].fillna("")))

@@ -171,7 +171,7 @@ def test_resume_of_several_seeds_keeps_the_seeds_that_had_finished(project, monk
     project.lock.unlink()
     trained = []
     real = stage._train_one
-    monkeypatch.setattr(stage, "_train_one", lambda which, cfg, *a: trained.append(cfg.seed) or real(which, cfg, *a))
+    monkeypatch.setattr(stage, "_train_one", lambda which, stem, cfg, *a: trained.append(cfg.seed) or real(which, stem, cfg, *a))
     resumed = train("p1", paths=project, seeds=2, resume=True, **TINY)
     assert trained == [1]  # seed 0 kept, only seed 1 trained again
     assert resumed == full
@@ -191,6 +191,8 @@ def test_p2_test_json_and_the_report_print_the_same_figures(project):
     p2 = train("p2", paths=project, **TINY)
     cfg = settings.load(evaluate={"episodes": TINY["test_episodes"],
                                   "batch_episodes": TINY["test_episodes"], "all_seeds": False})
+    pipeline.run_stage(policy.other_reading_stage(), settings.load(policy={"p2": TINY}),
+                       paths=project)
     rep = pipeline.run_stage(evaluate.STAGE, cfg, paths=project).result
     for key in ("p2_mean_reward", "random_mean_reward", "oracle_mean_reward",
                 "p2_share_best_constant_to_oracle", "p2_share_lookup_to_bayes",

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import approach_rl.config as configlib  # not `config`: that name is our submodule
 import pandas as pd
-from approach_rl import errors, stages
+from approach_rl import errors, policy, stages
 from approach_rl.console import info
 from approach_rl.evaluate import figures, rollout
 from approach_rl.evaluate.config import EvaluateConfig
@@ -48,7 +48,8 @@ def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
     """Inputs: both policies, the user model, the prediction cache when there is one; the
     ``[sim]`` table is part of the config (a changed world re-runs the evaluation)."""
     pairs = policy_pairs(paths, all_seeds=settings.evaluate.all_seeds)
-    inputs = [p for _, p1, p2 in pairs for p in (p1, p2)] + [paths.user_model]
+    inputs = [p for _, p1, p2 in pairs for p in (p1, p2)] + [paths.user_model,
+                                                               paths.policy_model(policy.OTHER_P2)]
     if paths.ar_predictions.exists():
         inputs.append(paths.ar_predictions)
     conf = {"evaluate": configlib.to_dict(settings.evaluate),
@@ -59,9 +60,9 @@ def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
 def execute(settings: Settings, paths: Paths) -> Report:
     """Play ``[evaluate] episodes`` test episodes and write reports/."""
     cfg = settings.evaluate
-    for which in ("p1", "p2"):
+    for which, stage in (("p1", "p1"), ("p2", "p2"), (policy.OTHER_P2, "p2-other")):
         if not paths.policy_model(which).exists():
-            raise errors.missing(paths.policy_model(which), f"train-policy {which}")
+            raise errors.missing(paths.policy_model(which), f"train-policy {stage}")
     world = load_world(paths, sim_cfg=settings.sim)
     pairs = policy_pairs(paths, all_seeds=cfg.all_seeds)
     info(f"evaluate: {cfg.episodes:,} test episodes (seed {cfg.seed})"
@@ -81,9 +82,16 @@ def execute(settings: Settings, paths: Paths) -> Report:
                                          user_model=world.user_model,
                                          target=figures_dir(paths) / "trajectories.png")
     ranges = {a: tuple(m.stopping_range_m) for a, m in world.user_model.activities.items()}
-    p1_training = net.load_policy(pairs[0][1]).meta.get("test", {}).get("training")
+    p1 = net.load_policy(pairs[0][1])
+    # the other reading of Eq. 6: the main P1, P2 trained under the other r2_form, same episodes
+    other = load_world(paths, sim_cfg=policy.other_reading(settings.sim), quiet=True)
+    readings = {world.sim_config.r2_form: runs[0].episodes,
+                other.sim_config.r2_form: rollout.play(
+                    cfg, world=other, p1=p1,
+                    p2=net.load_policy(paths.policy_model(policy.OTHER_P2))).episodes}
     rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj,
-                       ranges_m=ranges, p1_training=p1_training)
+                       ranges_m=ranges, p1_training=p1.meta.get("test", {}).get("training"),
+                       readings=readings)
     h = rep.headline
     info(f"evaluate: P1 success {h['p1_success_rate_pct']:.1f}% (paper 82.11), P1+P2 "
          f"{h['p1p2_success_rate_pct']:.1f}% (paper 82.46); report in {report_md(paths)}")

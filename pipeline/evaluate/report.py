@@ -85,9 +85,11 @@ def write_report(
     trajectory_figure: Path | None = None,
     ranges_m: dict[str, tuple[float, float]] | None = None,
     p1_training: dict[str, Any] | None = None,
+    readings: dict[str, pd.DataFrame] | None = None,
 ) -> Report:
     """All of reports/ that evaluate owns, from the per-episode table (``ranges_m``: each
-    activity's stopping range, for Table 3's range column)."""
+    activity's stopping range, for Table 3's range column; ``readings``: ``r2_form`` -> the
+    per-episode table of P2 trained under it, the default first)."""
     level = cfg.confidence_level
     built = build_tables(episodes, level, ranges_m)
     files: list[Path] = []
@@ -109,9 +111,18 @@ def write_report(
         )
     if trajectory_figure is not None and "trajectories" in cfg.figures:
         figs["trajectories"] = trajectory_figure
+    read: dict[str, pd.DataFrame] = {}
+    if readings:
+        read = tables.readings(readings, level)
+        for name, df in read.items():
+            files += _write_frame(df, tables_dir(paths) / "readings" / name)
+        if "fig4" in cfg.figures:
+            for form in readings:
+                figs[f"fig4_{form}"] = figures.plot_fig4(
+                    read[f"fig4_{form}"], figures_dir(paths) / f"fig4_{form}.png")
     files += list(figs.values())
 
-    text = render(built, head, cfg=cfg, paths=paths, figs=figs)
+    text = render(built, head, cfg=cfg, paths=paths, figs=figs, readings=read)
     atomic.write_text(report_md(paths), text)
     files.append(report_md(paths))
     if cfg.html:
@@ -139,6 +150,7 @@ def render(
     cfg: EvaluateConfig,
     paths: Paths,
     figs: dict[str, Path],
+    readings: dict[str, pd.DataFrame] | None = None,
 ) -> str:
     """report.md: readable on its own."""
     pct = int(round(cfg.confidence_level * 100))
@@ -227,9 +239,42 @@ def render(
         lines += [f"![proxemics]({_rel(figs['proxemics'], paths)})", ""]
     lines += [md_table(built["proxemics"]), "", "## End reasons", "",
               md_table(built["end_reasons"]), ""]
+    if readings:
+        lines += _readings(readings, figs, paths)
     lines += _other_stages(paths, cfg)
     lines += _configuration(cfg, paths)
     return "\n".join(lines) + "\n"
+
+
+def _readings(read: dict[str, pd.DataFrame], figs: dict[str, Path], paths: Paths) -> list[str]:
+    forms = [c for c in read["summary"].columns if c not in ("figure", "paper")]
+    lines = [
+        "## Readings: the two forms of P2's reward",
+        "",
+        "The paper's text asks P2 to maximise \"the product between disengagement and "
+        "prediction probability\" (Sect. 3.4.2); its Eq. 6, r2 = -(1 - A) x disengagement, "
+        "is maximised by low disengagement. P2 was trained under each form (`r2_form`: "
+        f"{' and '.join(f'`{f}`' for f in forms)}, the first being this run's default) after the "
+        "same P1, on the same test episodes; rewards are each form's own, so compare the "
+        "behaviour (distances, disengagement, choices) across forms and the rewards within one.",
+        "",
+        md_table(read["summary"]),
+        "",
+        "### Table 3, P1+P2, under each form",
+        "",
+        md_table(read["table3"]),
+        "",
+        "### Table 4 under each form",
+        "",
+        md_table(read["table4"]),
+        "",
+    ]
+    for form in forms:
+        lines += [f"### Fig. 4 under `{form}`", ""]
+        if f"fig4_{form}" in figs:
+            lines += [f"![Fig. 4, {form}]({_rel(figs[f'fig4_{form}'], paths)})", ""]
+        lines += [md_table(read[f"fig4_{form}"]), ""]
+    return lines
 
 
 def _other_stages(paths: Paths, cfg: EvaluateConfig) -> list[str]:

@@ -339,3 +339,49 @@ def headline(df: pd.DataFrame, level: float = 0.95,
         "p2_share_random_to_oracle": _share(r, "P2", "Random", "Oracle"),
         "handovers": int(p1_ok.sum()),
     }
+
+
+READING_TABLE3 = ("p1p2_success_rate_pct", "p1p2_success_distance_m", "impact_pct")
+READING_TABLE4 = ("mean_distance_m", "mean_disengagement", "success_rate_pct", "mean_reward",
+                  "share_best_constant_to_oracle")
+
+
+def side_by_side(built: dict[str, pd.DataFrame], label: str, columns: tuple[str, ...]) -> pd.DataFrame:
+    """Several readings' copies of one table in one: for each column the paper's value (where
+    published), then each reading's (``<reading>_<column>``)."""
+    first = next(iter(built.values()))
+    out = pd.DataFrame({label: first[label]})
+    for c in columns:
+        if f"paper_{c}" in first:
+            out[f"paper_{c}"] = first[f"paper_{c}"]
+        for name, t in built.items():
+            out[f"{name}_{c}"] = t[c].to_numpy()
+    return out
+
+
+def readings(episodes: dict[str, pd.DataFrame], level: float = 0.95) -> dict[str, pd.DataFrame]:
+    """Each reading of Eq. 6 (``r2_form`` -> its per-episode table) beside the others and the
+    paper: ``summary`` (the figures the paper states), ``table3`` (P1+P2 columns), ``table4``,
+    and each reading's ``fig4_<reading>``."""
+    heads = {k: headline(df, level) for k, df in episodes.items()}
+    t4 = {k: table4(df, level) for k, df in episodes.items()}
+    f4 = {k: fig4(df, level) for k, df in episodes.items()}
+    ref = next(iter(heads.values()))
+    rows = [("P1+P2 success rate (%)", "p1p2_success_rate_pct"),
+            ("Impact: successes where P2 moved closer (%)", "impact_pct"),
+            ("P2 brings successes closer by (m)", "p2_closer_m")]
+    summary = [{"figure": text, "paper": ref[f"paper_{key}"], **{k: h[key] for k, h in heads.items()}}
+               for text, key in rows]
+    summary.append({"figure": "P2 mean disengagement (Table 4)", "paper": paper.table_rows("table4")["P2"]["mean_disengagement"],
+                    **{k: float(t.set_index("last_step").loc["P2", "mean_disengagement"]) for k, t in t4.items()}})
+    for a in range(constant_steps(next(iter(episodes.values())))):
+        summary.append({"figure": f"P2 chose last step {a} (% of successes)", "paper": np.nan,
+                        **{k: float(f[(f["activity"] == "All") & (f["action"] == a)]["freq_pct"].iloc[0])
+                           for k, f in f4.items()}})
+    for key in ("p2_share_best_constant_to_oracle", "p2_share_lookup_to_bayes"):
+        summary.append({"figure": key, "paper": np.nan, **{k: h[key] for k, h in heads.items()}})
+    out = {"summary": pd.DataFrame(summary),
+           "table3": side_by_side({k: table3(df, level) for k, df in episodes.items()},
+                                  "activity", READING_TABLE3),
+           "table4": side_by_side(t4, "last_step", READING_TABLE4)}
+    return out | {f"fig4_{k}": f for k, f in f4.items()}

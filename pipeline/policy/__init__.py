@@ -3,6 +3,7 @@
 Public API::
 
     train_stage(which, *, seeds=1, resume=False)     # `train-policy <which>`, for runner.run_stage
+    other_reading_stage()                            # P2 under the other r2_form (the report's Readings)
     load_policy(path) -> PolicyNet                   # .act(obs, greedy=True, rng=None), .probs(obs)
     export(which, *, paths, fmt="auto", out_dir=None) -> list[Path]
 """
@@ -12,10 +13,19 @@ from __future__ import annotations
 from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
 from approach_rl.policy.export import export
 from approach_rl.policy.net import OBS_FIELDS, PolicyNet, action_names, load_policy, save_policy
-from approach_rl.policy.stage import outputs, spec, train, train_stage
+from approach_rl.policy.stage import (
+    OTHER_P2,
+    other_reading,
+    other_reading_stage,
+    outputs,
+    spec,
+    train,
+    train_stage,
+)
 
 __all__ = [
     "OBS_FIELDS",
+    "OTHER_P2",
     "P2Config",
     "PoliciesConfig",
     "PolicyConfig",
@@ -23,6 +33,8 @@ __all__ = [
     "action_names",
     "export",
     "load_policy",
+    "other_reading",
+    "other_reading_stage",
     "outputs",
     "save_policy",
     "spec",

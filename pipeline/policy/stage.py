@@ -17,6 +17,7 @@ from approach_rl.policy.config import PolicyConfig, Which
 from approach_rl.policy.net import PolicyNet, action_names, load_policy, save_policy
 from approach_rl.policy.trainer import TrainResult, train_loop
 from approach_rl.policy.world import World, load_world
+from approach_rl.sim.config import SimConfig
 from approach_rl.stats import mean_ci
 
 if TYPE_CHECKING:  # annotations only: settings imports this package
@@ -28,12 +29,36 @@ def reports_dir(paths: Paths) -> Path:
 
 
 def outputs(which: str, paths: Paths, seeds: int = 1) -> list[Path]:
+    """``which``: the policy's file stem (``p1``, ``p2``, ``p2_other``)."""
     rep = reports_dir(paths)
     out = [paths.policy_model(which), rep / f"{which}_test.json", rep / f"{which}_curves.csv",
            rep / f"{which}_curves.png"]
     if seeds > 1:
         out.append(paths.policy_seeds(which))
     return out
+
+
+OTHER_P2 = "p2_other"
+"""The file stem of P2 trained under the other ``r2_form`` (the report's Readings section)."""
+
+
+def other_reading(sim: SimConfig) -> SimConfig:
+    """``[sim]`` under the other reading of Eq. 6: the other ``r2_form``, with that form's
+    default failure reward (a value set for one form can be invalid under the other)."""
+    other = "literal" if sim.r2_form == "product" else "product"
+    return dataclasses.replace(sim, r2_form=other, p2_failure_reward=None)
+
+
+def other_reading_stage() -> stages.Stage:
+    """``train-policy p2-other``: P2 exactly as ``train-policy p2`` trains it, under
+    :func:`other_reading`, written as ``models/p2_other.pt``; cached like any stage."""
+    def as_other(settings: Settings) -> Settings:
+        return dataclasses.replace(settings, sim=other_reading(settings.sim))
+
+    return stages.Stage(
+        "train-policy p2-other",
+        lambda settings, paths: spec(as_other(settings), paths, which="p2", stem=OTHER_P2),
+        lambda settings, paths: train(as_other(settings), paths, which="p2", stem=OTHER_P2))
 
 
 P2_ONLY_SIM_FIELDS: tuple[str, ...] = ("last_steps_m", "r2_form", "p2_failure_reward",
@@ -51,8 +76,10 @@ def sim_hash_config(sim_cfg: Any, which: str) -> dict[str, Any]:
     return conf
 
 
-def spec(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1) -> stages.StageSpec:
-    """What ``train-policy <which>`` depends on and writes (the sim config is part of it)."""
+def spec(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
+         stem: str | None = None) -> stages.StageSpec:
+    """What ``train-policy <which>`` depends on and writes (the sim config is part of it);
+    ``stem``: its files' name when not ``which``."""
     conf: dict[str, Any] = {"policy": config.to_dict(settings.policy.get(which)),
                             "sim": sim_hash_config(settings.sim, which), "seeds": seeds}
     inputs = [paths.user_model] + ([paths.ar_predictions] if paths.ar_predictions.exists() else [])
@@ -60,7 +87,8 @@ def spec(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1) -> s
         conf["navigator"] = nav = settings.policy.navigator
         if nav == "p1":
             inputs.append(paths.policy_model("p1"))
-    return stages.StageSpec(config=conf, inputs=inputs, outputs=outputs(which, paths, seeds))
+    return stages.StageSpec(config=conf, inputs=inputs,
+                            outputs=outputs(stem or which, paths, seeds))
 
 
 def train_stage(which: str, *, seeds: int = 1, resume: bool = False) -> stages.Stage:
@@ -107,17 +135,17 @@ def _finished(model: Path, fingerprint: str) -> dict[str, Any] | None:
     return meta.get("test") if meta.get("fingerprint") == fingerprint else None
 
 
-def _train_one(which: str, pcfg: PolicyConfig, world: World, navigator: Any, fingerprint: str,
-               paths: Paths, resume: bool) -> TrainResult:
+def _train_one(which: str, stem: str, pcfg: PolicyConfig, world: World, navigator: Any,
+               fingerprint: str, paths: Paths, resume: bool) -> TrainResult:
     n_actions = len(action_names(which, world.sim_config))
     return train_loop(_collector(which, pcfg, world, navigator), n_actions, pcfg,
                       which=which, fingerprint=f"{fingerprint}:{pcfg.seed}",
-                      checkpoint_path=_checkpoint(paths, which, pcfg.seed), resume=resume,
-                      label=f"train {which} seed {pcfg.seed}")
+                      checkpoint_path=_checkpoint(paths, stem, pcfg.seed), resume=resume,
+                      label=f"train {stem} seed {pcfg.seed}")
 
 
 def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
-          resume: bool = False) -> dict[str, Any]:
+          resume: bool = False, stem: str | None = None) -> dict[str, Any]:
     """Train policy ``which`` (``p1`` or ``p2``), test it, write ``models/<which>.pt``.
 
     Returns the test metrics (the content of ``reports/policy/<which>_test.json``). With
@@ -126,7 +154,8 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
     """
     pcfg, nav = settings.policy.get(which), settings.policy.navigator
     world = load_world(paths, sim_cfg=settings.sim)
-    st = spec(settings, paths, which=which, seeds=seeds)
+    st = spec(settings, paths, which=which, seeds=seeds, stem=stem)
+    stem = stem or which
     handover = _navigator(which, nav, paths)
     # the world's files too: a checkpoint trained on another user model, prediction cache or
     # P1 must not be resumed as if it were this run
@@ -137,14 +166,14 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
     first: dict[str, Any] = {}
     for s in range(seeds):
         seed_cfg = dataclasses.replace(pcfg, seed=pcfg.seed + s)
-        model = paths.policy_model(which, None if s == 0 else seed_cfg.seed)
+        model = paths.policy_model(stem, None if s == 0 else seed_cfg.seed)
         done = _finished(model, f"{fingerprint}:{seed_cfg.seed}") if resume else None
         if done is not None:  # --resume after an interruption: this seed had finished
             per_seed.append(done)
             first = first or done
             info(f"train-policy {which}: seed {seed_cfg.seed} finished before the interruption, kept")
             continue
-        result = _train_one(which, seed_cfg, world, handover, fingerprint, paths, resume)
+        result = _train_one(which, stem, seed_cfg, world, handover, fingerprint, paths, resume)
         metrics = scoring.score(which, result.net, seed_cfg, world, handover)
         metrics["training"] = {"episodes": result.episodes, "updates": result.updates,
                                "stopped_early": result.stopped_early, "seed": seed_cfg.seed,
@@ -159,14 +188,16 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
         per_seed.append(metrics)
         if s == 0:
             first = metrics
-            curves.write_csv(result.curve, rep / f"{which}_curves.csv")
-            curves.write_png(result.curve, rep / f"{which}_curves.png",
-                             f"{which.upper()} REINFORCE, seed {seed_cfg.seed}")
-            curves.write_tensorboard(result.curve, rep / "tensorboard" / f"{which}_seed{seed_cfg.seed}")
-        _checkpoint(paths, which, seed_cfg.seed).unlink(missing_ok=True)
-    atomic.write_json(rep / f"{which}_test.json", first)
+            curves.write_csv(result.curve, rep / f"{stem}_curves.csv")
+            curves.write_png(result.curve, rep / f"{stem}_curves.png",
+                             f"{which.upper()} REINFORCE ({world.sim_config.r2_form} r2), "
+                             f"seed {seed_cfg.seed}" if which == "p2" else
+                             f"P1 REINFORCE, seed {seed_cfg.seed}")
+            curves.write_tensorboard(result.curve, rep / "tensorboard" / f"{stem}_seed{seed_cfg.seed}")
+        _checkpoint(paths, stem, seed_cfg.seed).unlink(missing_ok=True)
+    atomic.write_json(rep / f"{stem}_test.json", first)
     if seeds > 1:
-        atomic.write_json(paths.policy_seeds(which), seed_summary(per_seed))
+        atomic.write_json(paths.policy_seeds(stem), seed_summary(per_seed))
     info(scoring.headline(which, first))
     return first
 
