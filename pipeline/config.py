@@ -12,16 +12,19 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import difflib
+import functools
 import hashlib
 import inspect
 import json
+import math
 import sys
 import textwrap
 import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import tomli_w
 from approach_rl import atomic
@@ -36,6 +39,126 @@ DEFAULT_CONFIG_FILE = Path("approach-rl.toml")
 """Read from the current directory when no ``--config`` is given (absent is fine)."""
 
 T = TypeVar("T")
+
+
+@dataclasses.dataclass(frozen=True)
+class In:
+    """The interval a field's value must lie in, written as the error message shows it:
+    ``Annotated[int, In("[1, inf)")]``. ``why`` says what a value past the bound would do."""
+
+    interval: str
+    why: str = ""
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        lo, hi = (float(x) for x in self.interval[1:-1].split(","))
+        return lo, hi
+
+    def __contains__(self, v: float) -> bool:
+        lo, hi = self.bounds
+        return (lo < v if self.interval[0] == "(" else lo <= v) and (
+            v < hi if self.interval[-1] == ")" else v <= hi)
+
+
+PosInt = Annotated[int, In("[1, inf)")]
+NonNegInt = Annotated[int, In("[0, inf)")]
+PosFloat = Annotated[float, In("(0, inf)")]
+NonNegFloat = Annotated[float, In("[0, inf)")]
+Fraction = Annotated[float, In("[0, 1]")]
+Seed = NonNegInt
+# a seed s owns the episode seeds from 2 s 2**40 on, and keys wrap at 2**64
+WorldSeed = Annotated[int, In("[0, 8388607]", "a larger seed would repeat a smaller seed's worlds")]
+Episodes = Annotated[int, In("[1, 10000000000]", "10 billion episodes already take days at the "
+                                                 "~36,000 episodes/s measured on 2 cores")]
+"""A total of episodes (training or test)."""
+
+
+class Invalid(ConfigError, ValueError):
+    """A field's value outside its type's range; :func:`build` names the table around it."""
+
+    def __init__(self, name: str, value: Any, expected: str) -> None:
+        super().__init__(f"{name} = {show(value)}: expected {expected}")
+        self.name, self.value, self.expected = name, value, expected
+
+
+def check_fields(obj: Any) -> None:
+    """Raise :class:`Invalid` for a field outside its :class:`In` range or a non-finite float
+    anywhere in ``obj`` (tuples, tables, optional values). Each config's ``__post_init__`` calls
+    this, so one rule per field type covers the TOML, the flags and configs made in code."""
+    for name, tp in _hints(type(obj)).items():
+        _check(tp, getattr(obj, name), name)
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    hints = typing.get_type_hints(cls, include_extras=True)
+    return {f.name: hints[f.name] for f in dataclasses.fields(cls) if f.init}
+
+
+def _check(tp: Any, value: Any, name: str) -> None:
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if value is None:
+        return
+    if origin in (typing.Union, types.UnionType):
+        _check(next(a for a in args if a is not type(None)), value, name)
+    elif origin is Annotated:
+        _check(args[0], value, name)
+        for rule in args[1:]:
+            if isinstance(rule, In) and value not in rule:
+                kind = "an integer" if isinstance(value, int) else "a number"
+                why = f" ({rule.why})" if rule.why and value > rule.bounds[0] else ""
+                raise Invalid(name, value, f"{kind} in {rule.interval}{why}")
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise Invalid(name, value, "a finite number")
+    elif isinstance(value, Mapping):
+        for k, v in value.items():
+            _check(args[-1] if args else Any, v, f"{name}.{k}")
+    elif isinstance(value, (list, tuple)):
+        fixed = origin is tuple and args and args[-1] is not Ellipsis
+        for i, v in enumerate(value):
+            _check(args[i] if fixed else (args[0] if args else Any), v, f"{name}[{i}]")
+
+
+def show(value: Any) -> str:
+    """``value`` as it would be written in the TOML (``nan``, ``true``, ``[0.0, 0.3]``)."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(map(show, value)) + "]"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def bad(key: str, value: Any, expected: str) -> ConfigError:
+    """``[table] name = value: expected ...`` for the dotted ``key``, which the error keeps
+    (``.key``) so :func:`approach_rl.settings.load` can say which file or flag set it."""
+    table, _, name = key.rpartition(".")
+    return keyed(ConfigError(f"[{table}] {name} = {show(value)}: expected {expected}" if table
+                             else f"{name} = {show(value)}: expected {expected}"), key)
+
+
+def keyed(exc: ConfigError, key: str) -> ConfigError:
+    if not getattr(exc, "key", ""):
+        exc.key = key  # type: ignore[attr-defined]
+    return exc
+
+
+def unknown(what: str, names: list[str], known: list[str]) -> str:
+    """``unknown key(s) fov (did you mean fov_deg?)``, listing every known name only when some
+    unknown one has no close match."""
+    hints = {n: close(n, known) for n in names}
+    listed = ", ".join(n + (f" (did you mean {m}?)" if m else "") for n, m in hints.items())
+    return f"unknown {what}(s) {listed}" + ("" if all(hints.values()) else f"; known: {', '.join(known)}")
+
+
+def close(name: str, known: list[str]) -> str | None:
+    """The known name ``name`` is most likely a misspelling of (case-insensitive), if any;
+    also a name it starts with (``simulation`` -> ``sim``)."""
+    lower = {k.lower(): k for k in known}
+    hit = difflib.get_close_matches(name.lower(), list(lower), 1, 0.6)
+    hit = hit or [k for k in lower if name.lower().startswith(k) or k.startswith(name.lower())]
+    return lower[hit[0]] if hit else None
 
 
 def load_toml(path: str | Path | None) -> dict[str, Any]:
@@ -56,24 +179,27 @@ def load_toml(path: str | Path | None) -> dict[str, Any]:
 def build(cls: type[T], values: Mapping[str, Any] | None = None, *, where: str = "") -> T:
     """Construct dataclass ``cls`` from ``values``, recursing into nested dataclasses.
 
-    Unknown keys and values of the wrong type raise :class:`ConfigError` naming the key.
+    Unknown keys, values of the wrong type and values out of their field's range (see
+    :func:`check_fields`) raise :class:`ConfigError` naming the key.
     """
     values = dict(values or {})
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(values) - set(fields))
-    if unknown:
-        raise ConfigError(
-            f"[{where or cls.__name__}]: unknown key(s) {', '.join(unknown)}; "
-            f"known: {', '.join(sorted(fields))}"
-        )
+    extra = sorted(set(values) - set(fields))
+    if extra:
+        raise keyed(ConfigError(f"[{where or cls.__name__}]: {unknown('key', extra, sorted(fields))}"),
+                    f"{where}.{extra[0]}" if where else extra[0])
     kwargs = {}
     for name, value in values.items():
         kwargs[name] = _coerce(hints[name], value, f"{where}.{name}" if where else name)
     try:
         return cls(**kwargs)
+    except Invalid as exc:
+        raise bad(f"{where}.{exc.name}" if where else exc.name, exc.value, exc.expected) from None
+    except ConfigError as exc:
+        raise keyed(exc, where) from None
     except (TypeError, ValueError) as exc:
-        raise ConfigError(f"[{where or cls.__name__}]: {exc}") from None
+        raise keyed(ConfigError(f"[{where or cls.__name__}]: {exc}"), where) from None
 
 
 def to_dict(cfg: Any) -> dict[str, Any]:
@@ -110,54 +236,54 @@ def _coerce(tp: Any, value: Any, key: str) -> Any:
             try:
                 return _coerce(arg, value, key)
             except ConfigError as exc:
-                errors.append(str(exc))
-        raise ConfigError(errors[0] if errors else f"{key}: invalid value {value!r}")
+                errors.append(exc)
+        raise errors[0] if errors else bad(key, value, "a valid value")
     if dataclasses.is_dataclass(tp) and isinstance(tp, type):
         if dataclasses.is_dataclass(value):
             return value
         if not isinstance(value, Mapping):
-            raise ConfigError(f"{key}: expected a table, got {value!r}")
+            raise bad(key, value, "a table")
         return build(tp, value, where=key)
     if origin is typing.Literal:
         if value not in args:
-            raise ConfigError(f"{key}: expected one of {', '.join(map(repr, args))}, got {value!r}")
+            raise bad(key, value, f"one of {', '.join(map(show, args))}")
         return value
     if origin in (tuple, list):
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key}: expected a list, got {value!r}")
+            raise bad(key, value, "a list")
         if origin is tuple and args and args[-1] is not Ellipsis:
             if len(args) != len(value):
-                raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}")
+                raise bad(key, value, f"{len(args)} values")
             return tuple(_coerce(a, v, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
         inner = args[0] if args else Any
         items = [_coerce(inner, v, f"{key}[{i}]") for i, v in enumerate(value)]
         return tuple(items) if origin is tuple else items
     if origin in (dict, Mapping) or tp is dict:
         if not isinstance(value, Mapping):
-            raise ConfigError(f"{key}: expected a table, got {value!r}")
+            raise bad(key, value, "a table")
         vt = args[1] if len(args) == 2 else Any
         return {k: _coerce(vt, v, f"{key}.{k}") for k, v in value.items()}
     if tp is Any:
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+            raise bad(key, value, "true or false")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+            raise bad(key, value, "an integer")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{key}: expected a number, got {value!r}")
+            raise bad(key, value, "a number")
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{key}: expected a string, got {value!r}")
+            raise bad(key, value, "a string")
         return value
     if tp is Path:
         if not isinstance(value, (str, Path)):
-            raise ConfigError(f"{key}: expected a path, got {value!r}")
+            raise bad(key, value, "a path")
         return Path(value)
     return value
 

@@ -8,18 +8,24 @@ any neighbour's from it (train-policy reads ``[sim]``); no stage reads the file.
 from __future__ import annotations
 
 import dataclasses
+import os
+import re
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from approach_rl import config
+from approach_rl import ACTIVITIES, config
 from approach_rl.ar.config import ArConfig
-from approach_rl.errors import ConfigError
+from approach_rl.ar.data import reading
+from approach_rl.errors import ConfigError, InputError
 from approach_rl.evaluate.config import EvaluateConfig
 from approach_rl.ingest.config import IngestConfig
 from approach_rl.policy.config import PoliciesConfig
 from approach_rl.sim.config import SimConfig
+from approach_rl.sim.core import OBS_DIM
+from approach_rl.sim.user_model import UserModel
 from approach_rl.synth.config import SynthConfig
 
 
@@ -61,16 +67,122 @@ def load(config_file: str | Path | None = None, *, quick: bool = False,
     """Defaults <- ``config_file`` (``./approach-rl.toml`` if present) <- :data:`QUICK` when
     ``quick`` <- ``tables`` (``ingest={"camera_stride_frames": 10}``; ``None`` values, flags
     not given, are left out)."""
-    doc = config.load_toml(config_file)
-    if quick:
-        doc = _merge(doc, QUICK)
-    doc = _merge(doc, tables)
+    file_doc = config.load_toml(config_file)
+    flags = _merge({}, tables)
+    layers = [("command line", flags), ("run --quick", QUICK if quick else {}),
+              (str(config_file or config.DEFAULT_CONFIG_FILE), file_doc)]
+    doc = _merge(_merge(file_doc, QUICK if quick else {}), flags)
     known = [f.name for f in dataclasses.fields(Settings)]
-    unknown = sorted(set(doc) - set(known))
-    if unknown:  # checked here, not by build(), so the message names the file, not the class
-        raise ConfigError(f"{config_file or config.DEFAULT_CONFIG_FILE}: unknown table(s) "
-                          f"{', '.join(unknown)}; known: {', '.join(known)}")
-    return config.build(Settings, doc)
+    extra = sorted(set(doc) - set(known))
+    if extra:
+        message = config.unknown("table", extra, known)
+        for name in extra:
+            homes = _homes(name) if not isinstance(doc[name], Mapping) else []
+            if homes:
+                message += f"; {name} is a key of {', '.join(homes)}: put it under one of them"
+        raise ConfigError(f"{_origin(extra[0], layers)}: {message}")
+    try:
+        cfg = config.build(Settings, doc)
+        check(cfg)
+    except ConfigError as exc:
+        raise ConfigError(f"{_origin(getattr(exc, 'key', ''), layers)}: {exc}") from None
+    return cfg
+
+
+def check(cfg: Settings) -> None:
+    """What no single table can check: settings that fit together and in memory. ``load`` runs
+    it, so ``status`` and every command refuse such settings before any stage runs."""
+    sim = cfg.sim
+    for m in cfg.ar.modalities:
+        try:
+            reading(m, cfg.ar.steps(m))
+        except ValueError as exc:
+            raise config.keyed(ConfigError(f"[ar] {exc}"), f"ar.{m}_steps") from None
+    if unknown_acts := [a for a in sim.user_model if a not in ACTIVITIES]:
+        raise config.keyed(ConfigError(f"[sim.user_model]: {config.unknown('activity', unknown_acts, list(ACTIVITIES))}"),
+                           f"sim.user_model.{unknown_acts[0]}")
+    try:
+        stop = UserModel.paper().with_overrides(sim.user_model).table("stopping_range_m")
+    except InputError as exc:
+        raise config.keyed(ConfigError(str(exc)), "sim.user_model") from None
+    farthest = stop[:, 1].max() + sim.start_gap_m[1]
+    if sim.too_far_m <= farthest:  # the world checks this too, but only when a stage builds it
+        raise config.bad("sim.too_far_m", sim.too_far_m, f"more than the farthest start, {farthest:.2f} m "
+                         "(the largest stopping-range edge + start_gap_m[1])")
+    if max(sim.last_steps_m) > stop[:, 1].max():
+        raise config.bad("sim.last_steps_m", list(sim.last_steps_m), f"steps of at most {stop[:, 1].max()} m "
+                         "(the farthest stopping-range edge: a longer last step always passes the user)")
+    h, obs = sim.max_steps, OBS_DIM * 4
+    p1, p2 = cfg.policy.p1, cfg.policy.p2
+    # (key, what one batch holds at least, in bytes, how that was counted): the arrays
+    # sim.rollout.play and the collectors allocate (a traced step is obs + action, distance,
+    # reward; an untraced one action and distance)
+    needs = [
+        ("policy.p1.episodes_per_update", p1.episodes_per_update * h * (obs + 24),
+         f"{p1.episodes_per_update:,} episodes x {h} steps x {obs + 24} bytes"),
+        ("policy.p2.episodes_per_update", p2.episodes_per_update * (h * 16 + p2.samples_per_state * (obs + 16)),
+         f"{p2.episodes_per_update:,} hand-overs x ({h} steps x 16 + {p2.samples_per_state} samples x {obs + 16}) bytes"),
+        *[(f"policy.{w}.test_episodes", c.test_episodes * h * 16, f"{c.test_episodes:,} episodes x {h} steps x 16 bytes")
+          for w, c in (("p1", p1), ("p2", p2))],
+        ("evaluate.batch_episodes", (n := min(cfg.evaluate.batch_episodes, cfg.evaluate.episodes)) * h * 16,
+         f"{n:,} episodes x {h} steps x 16 bytes"),
+    ]
+    limit = _memory_bytes()
+    for key, need, how in needs:
+        if limit is not None and need > limit:
+            table, _, name = key.rpartition(".")
+            raise config.keyed(ConfigError(
+                f"[{table}] {name} = {_lookup(cfg, key)}: one batch needs at least {_gib(need)} ({how}), "
+                f"more than the {_gib(limit)} of memory available"), key)
+
+
+def _lookup(cfg: Any, key: str) -> Any:
+    for part in key.split("."):
+        cfg = getattr(cfg, part)
+    return cfg
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**40:.1f} TiB" if n >= 2**40 else f"{n / 2**30:.1f} GiB"
+
+
+def _memory_bytes() -> int | None:
+    """Memory available now (Linux: MemAvailable), else the machine's; None where unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError):
+        pass
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def _homes(name: str, cls: type = Settings, where: str = "") -> list[str]:
+    """The tables with a key ``name`` (``[ar]``, ``[policy.p1]``, ...)."""
+    out = []
+    for f, tp in typing.get_type_hints(cls).items():
+        if dataclasses.is_dataclass(tp):
+            sub = f"{where}.{f}" if where else f
+            out += [f"[{sub}]"] * (name in {x.name for x in dataclasses.fields(tp)}) + _homes(name, tp, sub)
+    return out
+
+
+def _origin(key: str, layers: list[tuple[str, Mapping[str, Any]]]) -> str:
+    """Who set ``key`` (``policy.p1.seed``, ``sim.start_gap_m[1]``): the flag, ``--quick`` or
+    the file that won the merge; a whole table's error is laid at the file's door first."""
+    def lookup(layer: Any) -> Any:
+        for part in re.sub(r"\[\d+\]", "", key).split(".") if key else []:
+            layer = layer.get(part) if isinstance(layer, Mapping) else None
+        return layer if key and layer not in (None, {}) else None
+
+    hits = [(label, v) for label, layer in layers if (v := lookup(layer)) is not None]
+    if not hits:
+        return layers[-1][0]
+    return hits[-1][0] if isinstance(hits[0][1], Mapping) else hits[0][0]
 
 
 def _merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:

@@ -32,5 +32,5 @@ def test_error_keeps_table_name_and_exits_nonzero(in_tmp):
     (in_tmp / "approach-rl.toml").write_text("[sim]\nfov_deg = -1\n")
     result = runner.invoke(app, ["derive-ranges"])
     assert result.exit_code != 0
-    assert "[sim]: fov_deg must be in (0, 360]" in result.output
+    assert "[sim] fov_deg = -1.0: expected a number in (0, 360]" in result.output
     assert "Traceback" not in result.output

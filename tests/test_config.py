@@ -33,7 +33,7 @@ def test_unknown_key_is_an_error():
 
 
 def test_wrong_type_names_key():
-    with pytest.raises(ConfigError, match=r"t.inner.step_m: expected a number"):
+    with pytest.raises(ConfigError, match=r"\[t\.inner\] step_m = \"far\": expected a number"):
         config.build(Outer, {"inner": {"step_m": "far"}}, where="t")
     with pytest.raises(ConfigError, match="expected one of"):
         config.build(Outer, {"mode": "other"})

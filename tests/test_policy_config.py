@@ -11,10 +11,10 @@ from approach_rl.sim import derive
 @pytest.mark.parametrize(
     ("values", "message"),
     [
-        ({"p1": {"episodes_per_update": 0}}, r"\[policy\.p1\]: episodes_per_update: expected at least 1"),
-        ({"p2": {"test_episodes": 0}}, r"test_episodes: expected at least 1"),
-        ({"p1": {"lr": 0.0}}, r"lr: expected > 0"),
-        ({"p1": {"epsilon_start": 1.5}}, r"epsilon_start: expected a value in \[0, 1\]"),
+        ({"p1": {"episodes_per_update": 0}}, r"\[policy\.p1\] episodes_per_update = 0: expected an integer in \[1, inf\)"),
+        ({"p2": {"test_episodes": 0}}, r"\[policy\.p2\] test_episodes = 0: expected an integer in \[1, "),
+        ({"p1": {"lr": 0.0}}, r"lr = 0.0: expected a number in \(0, inf\)"),
+        ({"p1": {"epsilon_start": 1.5}}, r"epsilon_start = 1.5: expected a number in \[0, 1\]"),
     ],
 )
 def test_bad_policy_values_are_one_line_config_errors(values, message):

@@ -217,5 +217,5 @@ def test_p2_runs_are_reproducible(project):
 
 
 def test_bad_p2_settings_are_config_errors():
-    with pytest.raises(ConfigError, match="samples_per_state: expected at least 1"):
+    with pytest.raises(ConfigError, match=r"\[policy\.p2\] samples_per_state = 0: expected an integer in \[1, inf\)"):
         config.build(PoliciesConfig, {"p2": {"samples_per_state": 0}}, where="policy")

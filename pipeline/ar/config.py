@@ -4,10 +4,14 @@ cross-validation. Every default the paper leaves open is argued in docs/activity
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
+
+from approach_rl.config import In, NonNegInt, PosFloat, PosInt, Seed, check_fields
 
 MODALITIES: tuple[str, ...] = ("wearable", "camera")
 """The two recognizers, in the order they are trained and stored."""
+
+Units = Annotated[int, In("[1, 4096]", "the paper's grid spans 40-100")]
 
 SPLIT_KINDS: tuple[str, ...] = ("grouped", "random")
 """Participant-grouped folds (honest) and stratified random folds over windows (the paper's)."""
@@ -17,38 +21,38 @@ SPLIT_KINDS: tuple[str, ...] = ("grouped", "random")
 class ArConfig:
     """Two LSTM activity recognizers (Sect. 3.3.1), cross-validated, and the prediction cache."""
 
-    units: tuple[int, int] = (52, 46)
+    units: tuple[Units, Units] = (52, 46)
     """LSTM units of the first and second layer: the paper's grid-search winner (Sect. 3.3.1)."""
-    wearable_steps: int = 32
+    wearable_steps: PosInt = 32
     """Time steps the 3072 wearable floats (1024 samples x 3 axes) are read as; each step holds
     1024 / steps consecutive samples. 32 (one second of E4 data, 96 values a step) was the most
     accurate reading on the demo data's grouped folds and the fastest; 1024 is the literal one."""
-    camera_steps: int = 50
+    camera_steps: PosInt = 50
     """Time steps the 3600 camera floats (100 frames x 36 joint coordinates) are read as; each
     step holds 100 / steps consecutive frames. 50 (two frames a step) was as accurate as one
     frame a step on the demo data and trains 1.7x more windows/s."""
     modalities: tuple[str, ...] = MODALITIES
     """Which recognizers to train: any of wearable, camera."""
-    epochs_max: int = 40
+    epochs_max: PosInt = 40
     """Upper bound on training epochs per fit; early stopping usually ends sooner. The paper's
     runs converged at about 50 (wearable) and 120 (camera) epochs on 80k and 60k windows."""
-    patience_epochs: int = 6
+    patience_epochs: NonNegInt = 6
     """Early stopping: epochs without a lower validation error rate before training stops (the
     best epoch's weights are kept)."""
-    batch_size: int = 64
+    batch_size: PosInt = 64
     """Windows per RMSprop step."""
-    learning_rate: float = 1e-3
+    learning_rate: PosFloat = 1e-3
     """RMSprop learning rate (Keras' default, which the paper's RMSprop most likely used)."""
-    rmsprop_rho: float = 0.9
+    rmsprop_rho: Annotated[float, In("[0, 1)")] = 0.9
     """RMSprop decay of the squared-gradient average (Keras' default; torch's is 0.99)."""
-    folds: int = 5
+    folds: Annotated[int, In("[2, inf)")] = 5
     """Cross-validation folds (the paper's fivefold)."""
     split_kinds: tuple[str, ...] = SPLIT_KINDS
     """Which fold kinds to run and report: grouped (no participant in both train and test) and
     random (stratified over windows, the paper's; overlapping windows leak across its folds)."""
     cache_split: Literal["grouped", "random"] = "grouped"
     """Which split kind's out-of-fold probabilities fill data/processed/ar_predictions.h5."""
-    validation_fraction: float = 0.15
+    validation_fraction: Annotated[float, In("(0, 1)")] = 0.15
     """Share of each training fold held out for early stopping: whole participants for the
     grouped split, stratified windows for the random split."""
     random_epochs: Literal["early_stopping", "from_grouped"] = "from_grouped"
@@ -58,15 +62,15 @@ class ArConfig:
     final_fit: bool = True
     """Fit each recognizer once more on all windows, for the median best epoch of the cache
     split's folds, and save it to models/ar_<modality>.pt."""
-    seed: int = 0
+    seed: Seed = 0
     """Seed of fold assignment, weight initialisation and shuffling."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where to train: auto is cuda when available, else cpu."""
-    cpu_threads: int = 1
+    cpu_threads: NonNegInt = 1
     """torch threads on CPU (0: all cores, up to 8). One: a second thread gains this small LSTM
     little and loses badly when the cores are shared (docs/activity_recognition.md). Fixed per
     run, so a seed gives the same numbers on one machine."""
-    fold_workers: int = 0
+    fold_workers: NonNegInt = 0
     """Cross-validation folds trained at once on CPU, each on its own thread (0: one per core,
     at most ``folds``). Results do not depend on it."""
     autocast_bf16: bool = False
@@ -75,27 +79,13 @@ class ArConfig:
     camera reading about 25x slower, so it is off by default."""
     grid: bool = False
     """Also run the paper's grid search over both layers' units (long: 121 pairs x folds)."""
-    grid_units: tuple[int, int, int] = (40, 100, 6)
+    grid_units: tuple[Units, Units, Units] = (40, 100, 6)
     """Grid search range: first, last, step (the paper's 40-100, step 6)."""
     grid_split: Literal["grouped", "random"] = "grouped"
     """Fold kind the grid search is cross-validated on."""
 
     def __post_init__(self) -> None:
-        if len(self.units) != 2 or min(self.units) < 1:
-            raise ValueError(f"units: expected two positive integers, got {self.units}")
-        for name in ("wearable_steps", "camera_steps", "epochs_max", "batch_size"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name}: expected a positive integer, got {getattr(self, name)}")
-        if self.patience_epochs < 0:
-            raise ValueError(f"patience_epochs: expected >= 0, got {self.patience_epochs}")
-        if self.folds < 2:
-            raise ValueError(f"folds: expected at least 2, got {self.folds}")
-        if not 0.0 < self.validation_fraction < 1.0:
-            raise ValueError(
-                f"validation_fraction: expected a number in (0, 1), got {self.validation_fraction}"
-            )
-        if self.learning_rate <= 0:
-            raise ValueError(f"learning_rate: expected > 0, got {self.learning_rate}")
+        check_fields(self)
         for name, allowed in (("modalities", MODALITIES), ("split_kinds", SPLIT_KINDS)):
             values = getattr(self, name)
             bad = [v for v in values if v not in allowed]
@@ -107,13 +97,8 @@ class ArConfig:
             raise ValueError(
                 f"cache_split: {self.cache_split!r} must be one of split_kinds {list(self.split_kinds)}"
             )
-        lo, hi, step = self.grid_units
-        if lo < 1 or hi < lo or step < 1:
-            raise ValueError(f"grid_units: expected (first, last, step) with 1 <= first <= last, got {self.grid_units}")
-        if self.fold_workers < 0:
-            raise ValueError(f"fold_workers: expected >= 0, got {self.fold_workers}")
-        if self.cpu_threads < 0:
-            raise ValueError(f"cpu_threads: expected >= 0, got {self.cpu_threads}")
+        if self.grid_units[1] < self.grid_units[0]:
+            raise ValueError(f"grid_units: expected (first, last, step) with first <= last, got {self.grid_units}")
 
     def steps(self, modality: str) -> int:
         """Time steps of ``modality``'s input reading."""

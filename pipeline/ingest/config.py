@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from approach_rl import ACTIVITIES
+from approach_rl.config import Fraction, NonNegFloat, PosFloat, PosInt, check_fields
 
 WEARABLE_RATE_HZ = 32.0
 """E4 accelerometer rate; every recording is resampled to it (the paper's 1024 samples = 32 s)."""
@@ -22,49 +23,38 @@ class IngestConfig:
 
     activities: tuple[str, ...] = ACTIVITIES
     """Activity names, in label order; manifest activities are matched case-insensitively."""
-    wearable_stride_samples: int = 256
+    wearable_stride_samples: PosInt = 256
     """Step between consecutive wearable windows, in 32 Hz samples (256 = 8 s, 75% overlap)."""
-    camera_stride_frames: int = 20
+    camera_stride_frames: PosInt = 20
     """Step between consecutive camera windows, in frames (20 = 2 s at the demo's 10 fps)."""
-    default_fps: float = 30.0
+    default_fps: PosFloat = 30.0
     """Camera frame rate used when a manifest row leaves ``fps`` empty."""
-    max_gap_s: float = 1.0
+    max_gap_s: NonNegFloat = 1.0
     """Longest run of missing frames or joints (seconds) filled by linear interpolation."""
-    max_empty_frame_fraction: float = 0.2
+    max_empty_frame_fraction: Fraction = 0.2
     """Drop a camera window when more of its frames than this have no usable person after
     interpolation."""
-    max_missing_joint_fraction: float = 0.4
+    max_missing_joint_fraction: Fraction = 0.4
     """Drop a camera window when more of its frame x joint entries than this are still missing
     after interpolation (structurally occluded legs behind a desk are about 0.33)."""
-    min_joint_confidence: float = 0.05
+    min_joint_confidence: Fraction = 0.05
     """An OpenPose joint with confidence at or below this counts as missing (0 = OpenPose's own
     missing marker; below 0.05 the positions are mostly noise)."""
-    continuity_max_torso: float = 1.0
+    continuity_max_torso: NonNegFloat = 1.0
     """With several people in a frame, keep the one whose joints moved least since the previous
     frame, if that mean displacement is under this many torso lengths; else the most confident."""
-    unit_coordinates_aspect: float = 4.0 / 3.0
+    unit_coordinates_aspect: PosFloat = 4.0 / 3.0
     """Width / height of the video, used to undo ``--keypoint_scale 3`` (0-1 coordinates) so that
     pixel and 0-1 inputs give the same windows. 4/3 = Pepper's 640x480 head camera."""
     bad_frame: Literal["error", "skip"] = "error"
     """A truncated or invalid OpenPose JSON frame: stop with an error, or skip it as an empty
     frame with a warning."""
-    end_tolerance_s: float = 1.0
+    end_tolerance_s: NonNegFloat = 1.0
     """A manifest ``end_s`` up to this far past a recording's end is clamped; further is an error."""
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if not self.activities:
             raise ValueError("activities: expected at least one activity")
         if len({a.lower() for a in self.activities}) != len(self.activities):
             raise ValueError(f"activities: expected distinct names, got {list(self.activities)}")
-        if self.wearable_stride_samples < 1 or self.camera_stride_frames < 1:
-            raise ValueError("strides: expected positive integers")
-        if self.default_fps <= 0:
-            raise ValueError(f"default_fps: expected > 0, got {self.default_fps}")
-        for name in ("max_empty_frame_fraction", "max_missing_joint_fraction"):
-            v = getattr(self, name)
-            if not 0.0 <= v <= 1.0:
-                raise ValueError(f"{name}: expected a fraction in [0, 1], got {v}")
-        if self.max_gap_s < 0 or self.end_tolerance_s < 0:
-            raise ValueError("max_gap_s and end_tolerance_s: expected >= 0")
-        if self.unit_coordinates_aspect <= 0:
-            raise ValueError("unit_coordinates_aspect: expected > 0")

@@ -8,6 +8,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from approach_rl.config import (
+    Episodes,
+    Fraction,
+    NonNegFloat,
+    NonNegInt,
+    PosFloat,
+    PosInt,
+    WorldSeed,
+    check_fields,
+)
+
 Which = Literal["p1", "p2"]
 
 
@@ -15,79 +26,63 @@ Which = Literal["p1", "p2"]
 class PolicyConfig:
     """REINFORCE settings for one policy (P1 navigates, P2 picks the last step)."""
 
-    episodes: int = 180_000
+    episodes: Episodes = 180_000
     """Training episodes at most (the paper ran 180,000 for P1, Sect. 4.2)."""
-    episodes_per_update: int = 2_048
+    episodes_per_update: PosInt = 2_048
     """Episodes per gradient step; also the width of the vector env, so all of them run at once."""
-    lr: float = 1e-2
+    lr: PosFloat = 1e-2
     """Adam learning rate (the peak, when ``lr_schedule`` decays it)."""
     lr_schedule: Literal["constant", "cosine"] = "constant"
     """Learning rate over the updates: ``constant``, or a ``cosine`` decay from ``lr`` at the
     first update to 0 at the last (lets a noisy stochastic gradient settle)."""
-    gamma: float = 0.99
+    gamma: Fraction = 0.99
     """Discount factor of the return R_t weighting each log-probability (Eq. 4)."""
     returns: Literal["normalize", "baseline", "none"] = "normalize"
     """How returns are centred before weighting: ``normalize`` (minus the batch mean, over the
     batch std), ``baseline`` (minus the batch mean only), ``none`` (raw returns, as in Eq. 4)."""
-    entropy_coef: float = 0.0
+    entropy_coef: NonNegFloat = 0.0
     """Weight of an entropy bonus in the loss (0 = the paper's plain loss); the weight at the
     first update when ``entropy_schedule`` anneals it."""
     entropy_schedule: Literal["constant", "linear"] = "constant"
     """``linear``: the entropy weight falls from ``entropy_coef`` to ``entropy_coef_end`` over
     the updates, so the bonus keeps the policy stochastic early and lets it commit late."""
-    entropy_coef_end: float = 0.0
+    entropy_coef_end: NonNegFloat = 0.0
     """The annealed entropy weight at the last update."""
     normalize_obs: bool = True
     """Standardise the 12 inputs with the mean and std of the first training batch's start
     observations (stored in the model). Without it the softmax policy collapses onto one action
     before it learns what depends on the state (docs/policy.md)."""
-    epsilon_start: float = 0.2
+    epsilon_start: Fraction = 0.2
     """Exploration probability at the start of training (epsilon-decreasing, Sect. 3.2)."""
-    epsilon_end: float = 0.0
+    epsilon_end: Fraction = 0.0
     """Exploration probability once the decay is over."""
-    epsilon_decay_episodes: int = 60_000
+    epsilon_decay_episodes: NonNegInt = 60_000
     """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
     exploit: Literal["sample", "greedy"] = "sample"
     """The non-exploring action: ``sample`` from the policy (REINFORCE's own estimator) or the
     ``greedy`` arg-max the paper's wording describes."""
-    stop_window_updates: int = 0
+    stop_window_updates: NonNegInt = 0
     """Stopping rule (Sect. 4.1): compare the success rate of the last window of updates with the
     window before; 0 disables it, so training runs all ``episodes``."""
-    stop_tolerance: float = 0.002
+    stop_tolerance: NonNegFloat = 0.002
     """Stop when the two windows' success rates differ by less than this (a fraction)."""
-    stop_min_episodes: int = 20_000
+    stop_min_episodes: NonNegInt = 20_000
     """The stopping rule is not checked before this many episodes."""
-    checkpoint_every_updates: int = 10
+    checkpoint_every_updates: NonNegInt = 10
     """Write a resumable checkpoint every K updates (0: never)."""
-    seed: int = 0
+    seed: WorldSeed = 0
     """Seed of the weights, the exploration draws and the training worlds."""
-    test_episodes: int = 9_000
+    test_episodes: Episodes = 9_000
     """Greedy test episodes written to reports/policy/<which>_test.json."""
-    test_seed: int = 1
+    test_seed: WorldSeed = 1
     """Seed of the test worlds; test reset seeds are odd and training ones even, so they never
     meet."""
-    num_threads: int = 1
+    num_threads: PosInt = 1
     """torch intra-op threads. The nets are tiny: on the 2-core machine, loaded, 2 threads made
     every forward pass ~5x slower than 1 (thread hand-offs dominate a 2,048 x 64 matmul)."""
 
     def __post_init__(self) -> None:
-        # config.build turns these into one-line ConfigErrors naming the table
-        positive = {"episodes": self.episodes, "episodes_per_update": self.episodes_per_update,
-                    "test_episodes": self.test_episodes,
-                    "num_threads": self.num_threads}
-        for name, value in positive.items():
-            if value < 1:
-                raise ValueError(f"{name}: expected at least 1, got {value}")
-        if not self.lr > 0:
-            raise ValueError(f"lr: expected > 0, got {self.lr}")
-        for name in ("epsilon_start", "epsilon_end", "gamma"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"{name}: expected a value in [0, 1], got {value}")
-        if min(self.entropy_coef, self.entropy_coef_end) < 0:
-            raise ValueError("entropy_coef, entropy_coef_end: expected >= 0")
-        if self.checkpoint_every_updates < 0 or self.stop_window_updates < 0:
-            raise ValueError("checkpoint_every_updates, stop_window_updates: expected >= 0")
+        check_fields(self)  # config.build turns its errors into one line naming the table
 
 
 @dataclass(frozen=True)
@@ -97,21 +92,21 @@ class P2Config(PolicyConfig):
     baseline, a strong annealed entropy bonus, no epsilon exploration and a larger learning
     rate (docs/policy.md)."""
 
-    episodes: int = 4_000_000
+    episodes: Episodes = 4_000_000
     """Training hand-over states at most (the paper does not say how many P2 ran), each
     replayed with ``samples_per_state`` actions. One-step episodes are cheap: 4M took ~45 s
     with the stand-in recognizer and ~65 s of CPU with the demo's prediction cache on the
     2-core machine; 2M ended ~1 point lower (entropy 0.5, lr 1e-2; docs/policy.md)."""
-    lr: float = 5e-2
+    lr: PosFloat = 5e-2
     """Adam's peak learning rate (cosine-decayed to 0). With the entropy and exploration
     defaults below, the gap closed rose from 1e-2 to 5e-2 in both worlds and fell again at 1e-1
     (with one sample per state and the old schedules 3e-3 and 2e-2 were worse than 1e-2)."""
     lr_schedule: Literal["constant", "cosine"] = "cosine"
     """Cosine decay to 0: the step size shrinks so the sampled gradient's noise stops moving
     the policy; constant lr ended ~1 point lower."""
-    gamma: float = 1.0
+    gamma: Fraction = 1.0
     """Discount factor (P2's episodes have one step, so it has no effect)."""
-    entropy_coef: float = 1.0
+    entropy_coef: NonNegFloat = 1.0
     """Entropy weight at the first update: keeps the softmax from going deterministic before it
     has learned which step suits which state (0.01 never learned the 0.3 m step; 0.1 and 0.3
     let the 0.9 m step's probability die before the net learned where it is safe; 0.5 kept it
@@ -119,16 +114,16 @@ class P2Config(PolicyConfig):
     entropy_schedule: Literal["constant", "linear"] = "linear"
     """Anneal the entropy weight to ``entropy_coef_end``, so the bonus does not bias the final
     policy towards uniform."""
-    epsilon_start: float = 0.0
+    epsilon_start: Fraction = 0.0
     """No uniform exploration for P2 by default: its epsilon-explored actions enter the loss
     without an importance weight, which locks in the step the policy already prefers and
     killed the 0.9 m step in every run that had it (docs/policy.md); the entropy bonus
     explores instead. The Sect. 3.2 schedule stays available (``epsilon_start`` > 0)."""
-    epsilon_decay_episodes: int = 200_000
+    epsilon_decay_episodes: NonNegInt = 200_000
     """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
-    stop_min_episodes: int = 10_000
+    stop_min_episodes: NonNegInt = 10_000
     """The stopping rule is not checked before this many episodes."""
-    samples_per_state: int = 4
+    samples_per_state: PosInt = 4
     """K sampled actions per hand-over state. 1: plain REINFORCE,
     one episode per hand-over. K > 1: the K actions replay the state with the same random
     draws, each weighted by its reward minus the mean of the other K - 1 (Kool et al. 2019).
@@ -136,10 +131,6 @@ class P2Config(PolicyConfig):
     as many (s, a, r) samples for the price of one navigator run per state. 4: 0.4-0.8 points
     of the oracle gap over K = 1 and fewer failed last steps at ~1.3x its time (docs/policy.md)."""
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.samples_per_state < 1:
-            raise ValueError(f"samples_per_state: expected at least 1, got {self.samples_per_state}")
 
 
 @dataclass(frozen=True)

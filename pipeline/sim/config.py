@@ -7,9 +7,12 @@ default here and in docs/simulation.md.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Annotated, Literal
 
+from approach_rl.config import In, NonNegFloat, PosFloat, PosInt, check_fields
 from approach_rl.errors import ConfigError
+
+Degrees180 = Annotated[float, In("[0, 180]")]
 
 
 @dataclass(frozen=True)
@@ -17,7 +20,7 @@ class ActivityOverride:
     """Edits to one activity of the user model (``[sim.user_model.PC]``); unset keys keep the
     derived or published value."""
 
-    threshold_m: float | None = None
+    threshold_m: NonNegFloat | None = None
     """Disengagement is drawn from the near range below this distance (Table 1)."""
     near: tuple[float, float] | None = None
     """Near disengagement range, in [0, 1] (Table 1)."""
@@ -25,6 +28,9 @@ class ActivityOverride:
     """Far disengagement range, in [0, 1] (Table 1)."""
     stopping_range_m: tuple[float, float] | None = None
     """Where the robot may stop (Table 2)."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)
 
 
 P1_ACTIONS: dict[str, tuple[float, float]] = {"FWD": (0.4, 0.0), "L": (0.0, 30.0), "R": (0.0, -30.0)}
@@ -40,36 +46,36 @@ class SimConfig:
     policy head, the scripted navigator, path lengths and the action letters of episodes.csv
     all read this table, so ``[sim.actions] HALF = [0.2, 0.0]`` (with FWD, L and R restated)
     adds a half step everywhere. Names must start with distinct letters."""
-    last_steps_m: tuple[float, ...] = (0.0, 0.3, 0.6, 0.9)
+    last_steps_m: tuple[NonNegFloat, ...] = (0.0, 0.3, 0.6, 0.9)
     """P2's last-step sizes, action 0..3 (Sect. 3.2)."""
-    fov_deg: float = 55.0
+    fov_deg: Annotated[float, In("(0, 360]")] = 55.0
     """Horizontal field of view; the user is in view when |alpha| <= fov_deg / 2. Open in the
     paper; Pepper's 2-D head camera is about 55 deg wide."""
-    behind_limit_deg: float = 90.0
+    behind_limit_deg: Annotated[float, In("(0, 180]")] = 90.0
     """The robot is behind the user when the angle between the user's facing and the
     user-to-robot direction exceeds this. Open in the paper; 90 = the half-plane behind the
     shoulders line."""
-    shoulder_width_m: float = 0.4
+    shoulder_width_m: NonNegFloat = 0.4
     """Distance between the two shoulder points. Open; a typical adult biacromial breadth."""
     start_gap_m: tuple[float, float] = (0.5, 3.0)
     """Start distance = the activity's stopping-range far edge + U(gap). Open; > step_m so the
     start never lies in the stopping range and at least two FWD steps are needed."""
-    start_bearing_deg: float = 90.0
+    start_bearing_deg: Degrees180 = 90.0
     """The user starts at a bearing uniform in +-this from the robot's heading (at most three
     30-deg turns from being in view). Open; Fig. 3 starts the user to the robot's left."""
-    start_facing_spread_deg: float = 45.0
+    start_facing_spread_deg: Degrees180 = 45.0
     """The user faces the robot +- U(this): a sensible approach can always end in front of
     them. Open in the paper."""
-    too_far_m: float = 7.0
+    too_far_m: PosFloat = 7.0
     """Failure when the distance exceeds this. Open; 1 m beyond the farthest start (6 m)."""
-    max_steps: int = 50
+    max_steps: PosInt = 50
     """Step limit of a P1 episode (end reason ``timeout``, a failure). Open; the longest
     sensible approach needs about 20 steps."""
-    wearable_above_m: float = 2.5
+    wearable_above_m: NonNegFloat = 2.5
     """The wearable recognizer is used when d > this, the camera otherwise (Sect. 3.3.1)."""
-    wearable_scale: float = 0.75
+    wearable_scale: Annotated[float, In("(0, 1]")] = 0.75
     """A(t) = max p x this for the wearable (Sect. 4.1)."""
-    camera_falloff_m: float = 10.0
+    camera_falloff_m: PosFloat = 10.0
     """A(t) = max p x (1 - d / this) for the camera (Eq. 7)."""
     r1_success: float = 10.0
     """r1 at the last step of a successful P1 episode (Eq. 5)."""
@@ -93,23 +99,24 @@ class SimConfig:
     ``start_facing_spread_deg``), or ``room``: the user's shoulder centre uniform over a disc
     of radius ``room_radius_m`` around the robot, any bearing and facing, starts inside the
     stopping range and out of view included. Open in the paper; docs/simulation.md."""
-    room_radius_m: float = 6.0
+    room_radius_m: PosFloat = 6.0
     """``start = "room"``: the farthest start (the constrained starts' farthest, 3 + 3 m)."""
     view_check: Literal["end", "every_step"] = "end"
     """When losing sight of the user ends an episode: ``end`` checks the view only on entering
     the stopping range; ``every_step`` also ends it (``out_of_view``, a failure) on the step
     the user leaves the field of view, having been in it (Sect. 3.2, "the user disappears from
     the robot's view"). Open in the paper; docs/simulation.md."""
-    navigator_max_attempts: int = 200
+    navigator_max_attempts: PosInt = 200
     """LastStep-v0 retries a failed navigation this many times before giving up with an error."""
-    near_recording_m: float = 1.5
+    near_recording_m: PosFloat = 1.5
     """derive-ranges: the closer recording distance of disengagement.csv (Sect. 3.1)."""
-    far_recording_m: float = 2.5
+    far_recording_m: PosFloat = 2.5
     """derive-ranges: the farther recording distance; rows are split at the midpoint."""
     user_model: dict[str, ActivityOverride] = field(default_factory=dict)
     """Per-activity edits applied on top of the derived user model (``[sim.user_model.PC]``)."""
 
     def __post_init__(self) -> None:
+        check_fields(self)
         checks = [
             (self.step_m > 0, f"actions: expected a forward move > 0, got {self.actions}"),
             (all(m >= 0 for m, _ in self.actions.values()), f"actions: moves must be >= 0, got {self.actions}"),
@@ -117,22 +124,14 @@ class SimConfig:
              f"actions: expected a left (> 0) and a right (< 0) turn, got {self.actions}"),
             (len({n[:1] for n in self.actions}) == len(self.actions),
              f"actions: names must start with distinct letters, got {list(self.actions)}"),
-            (0 < self.fov_deg <= 360, f"fov_deg must be in (0, 360], got {self.fov_deg}"),
-            (self.shoulder_width_m >= 0, "shoulder_width_m must be >= 0"),
             (len(self.last_steps_m) >= 1, "last_steps_m must not be empty"),
-            (min(self.last_steps_m, default=0.0) >= 0, f"last_steps_m must be >= 0, got {list(self.last_steps_m)}"),
+            (list(self.last_steps_m) == sorted(set(self.last_steps_m)),
+             f"last_steps_m must increase without repeats, got {list(self.last_steps_m)}"),
             (all(abs(t) < 180 for _, t in self.actions.values()), f"actions: turns must be in (-180, 180), got {self.actions}"),
-            (0 <= self.start_bearing_deg <= 180, f"start_bearing_deg must be in [0, 180], got {self.start_bearing_deg}"),
-            (0 <= self.start_facing_spread_deg <= 180, "start_facing_spread_deg must be in [0, 180]"),
-            (0 < self.behind_limit_deg <= 180, f"behind_limit_deg must be in (0, 180], got {self.behind_limit_deg}"),
-            (0 < self.wearable_scale <= 1, f"wearable_scale must be in (0, 1], got {self.wearable_scale}"),
-            (self.navigator_max_attempts >= 1, "navigator_max_attempts must be >= 1"),
             (
                 0 < self.start_gap_m[0] <= self.start_gap_m[1],
                 f"start_gap_m must be 0 < lo <= hi, got {list(self.start_gap_m)}",
             ),
-            (self.max_steps >= 1, f"max_steps must be >= 1, got {self.max_steps}"),
-            (self.camera_falloff_m > 0, "camera_falloff_m must be > 0"),
             (self.near_recording_m < self.far_recording_m, "near_recording_m must be < far_recording_m"),
             (self.last_step_failure_reward <= self.lowest_success_reward,
              f"p2_failure_reward = {self.p2_failure_reward} is above {self.lowest_success_reward}, "
