@@ -39,6 +39,9 @@ def command(
         str | None,
         typer.Option("--bad-frame", help="Invalid OpenPose JSON frame: error or skip [default: error].", show_default=False),
     ] = None,
+    allow_outside_raw: Annotated[
+        bool, typer.Option("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
+    ] = False,
     config_file: ConfigOpt = None,
     force: ForceOpt = False,
 ) -> None:
@@ -50,6 +53,7 @@ def command(
     """
     cfg = settings.load(config_file, ingest={"wearable_stride_samples": wearable_stride,
                                              "camera_stride_frames": camera_stride,
-                                             "bad_frame": bad_frame})
+                                             "bad_frame": bad_frame,
+                                             "allow_outside_raw": allow_outside_raw or None})
     runner.run_stage(ingest.STAGE, cfg, paths=make_paths(raw_dir=raw_dir, processed_dir=processed_dir),
                      force=force)

@@ -35,6 +35,9 @@ def command(
         str | None,
         typer.Option("--until", help="Stop after this stage (e.g. train-ar).", show_default=False),
     ] = None,
+    allow_outside_raw: Annotated[
+        bool, typer.Option("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
+    ] = False,
     config: ConfigOpt = None,
     force: ForceOpt = False,
     raw_dir: RawDir = DEFAULT_PATHS.raw,
@@ -47,6 +50,6 @@ def command(
 
     Example: `approach-rl run` (the demo, about 10 minutes on 2 cores), `approach-rl run --quick`.
     """
-    runner.run(settings.load(config, quick=quick),
+    runner.run(settings.load(config, quick=quick, ingest={"allow_outside_raw": allow_outside_raw or None}),
                paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir), force=force,
                until=until)

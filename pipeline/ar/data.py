@@ -8,6 +8,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 from approach_rl import errors
+from approach_rl.hdf5 import open_h5
 
 SHAPE: dict[str, tuple[int, int]] = {"wearable": (1024, 3), "camera": (100, 36)}
 """Per modality: samples (frames) per window and floats per sample, sample-major in ``X``
@@ -85,11 +86,7 @@ def load_windows(path: Path, modality: str) -> Windows:
     path = Path(path)
     if not path.exists():
         raise errors.missing(path, "ingest")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise errors.InputError(f"{path}: expected an HDF5 file written by `approach-rl ingest`, got an unreadable file ({exc})") from None
-    with f:
+    with open_h5(path, "ingest") as f:
         for key in ("X", "y", "participant"):
             if key not in f:
                 raise errors.InputError(f"{path}: expected a dataset '{key}', got none: rerun `approach-rl ingest`")

@@ -51,6 +51,9 @@ class IngestConfig:
     frame with a warning."""
     end_tolerance_s: NonNegFloat = 1.0
     """A manifest ``end_s`` up to this far past a recording's end is clamped; further is an error."""
+    allow_outside_raw: bool = False
+    """Read manifest recordings that resolve (symbolic links followed) outside the raw folder.
+    Off: a manifest from someone else cannot make ingest read other files on this machine."""
 
     def __post_init__(self) -> None:
         check_fields(self)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,8 +30,13 @@ class Segment:
         return f"{manifest}:{self.line}"
 
 
-def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: float) -> list[Segment]:
-    """Parse and validate the manifest: every problem stops with ``file:line: expected ...``."""
+def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: float,
+         allow_outside_raw: bool = False) -> list[Segment]:
+    """Parse and validate the manifest: every problem stops with ``file:line: expected ...``.
+
+    Every recording, and every file in it that is a symbolic link, must resolve inside
+    ``raw_root`` unless ``allow_outside_raw``: a manifest from someone else must not make
+    ingest read (and store windows of) files elsewhere on the machine."""
     path = Path(path)
     if not path.exists():
         raise MissingArtifactError(
@@ -50,7 +56,10 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
             continue
         if len(row) != len(COLUMNS):
             raise InputError(f"{path}:{lineno}: expected {len(COLUMNS)} fields, got {len(row)}")
-        segments.append(_row(path, lineno, [c.strip() for c in row], raw_root, lookup, activities, default_fps))
+        seg = _row(path, lineno, [c.strip() for c in row], raw_root, lookup, activities, default_fps)
+        if not allow_outside_raw:
+            _contained(seg.where(path), Path(raw_root) / seg.recording, Path(raw_root).resolve())
+        segments.append(seg)
     if not segments:
         raise InputError(f"{path}:2: expected at least one segment row, got none")
     _check_consistency(path, segments)
@@ -86,6 +95,15 @@ def _row(path, lineno, row, raw_root, lookup, activities, default_fps) -> Segmen
     elif not target.is_dir():
         raise InputError(f"{where}: expected an OpenPose --write_json folder, got no folder {target}")
     return Segment(lineno, rec, modality, participant, lookup[activity.lower()], start_s, end_s, rate)
+
+
+def _contained(where: str, target: Path, root: Path) -> None:
+    links = [Path(e.path) for e in os.scandir(target) if e.is_symlink()] if target.is_dir() else []
+    for p in (target, *links):
+        if not p.resolve().is_relative_to(root):
+            raise InputError(
+                f"{where}: expected a recording inside the raw folder {root}, got {p} -> {p.resolve()} "
+                "(pass --allow-outside-raw, or set [ingest] allow_outside_raw = true, to read it)")
 
 
 def _check_consistency(path: Path, segments: list[Segment]) -> None:

@@ -70,7 +70,7 @@ def _source(paths: Paths, seg: manifest.Segment) -> Path:
 
 
 def _segments(cfg: IngestConfig, paths: Paths) -> list[manifest.Segment]:
-    return manifest.read(paths.manifest, paths.raw, cfg.activities, cfg.default_fps)
+    return manifest.read(paths.manifest, paths.raw, cfg.activities, cfg.default_fps, cfg.allow_outside_raw)
 
 
 def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
@@ -78,7 +78,8 @@ def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
     segs = _segments(settings.ingest, paths)
     sources = list(dict.fromkeys(_source(paths, s) for s in segs))
     return stages.StageSpec(
-        config=config.to_dict(settings.ingest),
+        # permission to read outside data/raw changes no window: not a reason to re-run
+        config={k: v for k, v in config.to_dict(settings.ingest).items() if k != "allow_outside_raw"},
         inputs=[paths.manifest, *sources],
         outputs=[paths.wearable_h5, paths.camera_h5],
     )

@@ -100,7 +100,8 @@ def update(net: PolicyNet, opt: torch.optim.Optimizer, batch: Batch, *, lr: floa
            entropy_coef: float) -> tuple[float, float]:
     """One Adam step on :func:`loss`; the loss and entropy for the training curve.
 
-    A non-finite loss stops training with an error instead of writing NaN weights.
+    A non-finite loss, or a step that leaves a weight non-finite (a huge lr can overflow with
+    a finite loss), stops training with an error instead of writing NaN weights.
     """
     for group in opt.param_groups:
         group["lr"] = lr
@@ -111,4 +112,7 @@ def update(net: PolicyNet, opt: torch.optim.Optimizer, batch: Batch, *, lr: floa
     opt.zero_grad(set_to_none=True)
     total.backward()
     opt.step()
+    if not all(bool(torch.isfinite(p).all()) for p in net.parameters()):
+        raise ApproachRLError("training diverged: a weight is not finite after the update (check lr "
+                              "and the reward settings in approach-rl.toml)")
     return float(total.detach()), entropy

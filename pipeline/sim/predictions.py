@@ -111,14 +111,15 @@ class PredictionPools:
     def load(cls, path: str | Path) -> PredictionPools:
         """Pools from ``ar_predictions.h5`` (groups ``wearable`` and ``camera``: ``proba``, ``y``)."""
         import h5py
+        from approach_rl.hdf5 import open_h5
 
         path = Path(path)
         if not path.exists():
             raise missing(path, "train-ar")
         per = {}
-        with h5py.File(path, "r") as f:
+        with open_h5(path, "train-ar") as f:
             for m in MODALITIES:
-                if m not in f or "proba" not in f[m] or "y" not in f[m]:
+                if not isinstance(f.get(m), h5py.Group) or "proba" not in f[m] or "y" not in f[m]:
                     raise InputError(f"{path}: expected group {m}/ with datasets proba and y, got {sorted(f)}")
                 per[m] = (f[m]["proba"][()], f[m]["y"][()])
         return cls.from_arrays(per, source=str(path))
