@@ -115,6 +115,8 @@ def _check(tp: Any, value: Any, name: str) -> None:
             _check(args[-1] if args else Any, v, f"{name}.{k}")
     elif isinstance(value, (list, tuple)):
         fixed = origin is tuple and args and args[-1] is not Ellipsis
+        if fixed and len(value) != len(args):
+            raise Invalid(name, value, f"{len(args)} values")
         for i, v in enumerate(value):
             _check(args[i] if fixed else (args[0] if args else Any), v, f"{name}[{i}]")
 

@@ -105,10 +105,10 @@ def check(cfg: Settings) -> None:
         stop = UserModel.paper().with_overrides(sim.user_model).table("stopping_range_m")
     except InputError as exc:
         raise config.keyed(ConfigError(str(exc)), "sim.user_model") from None
-    farthest = stop[:, 1].max() + sim.start_gap_m[1]
+    farthest, rule = ((sim.room_radius_m, "room_radius_m") if sim.start == "room" else
+                      (stop[:, 1].max() + sim.start_gap_m[1], "the largest stopping-range edge + start_gap_m[1]"))
     if sim.too_far_m <= farthest:  # the world checks this too, but only when a stage builds it
-        raise config.bad("sim.too_far_m", sim.too_far_m, f"more than the farthest start, {farthest:.2f} m "
-                         "(the largest stopping-range edge + start_gap_m[1])")
+        raise config.bad("sim.too_far_m", sim.too_far_m, f"more than the farthest start, {farthest:.2f} m ({rule})")
     if max(sim.last_steps_m) > stop[:, 1].max():
         raise config.bad("sim.last_steps_m", list(sim.last_steps_m), f"steps of at most {stop[:, 1].max()} m "
                          "(the farthest stopping-range edge: a longer last step always passes the user)")

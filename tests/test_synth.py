@@ -143,4 +143,4 @@ def test_cached_and_never_overwrites_a_users_raw_folder(tmp_path, in_tmp):
 
 def test_bad_config_is_an_error():
     res = runner.invoke(app, ["synth", "--participants", "0"])
-    assert res.exit_code == 2 and "participants: expected >= 1" in res.output
+    assert res.exit_code == 2 and "[synth] participants = 0: expected an integer in [1, inf)" in res.output

@@ -4,8 +4,9 @@ import json
 
 import pytest
 from approach_rl import ACTIVITIES
-from approach_rl.errors import InputError
+from approach_rl.errors import ConfigError, InputError
 from approach_rl.settings import load
+from approach_rl.sim.config import ActivityOverride
 from approach_rl.sim.user_model import UserModel, resolve
 
 
@@ -51,5 +52,7 @@ def test_toml_edits_the_user_model(tmp_path):
     assert um.activities["Phone"].far == (0.4, 0.5) and um.activities["Phone"].threshold_m == 2.0
     assert um.activities["Phone"].near == UserModel.paper().activities["Phone"].near
     toml.write_text("[sim.user_model.Yoga]\nthreshold_m = 1.0\n")
+    with pytest.raises(ConfigError, match=r"\[sim.user_model\]: unknown activity\(s\) Yoga; known: PC"):
+        load(toml)  # refused with the settings, before any stage builds the world
     with pytest.raises(InputError, match="got 'Yoga'"):
-        resolve(None, load(toml).sim.user_model)
+        resolve(None, {"Yoga": ActivityOverride(threshold_m=1.0)})

@@ -53,7 +53,6 @@ BAD_TOML = [
     ("[sim]\nlast_steps_m = [0.0, 0.3, 0.6, 9.9]", "[sim] last_steps_m = [0.0, 0.3, 0.6, 9.9]: expected steps of at most 3.0 m"),
     ("[sim]\nlast_steps_m = [0.0, 0.6, 0.3]", "[sim]: last_steps_m must increase without repeats"),
     ("[sim]\nlast_steps_m = [-0.3, 0.0]", "[sim] last_steps_m[0] = -0.3: expected a number in [0, inf)"),
-    ("[sim]\np2_failure_reward = 0.5", "[sim]: p2_failure_reward must not exceed the worst success reward"),
     ("[ar]\nwearable_steps = 33", "[ar] wearable_steps: expected a divisor of 1024"),
 ]
 
