@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Annotated, TypeVar
 
 import typer
+from approach_rl.atomic import io_error
 from approach_rl.console import err_console
 from approach_rl.errors import ApproachRLError
 from approach_rl.paths import Paths
@@ -56,16 +57,20 @@ def make_paths(
 
 
 def friendly_errors(fn: F) -> F:
-    """Turn :class:`ApproachRLError` into a one-line message and a non-zero exit code."""
+    """Turn :class:`ApproachRLError`, and an OS error (a full disk, a read-only folder, ...),
+    into a one-line message and a non-zero exit code."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
-        except ApproachRLError as exc:
+        except (ApproachRLError, OSError) as exc:
+            if isinstance(exc, OSError) and exc.errno is None:  # not the OS's: h5py reuses it
+                raise
+            err = exc if isinstance(exc, ApproachRLError) else io_error(exc)
             # escaped: messages name config tables such as [sim], which rich would eat as markup
-            err_console.print(f"[bold red]error:[/bold red] {escape(str(exc))}", highlight=False, soft_wrap=True)
-            raise typer.Exit(code=exc.exit_code) from None
+            err_console.print(f"[bold red]error:[/bold red] {escape(str(err))}", highlight=False, soft_wrap=True)
+            raise typer.Exit(code=err.exit_code) from None
         except KeyboardInterrupt:
             err_console.print("interrupted: nothing half-written was kept")
             raise typer.Exit(code=130) from None

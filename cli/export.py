@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from approach_rl import stages
 from approach_rl.cli._common import ModelsDir, friendly_errors
 from approach_rl.paths import Paths
 from approach_rl.policy import export
@@ -41,5 +43,8 @@ def command(
 
     Example: `approach-rl export p1 --format torchscript --out robot/`
     """
-    for w in which or ["p1", "p2"]:
-        export(w, paths=Paths(models=models_dir), fmt=fmt, out_dir=out)  # type: ignore[arg-type]
+    # outside a project folder (no data/processed here) there is no run to collide with
+    held = stages.folder_lock(_D) if _D.processed.is_dir() else contextlib.nullcontext()
+    with held:
+        for w in which or ["p1", "p2"]:
+            export(w, paths=Paths(models=models_dir), fmt=fmt, out_dir=out)  # type: ignore[arg-type]

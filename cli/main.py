@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from approach_rl import __version__
+from approach_rl import __version__, stages
 from approach_rl.cli import (
     config_cmd,
     derive_ranges,
@@ -63,8 +63,11 @@ def _main(
     ] = None,
     verbose: Annotated[int, typer.Option("--verbose", "-v", count=True, help="More output (repeatable).")] = 0,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Only errors.")] = False,
+    wait: Annotated[bool, typer.Option("--wait", help="When another command is using the "
+                                       "project folder, wait for it instead of stopping.")] = False,
 ) -> None:
     set_verbosity(-1 if quiet else verbose)
+    stages.WAIT = wait
 
 
 for _name, _mod in COMMANDS:

@@ -5,10 +5,17 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import tempfile
+import re
+import secrets
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+from approach_rl.errors import ApproachRLError
+
+TEMP_NAME = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp")
+"""The temporary files :func:`atomic_path` makes (and ``mkstemp`` made before it): what a
+killed run leaves behind, and all :func:`approach_rl.stages.folder_lock` sweeps."""
 
 
 @contextlib.contextmanager
@@ -16,18 +23,32 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path in the target's folder; rename it onto ``target`` on success.
 
     On any exception the temporary file is removed, so a crash never leaves a partial artifact.
+    An OS error while writing (a read-only folder, a full disk) becomes :func:`io_error` for
+    ``target``.
     """
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
+    tmp = target.parent / f".{target.name}.{secrets.token_hex(4)}.tmp"
     try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        # created 0666 less the umask, as any artifact (mkstemp's 0600 hid them from the group)
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
         yield tmp
         os.replace(tmp, target)
+    except OSError as exc:  # one from reading some other file inside the block is not ours
+        if exc.filename is not None and Path(exc.filename) not in (tmp, target, *target.parents):
+            raise
+        raise io_error(exc, target) from None
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        tmp.unlink(missing_ok=True)
+
+
+def io_error(exc: OSError, target: str | os.PathLike[str] | None = None) -> ApproachRLError:
+    """The one line for an OS error: ``cannot write TARGET: no space left on device`` for an
+    artifact being written, else ``FILE: permission denied`` for the file the OS names."""
+    why = os.strerror(exc.errno).lower() if exc.errno else str(exc)
+    if target is not None:
+        return ApproachRLError(f"cannot write {target}: {why}")
+    return ApproachRLError(f"{exc.filename}: {why}" if exc.filename else why)
 
 
 def write_text(target: str | os.PathLike[str], text: str) -> Path:

@@ -44,7 +44,7 @@ def info(message: str) -> None:
 def warn(message: str) -> None:
     """A warning: shown unless -q, always on stderr so piping stdout stays clean."""
     if _verbosity >= 0:
-        err_console.print(f"[yellow]warning:[/yellow] {escape(message)}", highlight=False)
+        err_console.print(f"[yellow]warning:[/yellow] {escape(message)}", highlight=False, soft_wrap=True)
 
 
 def progress(transient: bool = False) -> Progress:

@@ -51,13 +51,14 @@ def run_stage(stage: stages.Stage, cfg: Settings, *, paths: Paths = Paths(),
               force: bool = False) -> StageOutcome:
     """Run ``stage`` under ``cfg`` unless the lock says nothing changed (``force``: run anyway)."""
     t0 = time.perf_counter()
-    spec = stage.spec(cfg, paths)
-    st = stages.status(stage.name, spec, paths)
-    if st.up_to_date and not force:
-        info(f"{stage.name}: up to date (nothing changed)")
-        return StageOutcome(stage.name, "up to date", st.reason, time.perf_counter() - t0)
-    result = stage.execute(cfg, paths)
-    stages.record(stage.name, spec, paths)
+    with stages.folder_lock(paths):  # from the lock's check to its record: one writer at a time
+        spec = stage.spec(cfg, paths)
+        st = stages.status(stage.name, spec, paths)
+        if st.up_to_date and not force:
+            info(f"{stage.name}: up to date (nothing changed)")
+            return StageOutcome(stage.name, "up to date", st.reason, time.perf_counter() - t0)
+        result = stage.execute(cfg, paths)
+        stages.record(stage.name, spec, paths)
     return StageOutcome(stage.name, "ran", "forced" if force else st.reason,
                         time.perf_counter() - t0, result)
 
@@ -130,6 +131,11 @@ def run(cfg: Settings, *, paths: Paths = Paths(), force: bool = False,
     names = [s.name for s in STAGES]
     if until is not None and until not in names:
         raise ApproachRLError(f"--until: expected one of {', '.join(names)}, got {until!r}")
+    with stages.folder_lock(paths):  # held throughout: a second run would see half our data
+        return _run(cfg, paths, force, until)
+
+
+def _run(cfg: Settings, paths: Paths, force: bool, until: str | None) -> RunResult:
     outcomes: list[StageOutcome] = []
     t_start = time.perf_counter()
     for stage in STAGES:

@@ -9,17 +9,24 @@ file records each stage's config hash and the content hashes of its inputs and o
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
 import os
+import re
+import shutil
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from approach_rl import atomic
 from approach_rl.config import config_hash
+from approach_rl.console import warn
+from approach_rl.errors import ApproachRLError
 from approach_rl.paths import Paths
 
 if TYPE_CHECKING:  # for annotations only: settings imports every stage package, which import this
@@ -108,11 +115,30 @@ def key(path: Path) -> str:
     return os.path.normpath(str(path))
 
 
+_warned: set[tuple[str, int]] = set()
+
+
 def read_lock(paths: Paths) -> dict[str, Any]:
+    """The lock file's records; one that cannot be parsed (truncated, not UTF-8, the wrong
+    shape) is reported, once per version of it, and read as empty, so every stage re-runs."""
     try:
-        return json.loads(paths.lock.read_text(encoding="utf-8"))
-    except (FileNotFoundError, json.JSONDecodeError):
+        raw = paths.lock.read_bytes()
+    except FileNotFoundError:
         return {}
+    try:
+        doc = json.loads(raw.decode("utf-8"))
+        shape = isinstance(doc, dict) and all(
+            isinstance(e, dict) and all(isinstance(e.get(k, {}), dict) for k in ("inputs", "outputs"))
+            for e in doc.values())
+        why = None if shape else "expected a JSON object of stage records"
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        why = f"expected JSON, got {exc.__class__.__name__}: {str(exc)[:80]}"
+    if why is None:
+        return doc
+    if (str(paths.lock), hash(raw)) not in _warned:
+        _warned.add((str(paths.lock), hash(raw)))
+        warn(f"{paths.lock}: {why}; it is ignored and every stage re-runs")
+    return {}
 
 
 def status(name: str, spec: StageSpec, paths: Paths) -> StageStatus:
@@ -154,3 +180,70 @@ def record(name: str, spec: StageSpec, paths: Paths) -> None:
         "outputs": {key(p): file_hash(p) for p in spec.outputs},
     }
     atomic.write_json(paths.lock, lock)
+
+
+class FolderBusy(ApproachRLError):
+    exit_code = 75  # EX_TEMPFAIL: the same command succeeds once the other one ends
+
+
+WAIT = False
+"""Whether a command waits for a folder another command holds (``approach-rl --wait``)
+instead of stopping with :class:`FolderBusy`."""
+_held: dict[str, int] = {}
+
+
+@contextlib.contextmanager
+def folder_lock(paths: Paths) -> Iterator[None]:
+    """Hold the project folder (``paths.processed``) for this process's stages; re-entrant.
+
+    flock, not a pid file: the kernel releases it when the holder dies, even by SIGKILL, so a
+    killed run never leaves the folder locked. The first holder sweeps what killed runs left.
+    """
+    name = os.path.abspath(paths.processed / ".approach-rl.lock")
+    if name in _held:
+        _held[name] += 1
+        try:
+            yield
+        finally:
+            _held[name] -= 1
+        return
+    try:
+        paths.processed.mkdir(parents=True, exist_ok=True)
+        f = open(name, "a+", encoding="utf-8")
+    except OSError as exc:
+        raise atomic.io_error(exc, name) from None
+    with f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            who = f.read().strip() or "another approach-rl command"
+            if not WAIT:
+                raise FolderBusy(f"{paths.processed} is busy: {who} is using it; run again when "
+                                 "it ends, or wait for it with `approach-rl --wait ...`") from None
+            warn(f"{paths.processed} is busy: waiting for {who} to end")
+            fcntl.flock(f, fcntl.LOCK_EX)
+        f.truncate(0)
+        f.write(f"pid {os.getpid()} ({' '.join(['approach-rl', *sys.argv[1:]])})\n")
+        f.flush()
+        _sweep(paths)
+        _held[name] = 1
+        try:
+            yield
+        finally:
+            del _held[name]
+
+
+_SYNTH_SCRATCH = re.compile(r"\.synth-[a-z0-9_]{8}")  # synth's mkdtemp in the raw folder
+
+
+def _sweep(paths: Paths) -> None:
+    """Remove this tool's temporary files and folders that a killed run left: only our own
+    names, and in the raw folder (the user's) only at its top, where synth and atomic write."""
+    for p in paths.raw.glob(".*"):
+        if _SYNTH_SCRATCH.fullmatch(p.name) and p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+    for p in [*paths.raw.glob(".*.tmp"), *(q for d in (paths.processed, paths.models, paths.reports)
+                                           for q in d.rglob(".*.tmp"))]:
+        if atomic.TEMP_NAME.fullmatch(p.name) and p.is_file():
+            p.unlink(missing_ok=True)

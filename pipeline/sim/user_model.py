@@ -55,6 +55,9 @@ class UserModel:
             doc = json.loads(path.read_text(encoding="utf-8"))
         except json.JSONDecodeError as exc:
             raise InputError(f"{path}:{exc.lineno}: expected JSON, got {exc.msg}") from None
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{path}: expected UTF-8 JSON, got byte {exc.object[exc.start]:#04x} "
+                             f"at offset {exc.start}") from None
         return cls.from_dict(doc, where=str(path))
 
     @classmethod

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import os
 import shutil
@@ -48,10 +49,17 @@ def spec(cfg: Settings, paths: Paths) -> stages.StageSpec:
 
 def users_data(paths: Paths) -> str | None:
     """Why ``approach-rl run`` leaves synth out: data/raw holds a manifest synth did not write
-    (synth's own data it regenerates when ``[synth]`` changes)."""
-    if paths.manifest.exists() and "synth" not in stages.read_lock(paths):
-        return f"{paths.manifest} holds your own data"
-    return None
+    (synth's own data it regenerates when ``[synth]`` changes).
+
+    The marker records the manifest's hash, so an unreadable or missing lock file does not
+    make the demo look like the user's data; the lock's record still counts for old markers.
+    """
+    if not paths.manifest.exists():
+        return None
+    marker = paths.raw / MARKER
+    if marker.exists() and stages.file_hash(paths.manifest) in marker.read_text("utf-8", "replace"):
+        return None
+    return None if stages.wrote("synth", paths.manifest, paths) else f"{paths.manifest} holds your own data"
 
 
 def participant_ids(n: int) -> list[str]:
@@ -62,7 +70,7 @@ def execute(settings: Settings, paths: Paths) -> SynthResult:
     """Write the demo dataset into ``paths.raw`` (never over a raw folder synth did not write)."""
     cfg = settings.synth
     out = paths.raw
-    if paths.manifest.exists() and not (out / MARKER).exists():
+    if users_data(paths):
         raise InputError(
             f"{paths.manifest}: expected a folder written by `approach-rl synth`, got a user's "
             f"manifest; synth never overwrites it: pick another --out"
@@ -75,12 +83,14 @@ def execute(settings: Settings, paths: Paths) -> SynthResult:
             if (out / d).exists():
                 shutil.rmtree(out / d)
             os.replace(tmp / d, out / d)
-        (out / MARKER).write_text("written by approach-rl synth; safe to delete\n", encoding="utf-8")
+        manifest = _manifest_csv(rows)
+        digest = hashlib.blake2b(manifest.encode(), digest_size=16).hexdigest()  # = file_hash
+        atomic.write_text(out / MARKER, f"written by approach-rl synth; safe to delete\nmanifest {digest}\n")
         atomic.write_text(
             paths.disengagement_csv,
             disengagement.to_csv(disengagement.scores(rng(cfg.seed, "synth", "disengagement"), participant_ids(cfg.participants))),
         )
-        atomic.write_text(paths.manifest, _manifest_csv(rows))  # last: its presence means complete
+        atomic.write_text(paths.manifest, manifest)  # last: its presence means complete
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     n_rec = len({r[0] for r in rows})
