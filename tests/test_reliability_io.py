@@ -1,0 +1,138 @@
+"""Bad input and I/O failures are one line naming the file; artifacts get the umask's mode;
+what killed runs left is swept by the next command (docs/reliability.md)."""
+
+from __future__ import annotations
+
+import errno
+import os
+import pathlib
+
+import pytest
+from approach_rl import atomic
+from approach_rl.cli.main import app
+from typer.testing import CliRunner
+
+cli = CliRunner()
+USER_MODEL = pathlib.Path("data/processed/user_model.json")
+
+
+def one_line_error(res, *needles: str) -> str:
+    """The command failed with exactly one line on stderr, no traceback, naming ``needles``."""
+    assert res.exit_code not in (0, None), res.output
+    assert res.exception is None or isinstance(res.exception, SystemExit), repr(res.exception)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.output
+    assert "Traceback" not in res.output
+    for n in needles:
+        assert n in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.fixture
+def umask_022():
+    old = os.umask(0o022)
+    yield
+    os.umask(old)
+
+
+def test_artifacts_get_the_mode_the_umask_gives(in_tmp, umask_022):
+    atomic.write_text("a.txt", "x")
+    atomic.write_torch("m.pt", {"w": 1})
+    with atomic.atomic_path("d/b.bin") as tmp:
+        tmp.write_bytes(b"y")
+    assert {p: os.stat(p).st_mode & 0o777 for p in ("a.txt", "m.pt", "d/b.bin")} == dict.fromkeys(
+        ("a.txt", "m.pt", "d/b.bin"), 0o644)
+    os.umask(0o027)
+    atomic.write_text("a.txt", "z")
+    assert os.stat("a.txt").st_mode & 0o777 == 0o640
+
+
+def test_run_artifacts_are_group_readable_under_umask_022(in_tmp, umask_022):
+    assert cli.invoke(app, ["derive-ranges"]).exit_code == 0
+    assert os.stat(USER_MODEL).st_mode & 0o777 == 0o644
+
+
+def test_read_only_folder_is_one_line(in_tmp):
+    if os.geteuid() == 0:
+        pytest.skip("root writes into read-only folders; the patched test below covers it")
+    assert cli.invoke(app, ["derive-ranges"]).exit_code == 0
+    USER_MODEL.parent.chmod(0o555)
+    try:
+        res = cli.invoke(app, ["derive-ranges", "--force"])
+    finally:
+        USER_MODEL.parent.chmod(0o755)
+    one_line_error(res, f"cannot write {USER_MODEL}: permission denied")
+
+
+def test_permission_denied_is_one_line(in_tmp, monkeypatch):
+    real = os.open
+
+    def read_only(path, flags, *a, **k):  # what creating a file in a read-only folder raises
+        if os.path.basename(path).startswith(".user_model.json."):
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(path))
+        return real(path, flags, *a, **k)
+
+    monkeypatch.setattr(os, "open", read_only)
+    one_line_error(cli.invoke(app, ["derive-ranges"]),
+                   f"cannot write {USER_MODEL}: permission denied")
+    assert sorted(os.listdir(USER_MODEL.parent)) == [".approach-rl.lock"]
+
+
+def test_full_disk_is_one_line_and_leaves_nothing(in_tmp, monkeypatch):
+    real = pathlib.Path.write_text
+
+    def full(self, *a, **k):
+        if self.name.startswith(".user_model.json."):
+            real(self, "{\"half", encoding="utf-8")  # the disk filled up mid-write
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(pathlib.Path, "write_text", full)
+    one_line_error(cli.invoke(app, ["derive-ranges"]),
+                   f"cannot write {USER_MODEL}: no space left on device")
+    assert sorted(os.listdir(USER_MODEL.parent)) == [".approach-rl.lock"]
+
+
+def test_an_os_error_outside_an_artifact_names_its_file(in_tmp):
+    manifest = pathlib.Path("data/raw/manifest.csv")
+    manifest.mkdir(parents=True)  # a folder where a file belongs
+    line = one_line_error(cli.invoke(app, ["ingest"]), str(manifest))
+    assert "directory" in line
+
+
+@pytest.mark.parametrize("content, expected", [
+    (b"\xff\xfe{}", "user_model.json: expected UTF-8 JSON, got byte 0xff at offset 0"),
+    (b"{\"activities\": ", "user_model.json:1: expected JSON"),
+    (b"[1, 2]", "user_model.json: expected an 'activities' table"),
+])
+def test_unreadable_user_model_is_one_line(in_tmp, content, expected):
+    USER_MODEL.parent.mkdir(parents=True)
+    USER_MODEL.write_bytes(content)
+    one_line_error(cli.invoke(app, ["train-policy", "p1"]), expected)
+
+
+OURS = [
+    "data/raw/.synth-k2j4h6g8/wearable/P01/ACC.csv",  # synth's scratch, killed mid-write
+    "data/raw/.manifest.csv.a1b2c3d4.tmp",
+    "data/processed/.wearable.h5.0f0f0f0f.tmp",
+    "models/.p1.pt.x_y1z2w3.tmp",
+    "models/export/.p1.onnx.12345678.tmp",
+    "reports/figures/.fig4.png.abcdefgh.tmp",
+]
+NOT_OURS = [
+    "data/raw/.synth-notes/readme.txt",  # a user's folder, not mkdtemp's name
+    "data/raw/wearable/.ACC.csv.abcdefgh.tmp",  # inside the user's raw data: never touched
+    "reports/keep.tmp",
+    "reports/.fig4.png.tmp",
+    "reports/.fig4.png.ABCDEFGH.tmp",
+]
+
+
+def test_next_command_sweeps_only_our_leftovers(in_tmp):
+    for rel in OURS + NOT_OURS:
+        (in_tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+        (in_tmp / rel).write_text("left by a killed run")
+    assert cli.invoke(app, ["derive-ranges"]).exit_code == 0
+    assert [r for r in OURS if (in_tmp / r).exists()] == []
+    assert not (in_tmp / "data/raw/.synth-k2j4h6g8").exists()
+    assert [r for r in NOT_OURS if not (in_tmp / r).exists()] == []
