@@ -36,7 +36,7 @@ import sys
 from approach_rl import runner, stages
 from approach_rl.settings import Settings
 stages.WAIT = True
-for i in range(25):
+for i in range(100):
     stage = stages.Stage(f"{sys.argv[1]}-{i}", lambda s, p: stages.StageSpec({}), lambda s, p: None)
     runner.run_stage(stage, Settings(), force=True)
 """
@@ -106,7 +106,7 @@ def test_records_from_two_processes_are_all_kept(tmp_path):
     procs = [subprocess.Popen([sys.executable, "-c", CONCURRENT_RECORDS, tag], cwd=tmp_path)
              for tag in ("a", "b")]
     assert [p.wait(timeout=120) for p in procs] == [0, 0]
-    assert len(json.loads((tmp_path / LOCK).read_text())) == 50
+    assert len(json.loads((tmp_path / LOCK).read_text())) == 200
 
 
 def test_busy_folder_refuses_in_one_line_or_waits(tmp_path):
