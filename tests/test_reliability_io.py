@@ -8,8 +8,9 @@ import os
 import pathlib
 
 import pytest
-from approach_rl import atomic
+from approach_rl import atomic, synth
 from approach_rl.cli.main import app
+from approach_rl.paths import Paths
 from typer.testing import CliRunner
 
 cli = CliRunner()
@@ -136,3 +137,14 @@ def test_next_command_sweeps_only_our_leftovers(in_tmp):
     assert [r for r in OURS if (in_tmp / r).exists()] == []
     assert not (in_tmp / "data/raw/.synth-k2j4h6g8").exists()
     assert [r for r in NOT_OURS if not (in_tmp / r).exists()] == []
+
+
+def test_a_manifest_copied_over_the_demo_is_the_users_and_kept(in_tmp):
+    assert cli.invoke(app, ["synth", "--participants", "1", "--minutes", "0.6"]).exit_code == 0
+    manifest = in_tmp / "data/raw/manifest.csv"
+    mine = manifest.read_text().splitlines()[:3]
+    manifest.write_text("\n".join(mine) + "\n")  # the user's own, beside synth's marker
+    assert synth.STAGE.left_out(Paths()) == f"{Paths().manifest} holds your own data"
+    res = cli.invoke(app, ["synth", "--participants", "1", "--minutes", "0.6", "--force"])
+    one_line_error(res, "manifest.csv: expected a folder written by `approach-rl synth`")
+    assert manifest.read_text().splitlines() == mine
