@@ -131,8 +131,10 @@ def read_lock(paths: Paths) -> dict[str, Any]:
             isinstance(e, dict) and all(isinstance(e.get(k, {}), dict) for k in ("inputs", "outputs"))
             for e in doc.values())
         why = None if shape else "expected a JSON object of stage records"
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        why = f"expected JSON, got {exc.__class__.__name__}: {str(exc)[:80]}"
+    except UnicodeDecodeError:
+        why = "expected UTF-8 JSON"
+    except json.JSONDecodeError as exc:
+        why = f"expected JSON ({exc.msg} at line {exc.lineno})"
     if why is None:
         return doc
     if (str(paths.lock), hash(raw)) not in _warned:
@@ -224,7 +226,7 @@ def folder_lock(paths: Paths) -> Iterator[None]:
             warn(f"{paths.processed} is busy: waiting for {who} to end")
             fcntl.flock(f, fcntl.LOCK_EX)
         f.truncate(0)
-        f.write(f"pid {os.getpid()} ({' '.join(['approach-rl', *sys.argv[1:]])})\n")
+        f.write(f"pid {os.getpid()} ({' '.join([os.path.basename(sys.argv[0]), *sys.argv[1:]])})\n")
         f.flush()
         _sweep(paths)
         _held[name] = 1

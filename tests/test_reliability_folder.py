@@ -109,13 +109,13 @@ def test_records_from_two_processes_are_all_kept(tmp_path):
     assert len(json.loads((tmp_path / LOCK).read_text())) == 200
 
 
-def test_busy_folder_refuses_in_one_line_or_waits(tmp_path):
+def test_busy_folder_refuses_in_one_line_or_waits(tmp_path, monkeypatch):
     leftover = tmp_path / "data/processed/.user_model.json.abcdefgh.tmp"
     holder = _holder(tmp_path)
     leftover.write_text("the holder's write in progress")
-    busy = subprocess.run(CMD + ["derive-ranges"], cwd=tmp_path, env=_env(tmp_path),
-                          capture_output=True, text=True)
-    assert busy.returncode == 75 and busy.stderr.count("\n") == 1, busy.stderr
+    monkeypatch.chdir(tmp_path)
+    busy = cli.invoke(app, ["derive-ranges"])
+    assert busy.exit_code == 75 and busy.stderr.count("\n") == 1, busy.output
     assert busy.stderr.startswith("error: data/processed is busy: pid ")
     assert leftover.exists(), "swept a file while another process held the folder"
     waiting = subprocess.Popen(CMD + ["--wait", "derive-ranges"], cwd=tmp_path,
