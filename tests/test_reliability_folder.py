@@ -89,7 +89,7 @@ def test_two_runs_at_once_one_runs_the_other_says_busy(race, monkeypatch):
     assert err.strip().count("\n") == 0 and "Traceback" not in err, err
     assert err.startswith("error: data/processed is busy: pid ") and "run --quick" in err
     lock = json.loads((root / "p" / LOCK).read_text())
-    assert len(lock) == 7
+    assert len(lock) == len(runner.STAGES)
     monkeypatch.chdir(root / "p")
     assert all(s.up_to_date for s in runner.status(settings.load(quick=True)))
 
