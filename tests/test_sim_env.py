@@ -135,7 +135,8 @@ def test_success_too_far_and_timeout_are_reached():
     assert reason == "too_far" and rewards[-1] == -10.0
     reason, rewards = _run(env, lambda o: 1, seed=0)  # spin in place
     assert reason == "timeout" and len(rewards) == env.world.cfg.max_steps
-    assert rewards[:-1] == [0.0] * (len(rewards) - 1) and rewards[-1] == -10.0
+    cost = env.world.cfg.r1_step_cost  # a turn in place costs only the step cost
+    assert rewards[:-1] == [-cost] * (len(rewards) - 1) and rewards[-1] == -10.0
 
 
 def test_out_of_view_and_behind_are_reached():

@@ -58,7 +58,7 @@ def test_a_and_disengagement_follow_eq7_and_table1():
 
 @pytest.mark.parametrize("term", ["magnitude", "literal"])
 def test_r1_zero_when_closer_penalty_when_farther(term):
-    env = _env(r1_distance_term=term)
+    env = _env(r1_distance_term=term, r1_step_cost=0.0)  # Eq. 5 as printed
     obs, _ = env.reset(seed=3)
     d0 = float(obs[0])
     for _ in range(6):  # turning in place never changes d: reward 0
@@ -76,8 +76,9 @@ def test_r1_zero_when_closer_penalty_when_farther(term):
     assert info["A"] == pytest.approx(a)
 
 
-def test_r1_terminal_rewards():
-    env = _env()
+@pytest.mark.parametrize("cost", [0.0, 0.5])
+def test_r1_terminal_rewards_and_the_step_cost(cost):
+    env = _env(r1_step_cost=cost)
     obs, _ = env.reset(seed=0)
     rewards = []
     while True:
@@ -88,7 +89,7 @@ def test_r1_terminal_rewards():
         if term or trunc:
             break
     assert info["end_reason"] == "success" and rewards[-1] == 10.0
-    assert all(r == 0.0 for r in rewards[:-1])  # a direct approach never moves away
+    assert all(r == -cost for r in rewards[:-1])  # a direct approach never moves away
 
 
 @pytest.mark.parametrize("form", ["literal", "product"])

@@ -9,14 +9,14 @@ resume exactly.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from approach_rl.policy.config import P2Config, PolicyConfig
 from approach_rl.policy.reinforce import Batch, centre, discounted_returns
 from approach_rl.sim import core
-from approach_rl.sim.last_step import apply_last_step
+from approach_rl.sim.last_step import HandoverStates, apply_last_step
 from approach_rl.sim.navigator import resolve_navigator
 from approach_rl.sim.rollout import generate_handovers, play, seed_keys, train_reset_seed
 
@@ -66,7 +66,19 @@ class P2Collector:
     cfg: P2Config
     navigator: Any
 
-    def states(self, k: int):
+    pool: dict[int, HandoverStates] = field(default_factory=dict, repr=False)
+
+    def states(self, k: int) -> HandoverStates:
+        """Update k's hand-over states: those of update k mod ``handover_pool_updates``, made
+        once (the navigator's approaches are most of an update's cost), or fresh ones (0)."""
+        if self.cfg.handover_pool_updates:
+            k %= self.cfg.handover_pool_updates
+            if k not in self.pool:
+                self.pool[k] = self._fresh(k)
+            return self.pool[k]
+        return self._fresh(k)
+
+    def _fresh(self, k: int) -> HandoverStates:
         n = self.cfg.episodes_per_update
         return generate_handovers(self.world, seed_keys(train_reset_seed(self.cfg.seed, k, n), n),
                                   resolve_navigator(self.navigator, self.world.cfg))

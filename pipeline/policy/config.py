@@ -92,11 +92,17 @@ class P2Config(PolicyConfig):
     baseline, a strong annealed entropy bonus, no epsilon exploration and a larger learning
     rate (docs/policy.md)."""
 
-    episodes: Episodes = 4_000_000
+    episodes: Episodes = 1_200_000
     """Training hand-over states at most (the paper does not say how many P2 ran), each
-    replayed with ``samples_per_state`` actions. One-step episodes are cheap: 4M took ~45 s
-    with the stand-in recognizer and ~65 s of CPU with the demo's prediction cache on the
-    2-core machine; 2M ended ~1 point lower (entropy 0.5, lr 1e-2; docs/policy.md)."""
+    replayed with ``samples_per_state`` actions. What P2 learns grows with the number of
+    updates, not of distinct states: 2,344 updates of 512 states over a pool of 256 updates'
+    states match 1,954 updates of 2,048 fresh ones (4M, ~45 s) at ~15 s (docs/policy.md)."""
+    episodes_per_update: PosInt = 512
+    """Hand-over states per gradient step (each with ``samples_per_state`` actions)."""
+    handover_pool_updates: NonNegInt = 256
+    """N > 0: update k replays the hand-over states of update k mod N, generated once, so the
+    navigator (most of an update's cost) runs N times in all; P2's start states do not depend
+    on P2, so this stays on-policy. 0: fresh states every update."""
     lr: PosFloat = 5e-2
     """Adam's peak learning rate (cosine-decayed to 0). With the entropy and exploration
     defaults below, the gap closed rose from 1e-2 to 5e-2 in both worlds and fell again at 1e-1

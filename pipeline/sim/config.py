@@ -84,6 +84,14 @@ class SimConfig:
     r1_distance_term: Literal["magnitude", "literal"] = "magnitude"
     """Eq. 5's D(t) when d increased: ``magnitude`` = |d(t-1) - d(t)| (the text says both terms
     lie in [0, 1], so the penalty is -A - |D|); ``literal`` = d(t-1) - d(t) as printed."""
+    r1_step_cost: NonNegFloat = 0.5
+    """Subtracted from r1 at every step (terminal steps excepted). 0 = Eq. 5 as printed, where
+    a turn in place earns 0 and costs only the discount: then 4 of 20 trained P1s (seeds 0-9,
+    demo and stand-in worlds) turned L/R for ever just outside PC's stopping range in the
+    greedy test (timeouts; their learned left and right turn thresholds summed to less than
+    the 30 deg a turn moves the bearing, so each turn overshot into the mirror state). With 0.5
+    none did (every activity >= 99.67%); 1.0 made long approaches dearer than failing.
+    A departure from Eq. 5, measured in docs/simulation.md."""
     r2_form: Literal["product", "literal"] = "product"
     """P2's reward: ``product`` = A x disengagement, the objective the text states ("the
     maximization of the product between disengagement and prediction probability", Sect.

@@ -289,7 +289,7 @@ def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.nd
     obs, a, dis = observe(world, b)
     delta = d - d_prev
     penalty = a + delta if cfg.r1_distance_term == "magnitude" else a - delta
-    reward = np.where(delta > NO_CHANGE_M, -penalty, 0.0)
+    reward = np.where(delta > NO_CHANGE_M, -penalty, 0.0) - cfg.r1_step_cost
     in_range = (d >= b.stop_lo) & (d <= b.stop_hi)
     too_far = d > cfg.too_far_m
     lost = False
