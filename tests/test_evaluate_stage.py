@@ -94,7 +94,7 @@ def test_evaluate_cli_writes_tables_and_caches(in_tmp, world, monkeypatch):
     result = runner.invoke(app, ["evaluate", "--episodes", "200"])
     assert result.exit_code == 0, result.output
     # the other reading's P2 was trained first, for the report's Readings section
-    assert "train-policy p2: mean reward" in result.output and paths.policy_model("p2_other").exists()
+    assert "train-policy p2-other (literal r2): mean reward" in result.output and paths.policy_model("p2_other").exists()
     summary = pd.read_csv("reports/tables/readings/summary.csv")
     assert list(summary.columns) == ["figure", "paper", "product", "literal"]
     rows = [r[0] for r in csv.reader(open("reports/tables/table3.csv"))]

@@ -81,7 +81,7 @@ def score_p2(net: PolicyNet, cfg: PolicyConfig, world: Any, navigator: Any) -> d
     t4 = tables.table4(df).set_index("last_step")
     head = tables.headline(df)
     rate = t3["p1p2_success_rate_pct"] / 100
-    return {"policy": "p2", "test_seed": cfg.test_seed, **head,
+    return {"policy": "p2", "test_seed": cfg.test_seed, "r2_form": world.sim_config.r2_form, **head,
             "success_rate": float(rate["All"]),
             "per_activity": {a: (float(rate[a]) if a in rate.index else None) for a in ACTIVITIES},
             "mean_distance": float(t3.loc["All", "p1p2_mean_distance_m"]),
@@ -99,13 +99,14 @@ def score(which: str, net: PolicyNet, cfg: PolicyConfig, world: Any,
     return score_p1(net, cfg, world) if which == "p1" else score_p2(net, cfg, world, navigator)
 
 
-def headline(which: str, m: dict[str, Any]) -> str:
-    """One line for the console after training."""
+def headline(which: str, m: dict[str, Any], stage: str = "") -> str:
+    """One line for the console after training (``stage``: the name it starts with)."""
+    stage = stage or f"train-policy {which}"
     if which == "p1":
-        return (f"train-policy p1: test success {100 * m['success_rate']:.2f}% on "
+        return (f"{stage}: test success {100 * m['success_rate']:.2f}% on "
                 f"{m['episodes']} episodes (scripted {100 * m['scripted']['success_rate']:.2f}%), "
                 f"mean distance {m['mean_distance']:.2f} m")
-    return (f"train-policy p2: mean reward {m['mean_reward']:.4f} (best constant step "
+    return (f"{stage} ({m['r2_form']} r2): mean reward {m['mean_reward']:.4f} (best constant step "
             f"{m['best_constant_mean_reward']:.4f}, oracle {m['oracle_mean_reward']:.4f}): "
             f"{100 * m['p2_share_best_constant_to_oracle']:.1f}% of that gap closed, "
             f"{100 * m['p2_share_lookup_to_bayes']:.1f}% of lookup-to-Bayes")

@@ -198,7 +198,7 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
     atomic.write_json(rep / f"{stem}_test.json", first)
     if seeds > 1:
         atomic.write_json(paths.policy_seeds(stem), seed_summary(per_seed))
-    info(scoring.headline(which, first))
+    info(scoring.headline(which, first, stage=f"train-policy {stem.replace('_', '-')}"))
     return first
 
 
