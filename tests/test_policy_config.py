@@ -29,7 +29,8 @@ def test_the_action_table_in_the_toml_alone_changes_both_policies_end_to_end(in_
     from approach_rl import evaluate
 
     toml = in_tmp / "approach-rl.toml"
-    toml.write_text("[sim]\nlast_steps_m = [0.0, 0.3, 0.6]\n"
+    # r1_step_cost = 0 (Eq. 5 as printed): with a cost per step two half steps never pay
+    toml.write_text("[sim]\nlast_steps_m = [0.0, 0.3, 0.6]\nr1_step_cost = 0.0\n"
                     "[sim.actions]\nFWD = [0.4, 0.0]\nL = [0.0, 30.0]\nR = [0.0, -30.0]\n"
                     "HALF = [0.2, 0.0]\n")
     paths = Paths()
