@@ -11,6 +11,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from approach_rl.errors import ApproachRLError
 
 TEMP_NAME = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp")
@@ -62,8 +63,6 @@ def write_json(target: str | os.PathLike[str], obj: Any) -> Path:
 
 
 def _json_default(obj: Any) -> Any:
-    import numpy as np
-
     if isinstance(obj, Path):
         return str(obj)
     if isinstance(obj, np.generic):

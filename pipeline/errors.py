@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 
 class ApproachRLError(Exception):
     """An error the user can fix: the message says what was expected and what to do next."""
@@ -30,8 +32,6 @@ class MissingArtifactError(ApproachRLError):
 def finite_number(where: str, name: str, text: str) -> float:
     """``text`` as a finite float, or an :class:`InputError` naming ``where`` (file:line) and
     the column."""
-    import math
-
     try:
         value = float(text)
     except ValueError:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from approach_rl import ACTIVITIES
 from approach_rl.errors import ConfigError
+from approach_rl.paths import Paths
 from approach_rl.sim import predictions as _pred
 from approach_rl.sim import rng
 from approach_rl.sim import user_model as _um
@@ -36,8 +37,6 @@ its modulus by one rounding step."""
 def project_world(project_dir: str | Path, user_model=None, predictions=None) -> tuple:
     """``(user_model, predictions)`` with each one not given replaced by the project's file
     when it exists (else left None: the paper's tables, the stand-in recognizer)."""
-    from approach_rl.paths import Paths
-
     root = Path(project_dir)
     if not root.is_dir():
         raise ConfigError(f"project_dir: no such folder {str(root)!r}")

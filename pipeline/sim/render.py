@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 from approach_rl import ACTIVITIES
+from approach_rl.sim.core import END_REASONS
 
 
 def plot_episode(
@@ -74,8 +75,6 @@ def plot_handover(world, state, result: dict[str, np.ndarray] | None = None, ind
     if result is not None:
         moved = float(result["step_m"][index])
         path.append((moved, 0.0, 0.0))
-        from approach_rl.sim.core import END_REASONS
-
         reason = END_REASONS[int(result["end_code"][index])]
     return plot_episode(
         np.array(path),
