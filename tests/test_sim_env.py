@@ -273,3 +273,19 @@ def test_project_dir_uses_the_projects_user_model(tmp_path):
 
     with pytest.raises(ConfigError, match="no such folder"):
         ApproachEnv(project_dir=tmp_path / "missing")
+
+
+def test_room_start_below_the_range_fails_too_close_when_stepping_closer():
+    from approach_rl.sim import core
+
+    world = core.World.build(SimConfig(start="room"))
+    b, *_ = core.start(world, np.arange(4000, dtype=np.uint64))
+    below = np.flatnonzero((b.d < b.stop_lo) & (np.abs(b.alpha) < 0.3) & (b.x > 0))
+    assert below.size
+    e = b.take(below[:1])
+    d0 = float(e.d[0])
+    _, _, code, _, _ = core.step(world, e, np.array([1]))  # a turn: d unchanged, not over
+    assert code[0] == 0 and abs(float(e.d[0]) - d0) < 1e-9
+    e = b.take(below[:1])
+    _, r, code, _, _ = core.step(world, e, np.array([0]))  # forward, towards the user
+    assert END_REASONS[int(code[0])] == "too_close" and r[0] == world.cfg.r1_failure

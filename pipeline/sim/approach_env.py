@@ -38,7 +38,8 @@ Terminated when the robot enters the activity's stopping range (Table 2): ``succ
 user is within the field of view (|alpha| <= fov_deg / 2) and the robot is not ``behind``
 them, else ``out_of_view`` / ``behind``; ``too_far`` when d > too_far_m; with
 ``view_check = "every_step"`` also ``out_of_view`` on the step the user leaves the view. Truncated after
-max_steps (``timeout``, rewarded as a failure). ``too_close`` is reachable only by a last step.
+max_steps (``timeout``, rewarded as a failure). ``too_close``: a step that brings the robot
+closer while it is nearer than the stopping range (only room starts begin there) or a last step.
 The limit lives in the env (the vector twin needs it too); the registration's
 ``max_episode_steps`` is the same number, so under ``gym.make``'s TimeLimit both end the same
 step (reward -10, ``timeout``). A success or too_far on that last step is terminated, and the

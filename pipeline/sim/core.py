@@ -289,16 +289,20 @@ def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.nd
     delta = d - d_prev
     penalty = a + delta if cfg.r1_distance_term == "magnitude" else a - delta
     reward = np.where(delta > NO_CHANGE_M, -penalty, 0.0) - cfg.r1_step_cost
+    # stepping closer while below the range: reachable only from a start inside or below it
+    # ("room" starts); a robot that started too close may still turn and walk away
+    too_close = (d < b.stop_lo) & (delta < -NO_CHANGE_M)
     in_range = (d >= b.stop_lo) & (d <= b.stop_hi)
     too_far = d > cfg.too_far_m
     lost = False
     if cfg.view_check == "every_step":  # the user left the field of view on this step
         lost = (np.abs(alpha_prev) <= world.half_fov) & (np.abs(b.alpha) > world.half_fov)
-    done = in_range | too_far | lost | (b.t >= np.uint64(cfg.max_steps))
+    done = in_range | too_close | too_far | lost | (b.t >= np.uint64(cfg.max_steps))
     code = np.zeros(len(d), dtype=np.int64)
     if done.any():
         idx = np.flatnonzero(done)
         code[idx] = terminal_codes(world, b, idx, in_range[idx], too_far[idx])
+        code[idx] = np.where(too_close[idx], TOO_CLOSE, code[idx])
         if cfg.view_check == "every_step":
             code[idx] = np.where((code[idx] == TIMEOUT) & lost[idx], OUT_OF_VIEW, code[idx])
         reward[idx] = np.where(code[idx] == SUCCESS, cfg.r1_success, cfg.r1_failure)
