@@ -20,6 +20,7 @@ from approach_rl.policy.reinforce import (
     discounted_returns,
     entropy_coef_at,
     epsilon,
+    loss,
     lr_at,
     update,
 )
@@ -180,11 +181,24 @@ def test_k_samples_share_the_hand_overs_and_their_random_draws():
     cfg = P2Config(episodes_per_update=64, samples_per_state=4, returns="none")
     collect = P2Collector(WORLD, cfg, "scripted")
     batch, _ = collect(3, PolicyNet(4).probs, lambda p: np.arange(len(p)) % 4)
-    assert batch.obs.shape == (256, 12) and (batch.obs[:64] == batch.obs[64:128]).all()
+    rows = batch.obs[batch.obs_index]  # the K samples of a state share its observation row
+    assert batch.obs.shape == (64, 12) and rows.shape == (256, 12)
+    assert (rows[:64] == rows[64:128]).all()
     states = collect.states(3)
     r = np.stack([apply_last_step(states, batch.actions[k * 64:(k + 1) * 64], world=WORLD)["reward"]
                   for k in range(4)])
     assert batch.weights == pytest.approx(leave_one_out(r).reshape(-1))
+
+
+def test_shared_observation_rows_give_the_loss_of_the_tiled_batch():
+    cfg = P2Config(episodes_per_update=64, samples_per_state=4)
+    collect = P2Collector(WORLD, cfg, "scripted")
+    net = PolicyNet(4)
+    batch, _ = collect(1, net.probs, lambda p: np.arange(len(p)) % 4)
+    tiled = Batch(obs=batch.obs[batch.obs_index], actions=batch.actions, weights=batch.weights)
+    shared, h_shared = loss(net, batch, 0.3)
+    full, h_full = loss(net, tiled, 0.3)
+    assert float(shared) == pytest.approx(float(full), rel=1e-6) and h_shared == pytest.approx(h_full, rel=1e-6)
 
 
 def train(which, *, paths, navigator=None, force=False, **overrides):

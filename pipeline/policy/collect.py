@@ -66,17 +66,25 @@ class P2Collector:
     cfg: P2Config
     navigator: Any
 
-    pool: dict[int, HandoverStates] = field(default_factory=dict, repr=False)
+    pool: dict[int, tuple[HandoverStates, LastStepTable]] = field(default_factory=dict, repr=False)
 
     def states(self, k: int) -> HandoverStates:
         """Update k's hand-over states: those of update k mod ``handover_pool_updates``, made
         once (the navigator's approaches are most of an update's cost), or fresh ones (0)."""
+        return self._entry(k)[0]
+
+    def _entry(self, k: int) -> tuple[HandoverStates, LastStepTable]:
+        """Update k's states with the reward and success of every last step from each: a
+        replayed state's last step is a pure function of (state, action), so a pool entry's
+        table is computed once instead of K times per replay (the same numbers, bit for bit)."""
         if self.cfg.handover_pool_updates:
             k %= self.cfg.handover_pool_updates
             if k not in self.pool:
-                self.pool[k] = self._fresh(k)
+                states = self._fresh(k)
+                self.pool[k] = (states, LastStepTable.of(states, self.world))
             return self.pool[k]
-        return self._fresh(k)
+        states = self._fresh(k)
+        return states, LastStepTable.of(states, self.world)
 
     def _fresh(self, k: int) -> HandoverStates:
         n = self.cfg.episodes_per_update
@@ -87,23 +95,38 @@ class P2Collector:
         return self.states(0).obs
 
     def __call__(self, k: int, probs: ProbsFn, choose: ChooseFn) -> tuple[Batch, dict[str, float]]:
-        states = self.states(k)
+        states, table = self._entry(k)
         n, kk = len(states), self.cfg.samples_per_state
         p = probs(states.obs)
         a = np.asarray(choose(np.tile(p, (kk, 1))), dtype=np.int64).reshape(kk, n)
-        out = [apply_last_step(states, a[j], world=self.world) for j in range(kk)]
-        r = np.stack([o["reward"] for o in out])  # (K, n), sample-major like the rows below
+        r = table.reward[np.arange(n), a]  # (K, n), sample-major like the rows below
         if kk == 1:
             w = centre(r[0], self.cfg.returns)
         else:
             w = leave_one_out(r).reshape(-1)
             if self.cfg.returns == "normalize":
                 w = w / (r.std() + 1e-8)
-        batch = Batch(obs=np.tile(np.asarray(states.obs, np.float32), (kk, 1)),
-                      actions=a.reshape(-1), weights=w)
-        success = np.mean([o["success"] for o in out])
+        batch = Batch(obs=np.asarray(states.obs, np.float32), actions=a.reshape(-1), weights=w,
+                      obs_index=np.tile(np.arange(n), kk))
+        success = table.success[np.arange(n), a].mean()
         return batch, {"success_rate": float(success), "mean_return": float(r.mean()),
                        "mean_length": 1.0}
+
+
+@dataclass(frozen=True)
+class LastStepTable:
+    """The outcome of every last step from each of n hand-over states: (n, n_last_steps)."""
+
+    reward: np.ndarray
+    success: np.ndarray
+
+    @classmethod
+    def of(cls, states: HandoverStates, world: core.World) -> LastStepTable:
+        n = len(states)
+        out = [apply_last_step(states, np.full(n, j, dtype=np.int64), world=world)
+               for j in range(len(world.last_steps))]
+        return cls(reward=np.stack([o["reward"] for o in out], axis=1),
+                   success=np.stack([o["success"] for o in out], axis=1))
 
 
 def leave_one_out(rewards: np.ndarray) -> np.ndarray:

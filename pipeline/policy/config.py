@@ -77,6 +77,10 @@ class PolicyConfig:
     test_seed: WorldSeed = 1
     """Seed of the test worlds; test reset seeds are odd and training ones even, so they never
     meet."""
+    log_proba_floor: NonNegFloat = 0.0
+    """> 0: the six predicted probabilities enter the net as log(max(p, this)), before the
+    standardisation, so a small probability of another activity (0.05 vs 0.001) is as visible
+    as a large one; 0: as the probabilities themselves (the paper's input)."""
     num_threads: PosInt = 1
     """torch intra-op threads. The nets are tiny: on the 2-core machine, loaded, 2 threads made
     every forward pass ~5x slower than 1 (thread hand-offs dominate a 2,048 x 64 matmul)."""
@@ -92,11 +96,13 @@ class P2Config(PolicyConfig):
     baseline, a strong annealed entropy bonus, no epsilon exploration and a larger learning
     rate (docs/policy.md)."""
 
-    episodes: Episodes = 1_200_000
+    episodes: Episodes = 2_400_000
     """Training hand-over states at most (the paper does not say how many P2 ran), each
     replayed with ``samples_per_state`` actions. What P2 learns grows with the number of
-    updates, not of distinct states: 2,344 updates of 512 states over a pool of 256 updates'
-    states match 1,954 updates of 2,048 fresh ones (4M, ~45 s) at ~15 s (docs/policy.md)."""
+    updates, not of distinct states: 4,688 updates of 512 states over a pool of 256 updates'
+    states. Measured (bench/FINDINGS-p2tune.md, demo, seed 0): 2,344 updates closed 0.875 of
+    the lookup-to-Bayes gap, 4,688 0.893 (0.923 with ``log_proba_floor``); the pool's reward
+    table and the shared observation rows make the doubled count cost ~1.4x the old CPU time."""
     episodes_per_update: PosInt = 512
     """Hand-over states per gradient step (each with ``samples_per_state`` actions)."""
     handover_pool_updates: NonNegInt = 256
@@ -129,6 +135,13 @@ class P2Config(PolicyConfig):
     """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
     stop_min_episodes: NonNegInt = 10_000
     """The stopping rule is not checked before this many episodes."""
+    log_proba_floor: NonNegFloat = 1e-3
+    """P2 reads the predicted probabilities as log(max(p, 1e-3)): its failed last steps are
+    hand-overs whose vector names another activity (the demo's Couch predicted TV, 1.7-1.8 m,
+    0.9 m step), told apart by a small probability that a linear input hides. Demo, 4,688
+    updates, seeds 0/1: lookup-to-Bayes 0.893/0.893 -> 0.923/0.907, failed last steps 19/24
+    -> 13/16; stand-in 0.932 -> 0.944, 3 -> 0 failures. Under ``r2_form = "literal"`` it
+    lowered the best-constant-to-oracle share 0.871 -> 0.808 (no failures either way)."""
     samples_per_state: PosInt = 4
     """K sampled actions per hand-over state. 1: plain REINFORCE,
     one episode per hand-over. K > 1: the K actions replay the state with the same random

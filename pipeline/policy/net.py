@@ -43,6 +43,9 @@ def action_names(which: str, sim_cfg: Any) -> tuple[str, ...]:
 HIDDEN = (64, 32)
 """Hidden layer widths, the paper's grid-search result."""
 
+PROBA_FROM = 6
+"""Index of the first predicted probability in the observation (p_PC .. p_Couch)."""
+
 STD_FLOOR = 0.05
 """Smallest std used to standardise an input: a feature nearly constant in training (e.g. alpha
 at a hand-over) must not be blown up at test time."""
@@ -55,10 +58,12 @@ class PolicyNet(nn.Module):
     log-softmax is numerically safer than log of a softmax).
     """
 
-    def __init__(self, n_actions: int, obs_size: int = OBS_SIZE) -> None:
+    def __init__(self, n_actions: int, obs_size: int = OBS_SIZE, log_proba_floor: float = 0.0) -> None:
         super().__init__()
         self.n_actions = int(n_actions)
         self.obs_size = int(obs_size)
+        self.log_proba_floor = float(log_proba_floor)
+        """> 0: the probability inputs enter as log(max(p, floor)) (``log_proba_floor``)."""
         self.l1 = nn.Linear(obs_size, HIDDEN[0])
         self.l2 = nn.Linear(HIDDEN[0], HIDDEN[1])
         self.l3 = nn.Linear(HIDDEN[1], n_actions)
@@ -70,12 +75,18 @@ class PolicyNet(nn.Module):
 
     def set_normalization(self, obs: np.ndarray, min_std: float = STD_FLOOR) -> None:
         """Standardise inputs with the mean and std of an observation sample (N, 12)."""
-        x = torch.as_tensor(np.asarray(obs, dtype=np.float32)).reshape(-1, self.obs_size)
+        x = self._inputs(torch.as_tensor(np.asarray(obs, dtype=np.float32)).reshape(-1, self.obs_size))
         self.obs_mean.copy_(x.mean(0))
         self.obs_scale.copy_(1.0 / x.std(0).clamp_min(min_std))
 
+    def _inputs(self, obs: torch.Tensor) -> torch.Tensor:
+        if self.log_proba_floor <= 0 or self.obs_size <= PROBA_FROM:
+            return obs
+        return torch.cat([obs[:, :PROBA_FROM],
+                          torch.log(obs[:, PROBA_FROM:].clamp_min(self.log_proba_floor))], dim=1)
+
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        x = (obs - self.obs_mean) * self.obs_scale
+        x = (self._inputs(obs) - self.obs_mean) * self.obs_scale
         return self.l3(torch.sigmoid(self.l2(torch.tanh(self.l1(x)))))
 
     @torch.no_grad()
@@ -112,6 +123,7 @@ def save_policy(net: PolicyNet, path: Path, meta: dict[str, Any]) -> Path:
         "format": "approach-rl-policy/1",
         "n_actions": net.n_actions,
         "obs_size": net.obs_size,
+        "log_proba_floor": net.log_proba_floor,
         "obs_fields": list(OBS_FIELDS),
         "state_dict": net.state_dict(),
         **meta,
@@ -132,7 +144,7 @@ def load_policy(path: str | Path) -> PolicyNet:
     blob = atomic.read_torch(path, "a policy saved by `approach-rl train-policy`")
     if not isinstance(blob, dict) or blob.get("format") != "approach-rl-policy/1":
         raise errors.InputError(f"{path}: expected a policy saved by train-policy, got another file")
-    net = PolicyNet(blob["n_actions"], blob["obs_size"])
+    net = PolicyNet(blob["n_actions"], blob["obs_size"], blob.get("log_proba_floor", 0.0))
     net.load_state_dict(blob["state_dict"])
     net.meta = {k: v for k, v in blob.items() if k != "state_dict"}
     return net.eval()

@@ -27,6 +27,9 @@ class Batch:
     actions: np.ndarray
     weights: np.ndarray
     """The final weight of each log-probability: a centred return or a leave-one-out reward."""
+    obs_index: np.ndarray | None = None
+    """Row i's observation is ``obs[obs_index[i]]`` when set: P2's K samples of one state share
+    it, so the net runs once per state, not K times (the same loss)."""
 
 
 def epsilon(cfg: PolicyConfig, episodes_done: int) -> float:
@@ -91,6 +94,8 @@ def loss(net: PolicyNet, batch: Batch, entropy_coef: float) -> tuple[torch.Tenso
     act = torch.as_tensor(batch.actions, dtype=torch.int64)
     w = torch.as_tensor(batch.weights, dtype=torch.float32)
     logp_all = torch.log_softmax(net(obs), dim=-1)
+    if batch.obs_index is not None:
+        logp_all = logp_all[torch.as_tensor(batch.obs_index, dtype=torch.int64)]
     logp = logp_all.gather(1, act[:, None]).squeeze(1)
     entropy = -(logp_all.exp() * logp_all).sum(dim=1).mean()
     return -(logp * w).mean() - entropy_coef * entropy, float(entropy.detach())

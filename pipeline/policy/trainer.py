@@ -61,7 +61,7 @@ def train_loop(collect: Any, n_actions: int, cfg: PolicyConfig, *, which: str,
     (``policy.collect``). ``fingerprint`` identifies the run; a checkpoint with another one
     refuses to resume. ``on_update(k, row)`` runs after each update and its checkpoint."""
     torch.set_num_threads(max(1, cfg.num_threads))
-    net = init_weights(PolicyNet(n_actions), cfg.seed, which)
+    net = init_weights(PolicyNet(n_actions, log_proba_floor=cfg.log_proba_floor), cfg.seed, which)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     batch_size = cfg.episodes_per_update
     n_updates = max(1, math.ceil(cfg.episodes / batch_size))
