@@ -56,7 +56,7 @@ def main() -> None:
     from approach_rl.policy.net import load_policy
     from approach_rl.policy.trainer import train_loop
     from approach_rl.policy.world import load_world
-    from approach_rl.sim import core, oracle, rollout
+    from approach_rl.sim import oracle, rollout
 
     p2 = _kv(args.p2)
     sim = _kv(args.sim)

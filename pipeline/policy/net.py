@@ -64,6 +64,7 @@ class PolicyNet(nn.Module):
         self.obs_size = int(obs_size)
         self.log_proba_floor = float(log_proba_floor)
         """> 0: the probability inputs enter as log(max(p, floor)) (``log_proba_floor``)."""
+        self.proba_from = PROBA_FROM  # an attribute, not a global, so TorchScript compiles it
         self.l1 = nn.Linear(obs_size, HIDDEN[0])
         self.l2 = nn.Linear(HIDDEN[0], HIDDEN[1])
         self.l3 = nn.Linear(HIDDEN[1], n_actions)
@@ -80,10 +81,10 @@ class PolicyNet(nn.Module):
         self.obs_scale.copy_(1.0 / x.std(0).clamp_min(min_std))
 
     def _inputs(self, obs: torch.Tensor) -> torch.Tensor:
-        if self.log_proba_floor <= 0 or self.obs_size <= PROBA_FROM:
+        k = self.proba_from
+        if self.log_proba_floor <= 0 or self.obs_size <= k:
             return obs
-        return torch.cat([obs[:, :PROBA_FROM],
-                          torch.log(obs[:, PROBA_FROM:].clamp_min(self.log_proba_floor))], dim=1)
+        return torch.cat([obs[:, :k], torch.log(obs[:, k:].clamp_min(self.log_proba_floor))], dim=1)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         x = (self._inputs(obs) - self.obs_mean) * self.obs_scale
