@@ -17,7 +17,7 @@ def _data(participants=7, per=(3, 5, 2, 4, 6, 3)):
 
 def test_grouped_folds_never_share_a_participant():
     y, g = _data()
-    fold = folds.grouped_folds(g, 5, seeding.rng(0, "t"))
+    fold = folds.grouped_folds(y, g, 5, seeding.rng(0, "t"))
     assert set(fold) == set(range(5))
     for p in np.unique(g):
         assert len(np.unique(fold[g == p])) == 1
@@ -50,7 +50,7 @@ def test_too_few_participants_or_windows_is_a_clear_error():
         folds.check_foldable(y, g, ACTIVITIES, 5, "grouped", "w.h5")
     y, g = _data(participants=6)
     g[(y == 4)] = "P0"  # Iron recorded by one participant only
-    with pytest.raises(errors.InputError, match="class 'Iron' has 1 participants, fewer than the 5 grouped folds"):
+    with pytest.raises(errors.InputError, match="class 'Iron' has 1 participant, fewer than the 2 grouped folds need"):
         folds.check_foldable(y, g, ACTIVITIES, 5, "grouped", "w.h5")
     y = np.array([0] * 10 + [1] * 3)
     with pytest.raises(errors.InputError, match="w.h5: class 'Phone' has 3 windows, fewer than the 5 random folds"):

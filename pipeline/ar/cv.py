@@ -30,6 +30,19 @@ class CvResult:
     best_epochs: list[int] = field(default_factory=list)
     histories: list[dict[str, list[float]]] = field(default_factory=list)
     metrics: dict[str, Any] = field(default_factory=dict)
+    fold_windows: np.ndarray | None = None
+    """int64 (folds + 1, n_activities + 1): test windows per fold (then all) and class (then the
+    total), :func:`folds.fold_counts`."""
+    fold_participants: np.ndarray | None = None
+    """The same for participants."""
+
+    def folds_lacking(self) -> dict[int, list[int]]:
+        """{fold: classes its test set has no window of}, for classes the dataset has."""
+        w = self.fold_windows
+        if w is None:
+            return {}
+        return {f: missing for f in range(len(w) - 1)
+                if (missing := [c for c in range(w.shape[1] - 1) if w[-1, c] and not w[f, c]])}
 
     @property
     def median_best_epoch(self) -> int:
@@ -40,7 +53,7 @@ def assign_folds(w: Windows, cfg: ArConfig, kind: str) -> np.ndarray:
     foldlib.check_foldable(w.y, w.participant, w.activities, cfg.folds, kind, str(w.path))
     rng = seeding.rng(cfg.seed, "ar", w.modality, kind, "folds")
     if kind == "grouped":
-        return foldlib.grouped_folds(w.participant, cfg.folds, rng)
+        return foldlib.grouped_folds(w.y, w.participant, cfg.folds, rng)
     return foldlib.stratified_folds(w.y, cfg.folds, rng)
 
 
@@ -64,6 +77,8 @@ def cross_validate(
     n_classes = len(w.activities)
     proba = np.full((len(w), n_classes), np.nan, dtype=np.float32)
     result = CvResult(kind=kind, proba=proba, fold=fold)
+    result.fold_windows, result.fold_participants = foldlib.fold_counts(
+        w.y, w.participant, fold, cfg.folds, n_classes)
     tag = f"{w.modality} {kind}"
     planned = cfg.epochs_max if fixed_epochs is None else fixed_epochs
 

@@ -8,7 +8,11 @@ from approach_rl import errors
 
 
 def check_foldable(y: np.ndarray, groups: np.ndarray, activities: tuple[str, ...], k: int, kind: str, where: str) -> None:
-    """Raise an InputError naming the class (or the dataset) that cannot be split ``k`` ways."""
+    """Raise an InputError naming the class (or the dataset) that cannot be split ``k`` ways.
+
+    Grouped folds need ``k`` participants and every class in at least 2 of them (one to train
+    on, one to test on); a class in fewer participants than folds is spread as far as it goes
+    (:func:`grouped_folds`), and the folds whose test set lacks it are reported, not refused."""
     if kind == "grouped":
         n_groups = len(np.unique(groups))
         if n_groups < k:
@@ -16,13 +20,20 @@ def check_foldable(y: np.ndarray, groups: np.ndarray, activities: tuple[str, ...
                 f"{where}: expected at least {k} participants for {k} grouped folds, got {n_groups}: "
                 "lower [ar] folds or use split_kinds = [\"random\"]"
             )
+        for c in np.unique(y):
+            n = len(np.unique(groups[y == c]))
+            if n < 2:
+                raise errors.InputError(
+                    f"{where}: class '{activities[c]}' has {n} participant, fewer than the 2 grouped "
+                    "folds need (one to train on, one to test on): record it with another participant "
+                    "or use [ar] split_kinds = [\"random\"]"
+                )
+        return
     for c in np.unique(y):
-        mask = y == c
-        count = int(mask.sum()) if kind == "random" else len(np.unique(groups[mask]))
-        unit = "windows" if kind == "random" else "participants"
+        count = int((y == c).sum())
         if count < k:
             raise errors.InputError(
-                f"{where}: class '{activities[c]}' has {count} {unit}, fewer than the {k} {kind} folds: "
+                f"{where}: class '{activities[c]}' has {count} windows, fewer than the {k} {kind} folds: "
                 "lower [ar] folds or record more of it"
             )
 
@@ -40,22 +51,62 @@ def stratified_folds(y: np.ndarray, k: int, rng: np.random.Generator) -> np.ndar
     return fold
 
 
-def grouped_folds(groups: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-    """Fold index per window such that no group (participant) spans two folds.
+def grouped_folds(y: np.ndarray, groups: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Fold index per window such that no group (participant) spans two folds and each class
+    is spread over the folds as evenly as whole participants allow (stratified group folds,
+    the greedy of scikit-learn's StratifiedGroupKFold).
 
-    Greedy balancing: groups in a shuffled order, largest first, each to the fold with the
-    fewest windows so far.
+    Groups in a shuffled order, those with the most uneven class counts first, each to the fold
+    that minimises the mean over classes of the spread (std over folds) of the class's share
+    per fold; ties go to the fold with fewer windows, then the lower index. Two hard rules:
+    every fold gets a participant, and no class ends in one fold only (its training set
+    would lack it) while another fold could take it.
     """
-    names, inverse, counts = np.unique(groups, return_inverse=True, return_counts=True)
+    names, inverse = np.unique(groups, return_inverse=True)
+    n_classes = int(y.max()) + 1
+    per_group = np.zeros((len(names), n_classes), dtype=np.int64)
+    np.add.at(per_group, (inverse, y), 1)
     order = rng.permutation(len(names))
-    order = order[np.argsort(-counts[order], kind="stable")]
-    sizes = np.zeros(k, dtype=np.int64)
+    order = order[np.argsort(-per_group[order].std(axis=1), kind="stable")]
+    totals = np.maximum(per_group.sum(axis=0), 1)
+    in_fold = np.zeros((k, n_classes), dtype=np.int64)
     group_fold = np.empty(len(names), dtype=np.int64)
-    for g in order:
-        f = int(np.argmin(sizes))
+    left = (per_group > 0).sum(axis=0)  # participants per class not placed yet
+    for i, g in enumerate(order):
+        has = per_group[g] > 0
+        left -= has
+        candidates = np.arange(k)
+        empty = np.flatnonzero(in_fold.sum(axis=1) == 0)
+        if len(order) - i <= len(empty):
+            candidates = empty
+        alone = has & (left == 0) & ((in_fold > 0).sum(axis=0) == 1)
+        allowed = np.setdiff1d(candidates, np.flatnonzero((in_fold[:, alone] > 0).any(axis=1)))
+        if len(allowed):
+            candidates = allowed
+        trial = in_fold[None, :, :] + np.eye(k, dtype=np.int64)[:, :, None] * per_group[g]
+        cost = (trial[candidates] / totals).std(axis=1).mean(axis=1)
+        # rounded: float noise must not break a tie differently on another machine
+        pick = np.lexsort((candidates, in_fold[candidates].sum(axis=1), np.round(cost, 12)))[0]
+        f = int(candidates[pick])
         group_fold[g] = f
-        sizes[f] += counts[g]
+        in_fold[f] += per_group[g]
     return group_fold[inverse]
+
+
+def fold_counts(y: np.ndarray, groups: np.ndarray, fold: np.ndarray, k: int, n_classes: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(windows, participants), each int64 (k + 1, n_classes + 1): a row per fold's test set,
+    then one over all windows; a column per class, then the total (participants counted once,
+    however many classes or folds hold them)."""
+    windows = np.zeros((k + 1, n_classes + 1), dtype=np.int64)
+    people = np.zeros((k + 1, n_classes + 1), dtype=np.int64)
+    for row in range(k + 1):
+        in_row = fold == row if row < k else np.ones(len(y), dtype=bool)
+        for c in range(n_classes + 1):
+            mask = in_row & (y == c) if c < n_classes else in_row
+            windows[row, c] = mask.sum()
+            people[row, c] = len(np.unique(groups[mask]))
+    return windows, people
 
 
 def validation_split(
@@ -64,17 +115,13 @@ def validation_split(
     """Split training indices ``idx`` into (fit, validation) for early stopping.
 
     Grouped: whole participants are held out, so early stopping judges unseen people as the test
-    fold will; with fewer than two participants it falls back to a stratified window split.
+    fold will; where no participant can be held out without taking a class's last one from the
+    fit set (fewer than two participants, an unbalanced cohort), it falls back to a stratified
+    window split.
     """
     if kind == "grouped":
-        names = np.unique(groups[idx])
-        if len(names) >= 2:
-            names = names[rng.permutation(len(names))]
-            counts = np.array([(groups[idx] == n).sum() for n in names])
-            target = fraction * len(idx)
-            # At least one participant out, at least one kept.
-            n_out = int(np.clip(np.searchsorted(np.cumsum(counts), target) + 1, 1, len(names) - 1))
-            held = np.isin(groups[idx], names[:n_out])
+        held = _held_out_participants(idx, y, groups, fraction, rng)
+        if held is not None:
             return idx[~held], idx[held]
     val = []
     for c in np.unique(y[idx]):
@@ -84,3 +131,28 @@ def validation_split(
         val.append(members[: min(n_val, len(members) - 1)])
     val_idx = np.sort(np.concatenate(val))
     return np.setdiff1d(idx, val_idx), val_idx
+
+
+def _held_out_participants(idx: np.ndarray, y: np.ndarray, groups: np.ndarray, fraction: float,
+                           rng: np.random.Generator) -> np.ndarray | None:
+    """Mask over ``idx`` of the validation participants: in a shuffled order, taken until they
+    hold ``fraction`` of the windows, skipping any whose loss would leave a class of the
+    training fold without a participant to fit on. None where none can be taken."""
+    names = np.unique(groups[idx])
+    if len(names) < 2:
+        return None
+    names = names[rng.permutation(len(names))]
+    g, c = groups[idx], y[idx]
+    classes = [set(c[g == n].tolist()) for n in names]
+    fit_people = {k: sum(k in s for s in classes) for k in set(c.tolist())}
+    target, held, taken = fraction * len(idx), 0, []
+    for n, cls, size in zip(names, classes, (np.sum(g == n) for n in names), strict=True):
+        if held >= target:
+            break
+        if any(fit_people[k] == 1 for k in cls) or len(taken) == len(names) - 1:
+            continue
+        taken.append(n)
+        held += size
+        for k in cls:
+            fit_people[k] -= 1
+    return np.isin(g, taken) if taken else None

@@ -87,8 +87,10 @@ def _plot_curves(res: CvResult, title: str, target: Path) -> None:
 
 
 def write_reports(out: Path, results: dict[str, dict[str, CvResult]], activities: dict[str, tuple[str, ...]],
-                  config: dict[str, Any], final: dict[str, dict[str, Any]]) -> Path:
-    """Write every report file for ``results[modality][kind]``; returns metrics.json's path."""
+                  config: dict[str, Any], final: dict[str, dict[str, Any]],
+                  skipped: dict[str, str] | None = None) -> Path:
+    """Write every report file for ``results[modality][kind]``; returns metrics.json's path.
+    ``skipped``: configured modalities that were not trained, and why."""
     out.mkdir(parents=True, exist_ok=True)
     paper = paper_accuracy()
     metrics = {m: {k: {key: r.metrics[key] for key in METRIC_KEYS} for k, r in by_kind.items()}
@@ -108,6 +110,7 @@ def write_reports(out: Path, results: dict[str, dict[str, CvResult]], activities
             _csv(out / f"per_class_{m}_{k}.csv", ["activity", "precision", "recall", "f1", "support"],
                  [[a, f"{v['precision']:.4f}", f"{v['recall']:.4f}", f"{v['f1']:.4f}", v["support"]]
                   for a, v in mt["per_class"].items()])
+            _fold_table(out / f"folds_{m}_{k}.csv", r, acts)
             cm = np.asarray(mt["confusion"])
             _csv(out / f"confusion_{m}_{k}.csv", ["true \\ predicted", *acts],
                  [[a, *map(int, cm[i])] for i, a in enumerate(acts)])
@@ -117,13 +120,14 @@ def write_reports(out: Path, results: dict[str, dict[str, CvResult]], activities
     _csv(out / "summary.csv", ["modality", "split", "accuracy_mean", "accuracy_std", "macro_f1", "n_windows",
                                "n_participants", "paper_accuracy_mean", "paper_accuracy_std"], summary_rows)
     _csv(out / "folds.csv", ["modality", "split", "fold", "accuracy", "best_epoch", "epochs_trained", "n_test"], fold_rows)
-    atomic.write_json(out / "details.json", {"config": config, "metrics": details, "final_fit": final})
-    atomic.write_text(out / "report.md", _markdown(results, paper, config, final))
+    atomic.write_json(out / "details.json", {"config": config, "metrics": details, "final_fit": final,
+                                             "skipped": skipped or {}})
+    atomic.write_text(out / "report.md", _markdown(results, paper, config, final, skipped or {}))
     return atomic.write_json(out / "metrics.json", metrics)
 
 
 def _markdown(results: dict[str, dict[str, CvResult]], paper: dict[str, dict[str, float]],
-              config: dict[str, Any], final: dict[str, dict[str, Any]]) -> str:
+              config: dict[str, Any], final: dict[str, dict[str, Any]], skipped: dict[str, str]) -> str:
     lines = [
         "# Activity recognition",
         "",
@@ -155,6 +159,8 @@ def _markdown(results: dict[str, dict[str, CvResult]], paper: dict[str, dict[str
             if not r.metrics["early_stopping"]:
                 lines.append(f"- {m}, {k} folds: trained for {r.metrics['best_epochs'][0]} epochs each (the grouped "
                              "folds' median best epoch), without early stopping.")
+    lines += [f"- {m}: not trained ({why}); the simulation uses its stand-in recognizer for that "
+              "distance band." for m, why in skipped.items()]
     lines.append("")
     if final:
         lines += ["Final fits (models/ar_<modality>.pt, all windows):", ""]
@@ -163,6 +169,18 @@ def _markdown(results: dict[str, dict[str, CvResult]], paper: dict[str, dict[str
     lines += ["Per-class tables: `per_class_<modality>_<split>.csv`; confusion matrices: `confusion_*.csv|png`; "
               "training curves: `curves_*.png`; per-fold figures: `folds.csv`.", ""]
     return "\n".join(lines)
+
+
+def _fold_table(target: Path, r: CvResult, activities: tuple[str, ...]) -> None:
+    """folds_<modality>_<split>.csv: per fold's test set, then over all windows ("all"), the
+    windows and the participants of each class; shows how evenly an unbalanced cohort split."""
+    if r.fold_windows is None or r.fold_participants is None:
+        return
+    rows = []
+    for f, (windows, people) in enumerate(zip(r.fold_windows, r.fold_participants, strict=True)):
+        name = "all" if f == len(r.fold_windows) - 1 else f + 1
+        rows += [[name, "windows", *windows.tolist()], [name, "participants", *people.tolist()]]
+    _csv(target, ["fold", "count", *activities, "total"], rows)
 
 
 def write_grid(out: Path, modality: str, rows: list[dict[str, Any]]) -> Path:

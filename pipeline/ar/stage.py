@@ -19,7 +19,8 @@ from approach_rl.ar.data import Windows, as_sequence, load_windows, reading
 from approach_rl.ar.model import Recognizer, predict_logits, softmax
 from approach_rl.ar.report import write_grid, write_reports
 from approach_rl.ar.train import cpu_threads, deterministic, fit, resolve_device
-from approach_rl.console import info, progress
+from approach_rl.console import info, progress, warn
+from approach_rl.hdf5 import open_h5
 from approach_rl.paths import Paths
 
 if TYPE_CHECKING:  # annotations only: settings imports this package
@@ -47,17 +48,63 @@ def report_dir(paths: Paths) -> Path:
     return paths.reports / "ar"
 
 
+def _n_windows(path: Path) -> int | None:
+    """Windows in an ingest file (None: no file). A file without ``y`` counts as having some,
+    so that load_windows reports what is wrong with it instead of it being skipped."""
+    if not path.exists():
+        return None
+    with open_h5(path, "ingest") as f:
+        return len(f["y"]) if isinstance(f.get("y"), h5py.Dataset) else 1
+
+
+def available(cfg: ArConfig, paths: Paths) -> tuple[list[str], dict[str, str]]:
+    """(configured modalities that have windows, {skipped modality: why}). Many datasets hold
+    one modality only: the other recognizer is not trained, and the simulation uses its
+    stand-in for that distance band (pipeline/sim/predictions.py)."""
+    train, skipped = [], {}
+    for m in cfg.modalities:
+        path = input_path(paths, m)
+        n = _n_windows(path)
+        if n:
+            train.append(m)
+        else:
+            skipped[m] = f"{path} not found" if n is None else f"{path} has no windows"
+    return train, skipped
+
+
+def _to_train(cfg: ArConfig, paths: Paths) -> tuple[list[str], dict[str, str]]:
+    """:func:`available`, or the one-line error when no configured modality has windows."""
+    train, skipped = available(cfg, paths)
+    if train:
+        return train, skipped
+    files = [input_path(paths, m) for m in cfg.modalities]
+    absent = [p for p in files if not p.exists()]
+    if absent:
+        raise errors.missing(absent[0], "ingest")
+    names = " or ".join(cfg.modalities)
+    raise errors.MissingArtifactError(
+        f"{' and '.join(map(str, files))}: {'has' if len(files) == 1 else 'have'} no windows: "
+        f"run `approach-rl ingest` on recordings with {names} data first")
+
+
 def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
-    """The stage's config, inputs and outputs, for caching and `approach-rl status`."""
+    """The stage's config, inputs and outputs, for caching and `approach-rl status`.
+
+    Inputs: the configured modalities' files that exist (all of them before ingest has run),
+    so an empty one that later gets windows, or a new one, re-runs the stage. Outputs: the
+    models of the modalities that will be trained (all configured ones while none has windows:
+    execute then fails with the error to fix)."""
     cfg = settings.ar
+    files = [input_path(paths, m) for m in cfg.modalities]
+    train = available(cfg, paths)[0] or list(cfg.modalities)
     outputs = [paths.ar_predictions, report_dir(paths) / "metrics.json"]
     if cfg.final_fit:
-        outputs += [paths.ar_model(m) for m in cfg.modalities]
+        outputs += [paths.ar_model(m) for m in train]
     if cfg.grid:
-        outputs += [report_dir(paths) / f"grid_{m}.csv" for m in cfg.modalities]
+        outputs += [report_dir(paths) / f"grid_{m}.csv" for m in train]
     return stages.StageSpec(
         config=config.to_dict(cfg),
-        inputs=[input_path(paths, m) for m in cfg.modalities],
+        inputs=[p for p in files if p.exists()] or files,
         outputs=outputs,
     )
 
@@ -160,7 +207,12 @@ def execute(settings: Settings, paths: Paths) -> ArResult:
             readings[m] = reading(m, cfg.steps(m))
         except ValueError as exc:
             raise errors.ConfigError(f"[ar] {exc}") from None
-    windows = {m: load_windows(input_path(paths, m), m) for m in cfg.modalities}
+    modalities, skipped = _to_train(cfg, paths)
+    if skipped:
+        info(f"train-ar: training {' and '.join(modalities)} only; skipped "
+             + "; ".join(f"{m} ({why})" for m, why in skipped.items())
+             + ": the simulation uses its stand-in recognizer there")
+    windows = {m: load_windows(input_path(paths, m), m) for m in modalities}
     _check_same_activities(windows)
     device = resolve_device(cfg.device)
     results: dict[str, dict[str, CvResult]] = {}
@@ -168,7 +220,7 @@ def execute(settings: Settings, paths: Paths) -> ArResult:
     grids: dict[str, list[dict[str, Any]]] = {}
     with deterministic(device, cpu_threads(cfg.cpu_threads)), progress() as p:
         bar = _Bar(p)
-        for m in cfg.modalities:
+        for m in modalities:
             w = windows[m]
             steps, features = readings[m]
             seqs = as_sequence(w.X, steps, features)
@@ -177,6 +229,7 @@ def execute(settings: Settings, paths: Paths) -> ArResult:
                 fixed = _fixed_epochs(cfg, kind, results[m])
                 bar.start(f"{m} {kind}", cfg.folds * (fixed or cfg.epochs_max))
                 results[m][kind] = cross_validate(w, seqs, cfg, kind, device=device, fixed_epochs=fixed, progress=bar)
+                _warn_lacking(results[m][kind], w, paths)
             if cfg.final_fit:
                 epochs = results[m][cfg.cache_split].median_best_epoch
                 finals[m] = _final_fit(w, seqs, cfg, epochs, device, steps, features, bar)
@@ -189,7 +242,8 @@ def execute(settings: Settings, paths: Paths) -> ArResult:
         outputs.append(write_grid(report_dir(paths), m, rows))
     final_meta = {m: {"epochs": r.info["epochs"], "n_windows": r.info["n_windows"]} for m, r in finals.items()}
     activities = {m: w.activities for m, w in windows.items()}
-    outputs.append(write_reports(report_dir(paths), results, activities, config.to_dict(cfg), final_meta))
+    outputs.append(write_reports(report_dir(paths), results, activities, config.to_dict(cfg), final_meta,
+                                 skipped=skipped))
     metrics = json.loads((report_dir(paths) / "metrics.json").read_text())
     for m, by_kind in metrics.items():
         for k, v in by_kind.items():
@@ -199,6 +253,16 @@ def execute(settings: Settings, paths: Paths) -> ArResult:
 
 
 STAGE = stages.Stage("train-ar", spec, execute)
+
+
+def _warn_lacking(r: CvResult, w: Windows, paths: Paths) -> None:
+    """A class in fewer participants than folds leaves some test sets without it: say which,
+    since those folds' accuracies do not cover it."""
+    lacking = r.folds_lacking()
+    if lacking:
+        which = "; ".join(f"fold {f + 1} has no {', '.join(w.activities[c] for c in cs)}" for f, cs in lacking.items())
+        warn(f"train-ar: {w.modality} {r.kind} folds: {which} in its test set (too few participants "
+             f"of them): see {report_dir(paths) / f'folds_{w.modality}_{r.kind}.csv'}")
 
 
 def _grid(w: Windows, seqs: np.ndarray, cfg: ArConfig, device: torch.device, bar: _Bar) -> list[dict[str, Any]]:

@@ -91,7 +91,8 @@ def execute(settings: Settings, paths: Paths) -> Report:
                     p2=net.load_policy(paths.policy_model(policy.OTHER_P2))).episodes}
     rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj,
                        ranges_m=ranges, p1_training=p1.meta.get("test", {}).get("training"),
-                       readings=readings)
+                       readings=readings,
+                       recognizers=world.sim.pools.bands(world.sim_config.wearable_above_m))
     h = rep.headline
     info(f"evaluate: P1 success {h['p1_success_rate_pct']:.1f}% (paper 82.11), P1+P2 "
          f"{h['p1p2_success_rate_pct']:.1f}% (paper 82.46); report in {report_md(paths)}")

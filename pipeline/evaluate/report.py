@@ -86,10 +86,12 @@ def write_report(
     ranges_m: dict[str, tuple[float, float]] | None = None,
     p1_training: dict[str, Any] | None = None,
     readings: dict[str, pd.DataFrame] | None = None,
+    recognizers: str | None = None,
 ) -> Report:
     """All of reports/ that evaluate owns, from the per-episode table (``ranges_m``: each
     activity's stopping range, for Table 3's range column; ``readings``: ``r2_form`` -> the
-    per-episode table of P2 trained under it, the default first)."""
+    per-episode table of P2 trained under it, the default first; ``recognizers``: the line
+    saying which recognizer fed each distance band, ``PredictionPools.bands``)."""
     level = cfg.confidence_level
     built = build_tables(episodes, level, ranges_m)
     files: list[Path] = []
@@ -122,7 +124,7 @@ def write_report(
                     read[f"fig4_{form}"], figures_dir(paths) / f"fig4_{form}.png")
     files += list(figs.values())
 
-    text = render(built, head, cfg=cfg, paths=paths, figs=figs, readings=read)
+    text = render(built, head, cfg=cfg, paths=paths, figs=figs, readings=read, recognizers=recognizers)
     atomic.write_text(report_md(paths), text)
     files.append(report_md(paths))
     if cfg.html:
@@ -151,6 +153,7 @@ def render(
     paths: Paths,
     figs: dict[str, Path],
     readings: dict[str, pd.DataFrame] | None = None,
+    recognizers: str | None = None,
 ) -> str:
     """report.md: readable on its own."""
     pct = int(round(cfg.confidence_level * 100))
@@ -175,6 +178,7 @@ def render(
         f"| P2 brings successful episodes closer by (m) | {_fmt(head['p2_closer_m'])} | {_fmt(head['paper_p2_closer_m'])} |",
         f"| Impact: successful episodes where P2 moved closer (%) | {_fmt(head['impact_pct'], 1)} | {_fmt(head['paper_impact_pct'])} |",
         "",
+        *([recognizers, ""] if recognizers else []),
         "How good is P2's last step? Mean reward on the same hand-overs, and the share of the "
         "gap between a simple rule and a ceiling that P2 closes (1 = as good as the ceiling):",
         "",

@@ -45,12 +45,18 @@ def load_world(paths: Paths, *, sim_cfg: SimConfig | None = None, quiet: bool = 
     if not paths.user_model.exists():
         raise errors.missing(paths.user_model, "derive-ranges")
     user_model = UserModel.load(paths.user_model)
+    sim_cfg = sim_cfg or SimConfig()
     predictions: Any = None
     pred_path: Path | None = None
     if paths.ar_predictions.exists():
         pred_path = paths.ar_predictions
         predictions = PredictionPools.load(pred_path)
+        # a one-modality dataset: that band's observations come from the stand-in, not the user's data
+        for m in predictions.stand_in_modalities if not quiet else ():
+            band = "<=" if m == "camera" else ">"
+            warn(f"{pred_path} has no {m} predictions (train-ar had no {m} windows): the simulation "
+                 f"uses its stand-in {m} recognizer at d {band} {sim_cfg.wearable_above_m:g} m")
     elif not quiet:
         warn(f"{paths.ar_predictions} not found: using the simulation's stand-in recognizer "
              "(run `approach-rl train-ar` for the real one)")
-    return World(sim_cfg or SimConfig(), user_model, predictions, paths.user_model, pred_path)
+    return World(sim_cfg, user_model, predictions, paths.user_model, pred_path)

@@ -4,11 +4,15 @@ At each step the environment draws a window of the episode's activity from the r
 use (the wearable beyond ``wearable_above_m``, the camera otherwise, Sect. 3.3.1) and reads the
 probability vector that recognizer gave it out of fold. All rows live in one array sorted by
 (modality, activity), so a batch draw is one integer index computation and one gather.
+
+A cache may hold one modality only (a dataset with wearable or camera recordings alone): the
+other band then draws from the stand-in recognizer's pool, and ``source`` says so.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
@@ -23,6 +27,8 @@ MODALITIES: tuple[str, str] = ("camera", "wearable")
 STAND_IN_ROWS = 256
 """Rows per activity and modality in the built-in stand-in recognizer."""
 STAND_IN_MARGIN = {"camera": 3.5, "wearable": 4.5}
+STAND_IN = "stand-in"
+"""``PredictionPools.source`` of a pool that no recognizer trained on data gave."""
 """Logit bonus of the true class: about 93% / 97% top-1, the paper's camera / wearable accuracy."""
 
 
@@ -38,7 +44,13 @@ class PredictionPools:
     """(2, 6) int64: first row of each (modality, activity) pool."""
     count: np.ndarray
     """(2, 6) int64: rows in each pool (all >= 1)."""
-    source: str = "stand-in"
+    source: Mapping[str, str] = field(default_factory=lambda: dict.fromkeys(MODALITIES, STAND_IN))
+    """Per modality, where its pool came from: the cache's path, or ``"stand-in"``."""
+
+    @property
+    def stand_in_modalities(self) -> tuple[str, ...]:
+        """Modalities whose pool is the built-in stand-in (all of them without a cache)."""
+        return tuple(m for m in MODALITIES if self.source[m] == STAND_IN)
 
     @property
     def mean_max_proba(self) -> np.ndarray:
@@ -73,10 +85,14 @@ class PredictionPools:
         return self.count.reshape(-1).astype(np.uint64)
 
     @classmethod
-    def from_arrays(cls, per_modality: dict[str, tuple[np.ndarray, np.ndarray]], *, source: str) -> PredictionPools:
-        """Pools from ``{"camera": (proba (N, 6), y (N,)), "wearable": ...}``."""
+    def from_arrays(cls, per_modality: dict[str, tuple[np.ndarray, np.ndarray]], *,
+                    source: str | Mapping[str, str]) -> PredictionPools:
+        """Pools from ``{"camera": (proba (N, 6), y (N,)), "wearable": ...}``; ``source``: one
+        name for both, or one per modality."""
+        sources = dict.fromkeys(MODALITIES, source) if isinstance(source, str) else dict(source)
         blocks, starts, counts, offset = [], [], [], 0
         for m in MODALITIES:
+            source = sources[m]
             proba, y = per_modality[m]
             proba = np.asarray(proba, dtype=np.float32)
             y = np.asarray(y).astype(np.int64)
@@ -104,39 +120,62 @@ class PredictionPools:
             max_proba=proba.max(axis=1).astype(np.float64),
             start=np.array(starts, dtype=np.int64),
             count=np.array(counts, dtype=np.int64),
-            source=source,
+            source=sources,
         )
 
     @classmethod
     def load(cls, path: str | Path) -> PredictionPools:
-        """Pools from ``ar_predictions.h5`` (groups ``wearable`` and ``camera``: ``proba``, ``y``)."""
+        """Pools from ``ar_predictions.h5`` (groups ``wearable`` and/or ``camera``: ``proba``,
+        ``y``). A modality the cache lacks (train-ar skipped it: no windows) gets the stand-in's
+        pool; ``source`` and :attr:`stand_in_modalities` tell which."""
         import h5py
         from approach_rl.hdf5 import open_h5
 
         path = Path(path)
         if not path.exists():
             raise missing(path, "train-ar")
-        per = {}
+        per, sources = {}, {}
         with open_h5(path, "train-ar") as f:
             for m in MODALITIES:
+                if m not in f:
+                    continue
                 if not isinstance(f.get(m), h5py.Group) or "proba" not in f[m] or "y" not in f[m]:
                     raise InputError(f"{path}: expected group {m}/ with datasets proba and y, got {sorted(f)}")
                 per[m] = (f[m]["proba"][()], f[m]["y"][()])
-        return cls.from_arrays(per, source=str(path))
+                sources[m] = str(path)
+            if not per:
+                raise InputError(f"{path}: expected a group wearable/ or camera/, got {sorted(f)}: "
+                                 "rerun `approach-rl train-ar`")
+        for m in MODALITIES:
+            if m not in per:
+                per[m] = _stand_in_rows(m, 0)
+                sources[m] = STAND_IN
+        return cls.from_arrays(per, source=sources)
 
     @classmethod
     def stand_in(cls, seed: int = 0) -> PredictionPools:
         """A built-in recognizer stand-in: softmax of noisy logits favouring the true class."""
-        per = {}
-        k = len(ACTIVITIES)
-        for m in MODALITIES:
-            g = seeding.rng(seed, "stand-in recognizer", m)
-            y = np.repeat(np.arange(k), STAND_IN_ROWS)
-            logits = g.normal(0.0, 1.0, size=(len(y), k))
-            logits[np.arange(len(y)), y] += STAND_IN_MARGIN[m]
-            p = np.exp(logits - logits.max(axis=1, keepdims=True))
-            per[m] = (p / p.sum(axis=1, keepdims=True), y)
-        return cls.from_arrays(per, source="stand-in")
+        return cls.from_arrays({m: _stand_in_rows(m, seed) for m in MODALITIES}, source=STAND_IN)
+
+    def bands(self, wearable_above_m: float) -> str:
+        """One line: which recognizer fed each distance band (for reports and logs)."""
+        def who(m: str) -> str:
+            return (f"the stand-in {m} recognizer (no trained {m} predictions)"
+                    if self.source[m] == STAND_IN else f"the trained {m} recognizer ({self.source[m]})")
+        return (f"Recognizer per distance band: d <= {wearable_above_m:g} m: {who('camera')}; "
+                f"d > {wearable_above_m:g} m: {who('wearable')}.")
+
+
+def _stand_in_rows(modality: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The stand-in's (proba, y) for one modality; each modality draws from its own stream, so
+    a cache lacking one gets exactly the pool the all-stand-in world would use."""
+    k = len(ACTIVITIES)
+    g = seeding.rng(seed, "stand-in recognizer", modality)
+    y = np.repeat(np.arange(k), STAND_IN_ROWS)
+    logits = g.normal(0.0, 1.0, size=(len(y), k))
+    logits[np.arange(len(y)), y] += STAND_IN_MARGIN[modality]
+    p = np.exp(logits - logits.max(axis=1, keepdims=True))
+    return p / p.sum(axis=1, keepdims=True), y
 
 
 def resolve(predictions: PredictionPools | str | Path | None) -> PredictionPools:
