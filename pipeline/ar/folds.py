@@ -90,7 +90,67 @@ def grouped_folds(y: np.ndarray, groups: np.ndarray, k: int, rng: np.random.Gene
         f = int(candidates[pick])
         group_fold[g] = f
         in_fold[f] += per_group[g]
-    return group_fold[inverse]
+    return _improve(group_fold, per_group, k, totals)[inverse]
+
+
+def _cost(in_fold: np.ndarray, totals: np.ndarray) -> float:
+    # rounded: float noise must not decide a comparison differently on another machine
+    return round(float((in_fold / totals).std(axis=0).mean()), 12)
+
+
+def _improve(group_fold: np.ndarray, per_group: np.ndarray, k: int, totals: np.ndarray,
+             rounds: int = 20) -> np.ndarray:
+    """Single moves and pairwise swaps of participants that lower the greedy's cost, until none
+    does: the greedy alone can leave a class several participants' worth off where another
+    class's earlier placement boxed it in. Keeps every fold non-empty and every class in at
+    least min(2, its participants) folds. Deterministic: participants in index order."""
+    group_fold = group_fold.copy()
+    in_fold = np.zeros((k, per_group.shape[1]), dtype=np.int64)
+    np.add.at(in_fold, group_fold, per_group)
+    members = np.bincount(group_fold, minlength=k)
+    need = np.minimum((per_group > 0).sum(axis=0), 2)
+    cost = _cost(in_fold, totals)
+
+    def attempt(new: np.ndarray, new_members: np.ndarray) -> bool:
+        nonlocal cost
+        if new_members.min() < 1 or ((new > 0).sum(axis=0) < need).any():
+            return False
+        c = _cost(new, totals)
+        if c >= cost:
+            return False
+        cost = c
+        in_fold[:] = new
+        members[:] = new_members
+        return True
+
+    for _ in range(rounds):
+        changed = False
+        for g in range(len(per_group)):
+            for f in range(k):
+                a = group_fold[g]
+                if f == a:
+                    continue
+                new, new_members = in_fold.copy(), members.copy()
+                new[a] -= per_group[g]
+                new[f] += per_group[g]
+                new_members[a] -= 1
+                new_members[f] += 1
+                if attempt(new, new_members):
+                    group_fold[g], changed = f, True
+        for g1 in range(len(per_group)):
+            for g2 in range(g1 + 1, len(per_group)):
+                a, b = group_fold[g1], group_fold[g2]
+                if a == b:
+                    continue
+                new = in_fold.copy()
+                delta = per_group[g2] - per_group[g1]
+                new[a] += delta
+                new[b] -= delta
+                if attempt(new, members):
+                    group_fold[g1], group_fold[g2], changed = b, a, True
+        if not changed:
+            break
+    return group_fold
 
 
 def fold_counts(y: np.ndarray, groups: np.ndarray, fold: np.ndarray, k: int, n_classes: int
