@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+import tomli_w
 from approach_rl import runner, settings
 from approach_rl.cli.main import app
 from typer.testing import CliRunner
@@ -195,6 +196,9 @@ def test_read_only_reports_is_one_line(project, monkeypatch):
     else:
         for d in [project / "reports", *(p for p in (project / "reports").rglob("*") if p.is_dir())]:
             d.chmod(0o555)
+    # run --quick's P2 settings, so the other reading's P2 is up to date and evaluate itself
+    # is what meets the read-only folder
+    (project / "approach-rl.toml").write_text(tomli_w.dumps({"policy": {"p2": settings.QUICK["policy"]["p2"]}}))
     before = _files(project, "reports")
     try:
         res = cli.invoke(app, ["evaluate", "--force", "-n", "200"])
