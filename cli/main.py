@@ -14,6 +14,7 @@ from approach_rl.cli import (
     ingest,
     run,
     status,
+    sweep,
     synth,
     train_ar,
     train_policy,
@@ -45,6 +46,7 @@ COMMANDS = [
     ("evaluate", evaluate),
     ("export", export),
     ("status", status),
+    ("sweep", sweep),
     ("config", config_cmd),
 ]
 

@@ -1,0 +1,73 @@
+"""`approach-rl sweep`: a grid of overrides times seeds, each variant a normal pipeline run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from approach_rl import stages
+from approach_rl.cli._common import DEFAULT_PATHS, ConfigOpt, RawDir, friendly_errors
+from approach_rl.console import info
+from approach_rl.errors import ConfigError
+from approach_rl.sweep import executors, grid, run
+
+COMMAND_KWARGS = {
+    "epilog": "Variants sharing a stage's config and inputs run it once (docs/sweep.md). "
+    "Summary: reports/sweep/NAME/summary.{csv,json,md}."
+}
+
+
+@friendly_errors
+def command(
+    spec: Annotated[Path | None, typer.Argument(help="SPEC.toml: [sweep] name, seeds; [grid] \"sim.r2_form\" = [...].",
+                                                show_default=False)] = None,
+    sets: Annotated[list[str] | None, typer.Option("--set", help="TABLE.KEY=V1,V2,... (repeatable): one axis of the grid.",
+                                                   show_default=False)] = None,
+    seeds: Annotated[int | None, typer.Option("--seeds", help="Policy seeds per grid point (default 1).",
+                                              show_default=False)] = None,
+    name: Annotated[str | None, typer.Option("--name", help="The sweep's folder: runs/NAME (default: the spec's name, else 'sweep').",
+                                             show_default=False)] = None,
+    until: Annotated[str | None, typer.Option("--until", help="Stop each variant after this stage.", show_default=False)] = None,
+    workers: Annotated[int | None, typer.Option("--workers", help="Variants at once (local; default: the number of cores).",
+                                                show_default=False)] = None,
+    executor: Annotated[str, typer.Option("--executor", help="local (worker processes), ray, or inline (this process).")] = "local",
+    address: Annotated[str | None, typer.Option("--address", help="Ray: auto or HOST:PORT joins a cluster; none starts a local one.",
+                                                show_default=False)] = None,
+    cpus: Annotated[int, typer.Option("--cpus-per-variant", help="Ray: CPUs each variant's task asks for.")] = 1,
+    device: Annotated[str | None, typer.Option("--device", help="cuda: each Ray task also asks for one GPU.",
+                                               show_default=False)] = None,
+    storage: Annotated[Path, typer.Option("--storage", help="Where runs/ and the shared store live (on a cluster: a shared file system).")] = Path("runs"),
+    quick: Annotated[bool, typer.Option("--quick", help="Every variant under run --quick's settings.")] = False,
+    config: ConfigOpt = None,
+    raw_dir: RawDir = DEFAULT_PATHS.raw,
+) -> None:
+    """Run every variant of a grid of settings (times seeds) and summarise them side by side.
+
+    Example: `approach-rl sweep --set sim.r2_form=literal,product --set sim.p2_failure_reward=0,-1,-10 --seeds 3`.
+    """
+    opts, axes = grid.read_spec(spec) if spec else ({}, {})
+    axes |= grid.parse_sets(sets or [])
+    if not axes:
+        raise ConfigError("sweep: nothing to vary: give --set TABLE.KEY=V1,V2 or a SPEC.toml with a [grid]")
+    vs = grid.variants(axes, seeds if seeds is not None else int(opts.get("seeds", 1)))
+    until = until or opts.get("until")
+    quick = quick or bool(opts.get("quick", False))
+    config = config or (Path(opts["config"]) if "config" in opts else None)
+    executor = opts.get("executor", executor) if executor == "local" else executor
+    workers = workers or opts.get("workers") or executors.cores()
+    if executor == "local":
+        ex = executors.Local(min(workers, len(vs)))
+    elif executor == "inline":
+        ex = executors.Inline()
+    elif executor == "ray":
+        ex = executors.Ray(address, cpus, 1.0 if device == "cuda" else 0.0)
+    else:
+        raise ConfigError(f"--executor: expected local, ray or inline, got {executor!r}")
+    stages.WAIT = True  # a variant folder still held by a killed sweep's worker: wait for it
+    res = run.run_sweep(name or opts.get("name", "sweep"), vs, ex, root=storage, config_file=config,
+                        quick=quick, until=until, raw_dir=raw_dir, swept=list(axes))
+    info(f"sweep {res.name}: {len(res.results) - len(res.failed)} of {len(res.results)} variants "
+         f"finished in {res.seconds:.1f} s; summary in {res.summary_files[0].parent}")
+    if res.failed:
+        raise typer.Exit(code=1)

@@ -1,0 +1,141 @@
+"""What a sweep runs: the grid of overrides (``--set`` flags or a SPEC.toml) times the seeds.
+
+A variant is one point of the cartesian product and one seed. Its id is a readable slug plus a
+short content hash of its overrides and seed, so the same variant gets the same folder in every
+sweep of that name, whatever order the keys were given in.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from approach_rl.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+SEED_KEYS = ("policy.p1.seed", "policy.p2.seed")
+"""What a sweep seed varies: the policies' training seeds only. synth's, train-ar's and the test
+episodes' seeds stay as configured, so every seed of a variant shares the data and the
+recognizers (run once) and is tested on the same episodes: the spread over seeds is the
+policies' own."""
+
+
+@dataclass(frozen=True)
+class Variant:
+    overrides: dict[str, Any]
+    """Dotted key -> value (``{"sim.r2_form": "literal"}``), the swept keys only."""
+    seed: int
+    """The sweep seed k (0 .. seeds-1), added to each of :data:`SEED_KEYS`' configured value."""
+
+    @property
+    def id(self) -> str:
+        blob = json.dumps({"overrides": self.overrides, "seed": self.seed}, sort_keys=True)
+        digest = hashlib.blake2b(blob.encode(), digest_size=4).hexdigest()
+        parts = [f"{k.rsplit('.', 1)[-1]}-{_slug(v)}" for k, v in sorted(self.overrides.items())]
+        slug = "_".join([*parts, f"s{self.seed}"])[:60]
+        return f"{slug}-{digest}"
+
+
+def _slug(v: Any) -> str:
+    text = json.dumps(v) if not isinstance(v, str) else v
+    return re.sub(r"[^A-Za-z0-9.+-]+", "", text.replace(" ", "")) or "x"
+
+
+def parse_value(text: str) -> Any:
+    """A value as TOML reads it (``0`` int, ``-1.5`` float, ``true``, ``[0.5, 1.0]``), else the
+    bare string (``literal``)."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text.strip()
+
+
+def split_top(text: str) -> list[str]:
+    """Split ``a,b,[1, 2]`` at the commas outside brackets and quotes."""
+    out, depth, quote, cur = [], 0, "", ""
+    for ch in text:
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+            continue
+        cur += ch
+    out.append(cur)
+    return [s.strip() for s in out if s.strip()]
+
+
+def parse_sets(sets: list[str]) -> dict[str, list[Any]]:
+    """``["sim.r2_form=literal,product"]`` -> ``{"sim.r2_form": ["literal", "product"]}``."""
+    grid: dict[str, list[Any]] = {}
+    for s in sets:
+        key, eq, values = s.partition("=")
+        key = key.strip()
+        if not eq or not key or "." not in key or not values.strip():
+            raise ConfigError(f"--set {s!r}: expected TABLE.KEY=V1,V2,... (e.g. sim.r2_form=literal,product)")
+        grid[key] = [parse_value(v) for v in split_top(values)]
+    return grid
+
+
+def read_spec(path: Path) -> tuple[dict[str, Any], dict[str, list[Any]]]:
+    """A SPEC.toml: ``[sweep]`` (name, seeds, quick, until, config) and ``[grid]``
+    (``"sim.r2_form" = ["literal", "product"]``; a scalar is a one-value axis)."""
+    try:
+        doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: sweep spec not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+    extra = sorted(set(doc) - {"sweep", "grid"})
+    if extra:
+        raise ConfigError(f"{path}: unknown table(s) {', '.join(extra)}; expected [sweep] and [grid]")
+    opts = dict(doc.get("sweep", {}))
+    known = {"name", "seeds", "quick", "until", "config", "workers", "executor"}
+    if bad := sorted(set(opts) - known):
+        raise ConfigError(f"{path}: [sweep] unknown key(s) {', '.join(bad)}; known: {', '.join(sorted(known))}")
+    grid = {k: (v if isinstance(v, list) else [v]) for k, v in doc.get("grid", {}).items()}
+    for k, v in grid.items():
+        if "." not in k or not v:
+            raise ConfigError(f"{path}: [grid] {k!r}: expected \"TABLE.KEY\" = [values...]")
+    return opts, grid
+
+
+def variants(grid: dict[str, list[Any]], seeds: int) -> list[Variant]:
+    """The cartesian product of ``grid``'s axes (in the order given) times seeds 0..seeds-1."""
+    if seeds < 1:
+        raise ConfigError(f"--seeds: expected at least 1, got {seeds}")
+    keys = list(grid)
+    out = [Variant(dict(zip(keys, combo, strict=True)), k)
+           for combo in itertools.product(*(grid[key] for key in keys)) for k in range(seeds)]
+    ids = [v.id for v in out]
+    if len(set(ids)) != len(ids):
+        raise ConfigError("the grid repeats a value: two variants would be the same run")
+    return out
+
+
+def tables(overrides: dict[str, Any]) -> dict[str, Any]:
+    """Dotted keys -> the nested tables :func:`approach_rl.settings.load` takes."""
+    out: dict[str, Any] = {}
+    for key, value in overrides.items():
+        *path, last = key.split(".")
+        node = out
+        for p in path:
+            node = node.setdefault(p, {})
+        node[last] = value
+    return out

@@ -1,0 +1,145 @@
+"""A sweep from start to end: resolve and write every variant's config, make the shared raw
+data once, run the variants on an executor, write the summary."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from approach_rl import atomic, config, runner, settings, stages, synth
+from approach_rl.console import info, progress, warn
+from approach_rl.errors import ApproachRLError
+from approach_rl.paths import Paths
+
+from . import summary
+from .grid import SEED_KEYS, Variant, tables
+from .store import Store
+from .variant import CONFIG, LOG, variant_paths
+
+STORE = "_store"
+
+
+@dataclass
+class SweepResult:
+    name: str
+    folder: Path
+    results: dict[str, dict[str, Any]]
+    """variant id -> what run_variant returned"""
+    seconds: float
+    summary_files: list[Path] = field(default_factory=list)
+
+    @property
+    def failed(self) -> list[str]:
+        return [k for k, r in self.results.items() if r.get("error")]
+
+
+def resolve(v: Variant, config_file: Path | None, quick: bool) -> settings.Settings:
+    """The variant's settings: the file <- --quick <- its overrides, then its seed k added to
+    each policy seed (the configured value + k, so seed 0 is the configured run)."""
+    cfg = settings.load(config_file, quick=quick, **tables(v.overrides))
+    seeded = {k: _get(cfg, k) + v.seed for k in SEED_KEYS}
+    return settings.load(config_file, quick=quick, **tables({**v.overrides, **seeded}))
+
+
+def _get(cfg: Any, key: str) -> Any:
+    for part in key.split("."):
+        cfg = getattr(cfg, part)
+    return cfg
+
+
+def prepare(name: str, variants: list[Variant], root: Path, config_file: Path | None,
+            quick: bool) -> list[tuple[Variant, Path, settings.Settings]]:
+    """Every variant's folder with its resolved config (checked before anything runs: a bad
+    value is one error up front, not N failed variants)."""
+    out = []
+    for v in variants:
+        cfg = resolve(v, config_file, quick)
+        vdir = Path(os.path.abspath(root / name / v.id))
+        vdir.mkdir(parents=True, exist_ok=True)
+        text = config.template(cfg)
+        if not (vdir / CONFIG).exists() or (vdir / CONFIG).read_text(encoding="utf-8") != text:
+            atomic.write_text(vdir / CONFIG, text)
+        atomic.write_json(vdir / "variant.json", {"id": v.id, "overrides": v.overrides, "seed": v.seed})
+        out.append((v, vdir, cfg))
+    return out
+
+
+def shared_raw(cfg: settings.Settings, raw_dir: Path, root: Path) -> tuple[Path, dict | None]:
+    """The raw folder every variant reads: the user's own data where ``raw_dir`` holds it, else
+    the demo data synth writes once per ``[synth]`` config into the store (and its lock record,
+    which each variant copies so its own lock says synth is up to date)."""
+    if synth.STAGE.left_out(Paths(raw=raw_dir)):
+        return Path(os.path.abspath(raw_dir)), None
+    base = Path(os.path.abspath(root / STORE / f"synth-{config.config_hash(cfg.synth)}"))
+    paths = Paths(raw=base / "raw", processed=base / "processed", models=base / "models",
+                  reports=base / "reports")
+    runner.run_stage(synth.STAGE, cfg, paths=paths)
+    return paths.raw, stages.read_lock(paths)["synth"]
+
+
+def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path = Path("runs"),
+              config_file: Path | None = None, quick: bool = False, until: str | None = None,
+              raw_dir: Path = Paths().raw, swept: list[str] | None = None) -> SweepResult:
+    t0 = time.perf_counter()
+    names = [s.name for s in runner.STAGES]
+    if until is not None and until not in names:
+        raise ApproachRLError(f"--until: expected one of {', '.join(names)}, got {until!r}")
+    planned = prepare(name, variants, root, config_file, quick)
+    raws: dict[str, tuple[Path, dict | None]] = {}
+    store = Path(os.path.abspath(root / STORE))
+    Store(store).root.mkdir(parents=True, exist_ok=True)
+    todo = []
+    for v, vdir, cfg in planned:
+        h = config.config_hash(cfg.synth)
+        if h not in raws:
+            raws[h] = shared_raw(cfg, raw_dir, root)
+        raw, record = raws[h]
+        todo.append((v.id, (str(vdir), str(raw), str(store), until, record)))
+    info(f"sweep {name}: {len(todo)} variants in {root / name}, {getattr(executor, 'slots', 1)} at a time")
+    results = _drive(executor, todo)
+    folder = root / name
+    res = SweepResult(name, folder, results, time.perf_counter() - t0)
+    for vid, r in results.items():
+        if r.get("error"):
+            warn(f"variant {vid} failed: {r['error']} (log: {folder / vid / LOG})")
+    res.summary_files = summary.write(name, planned, results, swept or [], reports_root(root))
+    atomic.write_json(folder / "sweep.json", {"name": name, "seconds": res.seconds, "results": results})
+    return res
+
+
+def reports_root(root: Path) -> Path:
+    """reports/sweep/ beside the runs folder (``runs`` -> ``reports/sweep``)."""
+    return Path(root).parent / "reports" / "sweep"
+
+
+def _drive(executor: Any, todo: list[tuple[str, tuple]]) -> dict[str, dict[str, Any]]:
+    """Keep ``executor.slots`` variants in flight, one progress bar naming the running ones."""
+    results: dict[str, dict[str, Any]] = {}
+    queue = list(todo)
+    inflight: dict[Any, str] = {}
+    try:
+        with progress() as bar:
+            task = bar.add_task("sweep", total=len(todo), status="")
+            while queue or inflight:
+                while queue and len(inflight) < executor.slots:
+                    vid, args = queue.pop(0)
+                    bar.update(task, status="running " + ", ".join([*inflight.values(), vid]))
+                    inflight[executor.submit(args)] = vid
+                for handle, r in executor.wait(list(inflight)):
+                    vid = inflight.pop(handle)
+                    results[vid] = {**r, "id": vid}
+                    bar.update(task, advance=1, status="running " + ", ".join(inflight.values()))
+    finally:
+        executor.close()
+    return results
+
+
+def load_results(folder: Path) -> dict[str, Any]:
+    return json.loads((folder / "sweep.json").read_text(encoding="utf-8"))
+
+
+__all__ = ["SweepResult", "prepare", "resolve", "run_sweep", "variant_paths"]

@@ -1,0 +1,122 @@
+"""reports/sweep/NAME/summary.{csv,json,md}: one row per variant and seed, one per variant over
+its seeds (mean and 95% Student t interval), and the trade-off figure."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from approach_rl import atomic
+from approach_rl.stats import mean_ci
+
+HEADLINE = ("p1_success_rate_pct", "p1_training_success_rate_pct", "p1p2_success_rate_pct",
+            "impact_pct", "p2_closer_m", "p2_share_best_constant_to_oracle",
+            "p2_share_lookup_to_bayes")
+TABLE4 = (("p2_mean_distance_m", "mean_distance_m"), ("p2_mean_disengagement", "mean_disengagement"),
+          ("p2_success_rate_pct", "success_rate_pct"))
+"""(column, table4.csv column) of its P2 row: the trade-off P2 makes."""
+METRICS = HEADLINE + tuple(c for c, _ in TABLE4)
+
+
+def metrics(reports: Path) -> dict[str, float | None]:
+    """A variant's headline metrics; ``None`` where it has none (stopped with --until, failed)."""
+    out: dict[str, float | None] = dict.fromkeys(METRICS)
+    try:
+        head = json.loads((reports / "tables" / "headline.json").read_text(encoding="utf-8"))
+        out.update({k: head.get(k) for k in HEADLINE})
+        with open(reports / "tables" / "table4.csv", encoding="utf-8", newline="") as f:
+            p2 = next((r for r in csv.DictReader(f) if r["last_step"] == "P2"), {})
+        out.update({c: float(p2[t]) if p2.get(t) not in (None, "") else None for c, t in TABLE4})
+    except (OSError, ValueError):
+        pass
+    return out
+
+
+def rows(planned: list, results: dict[str, dict[str, Any]], swept: list[str],
+         out_dir: Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    per_seed, groups = [], {}
+    for v, vdir, _ in planned:
+        r = results.get(v.id, {})
+        row = {"variant": v.id, "seed": v.seed, **{k: v.overrides.get(k) for k in swept},
+               "status": "failed" if r.get("error") else "ok",
+               **metrics(vdir / "reports"),
+               "report": os.path.relpath(vdir / "reports" / "report.md", out_dir)}
+        per_seed.append(row)
+        groups.setdefault(json.dumps([v.overrides.get(k) for k in swept]), []).append(row)
+    agg = []
+    for members in groups.values():
+        row = {"variant": "mean over seeds", "seed": len(members),
+               **{k: members[0][k] for k in swept},
+               "status": "ok" if all(m["status"] == "ok" for m in members) else "failed"}
+        for m in METRICS:
+            mean, lo, hi = mean_ci([x[m] if x[m] is not None else math.nan for x in members])
+            row |= {m: _clean(mean), f"{m}_lo": _clean(lo), f"{m}_hi": _clean(hi)}
+        agg.append(row)
+    return per_seed, agg
+
+
+def _clean(x: float) -> float | None:
+    return None if x is None or not math.isfinite(x) else x
+
+
+def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: list[str],
+          reports_root: Path) -> list[Path]:
+    out = Path(reports_root) / name
+    per_seed, agg = rows(planned, results, swept, out)
+    cols = list(dict.fromkeys(k for r in [*per_seed, *agg] for k in r))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in [*per_seed, *agg]:
+        w.writerow({k: _fmt(v) for k, v in r.items()})
+    files = [atomic.write_text(out / "summary.csv", buf.getvalue()),
+             atomic.write_json(out / "summary.json", {"name": name, "swept": swept,
+                                                      "per_seed": per_seed, "aggregated": agg}),
+             atomic.write_text(out / "summary.md", markdown(name, swept, per_seed, agg))]
+    try:
+        from .figures import tradeoff
+
+        files.append(tradeoff(agg, out / "tradeoff.png"))
+    except Exception as exc:  # noqa: BLE001 - a figure must not lose the tables
+        from approach_rl.console import warn
+
+        warn(f"sweep {name}: no trade-off figure ({type(exc).__name__}: {exc})")
+    return files
+
+
+def _fmt(v: Any) -> Any:
+    return "" if v is None else (f"{v:.6g}" if isinstance(v, float) else v)
+
+
+SHOWN = (("P1 %", "p1_success_rate_pct", 1), ("P1+P2 %", "p1p2_success_rate_pct", 1),
+         ("Impact %", "impact_pct", 1), ("P2 closer m", "p2_closer_m", 3),
+         ("P2 distance m", "p2_mean_distance_m", 3), ("P2 diseng.", "p2_mean_disengagement", 3),
+         ("share const->oracle", "p2_share_best_constant_to_oracle", 3))
+
+
+def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict]) -> str:
+    head = ["variant", *swept, "seed", *(label for label, _, _ in SHOWN), "report"]
+    lines = [f"# Sweep {name}", "", "## Per variant and seed", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in per_seed:
+        cells = [f"`{r['variant']}`", *(str(r[k]) for k in swept), str(r["seed"]),
+                 *(_n(r[m], d) for _, m, d in SHOWN), f"[report]({r['report']})"]
+        lines.append("| " + " | ".join(cells) + " |")
+    head = [*swept, "seeds", *(label for label, _, _ in SHOWN)]
+    lines += ["", "## Over seeds (mean [95% CI])", "", "| " + " | ".join(head) + " |",
+              "|" + "---|" * len(head)]
+    for r in agg:
+        cells = [*(str(r[k]) for k in swept), str(r["seed"]),
+                 *(_n(r[m], d) + (f" [{_n(r[m + '_lo'], d)}, {_n(r[m + '_hi'], d)}]"
+                                  if r.get(m + "_lo") is not None else "") for _, m, d in SHOWN)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _n(v: Any, d: int) -> str:
+    return "n/a" if v is None else f"{v:.{d}f}"
