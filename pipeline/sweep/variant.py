@@ -36,7 +36,8 @@ def run_variant(vdir: str, raw: str, store_root: str, until: str | None, synth_r
     t0 = time.perf_counter()
     vdir_p = Path(os.path.abspath(vdir))
     out: dict[str, Any] = {"id": vdir_p.name, "ran": [], "linked": [], "up_to_date": [],
-                           "stage_seconds": 0.0, "error": None}
+                           "stage_seconds": 0.0, "wait_seconds": 0.0, "stage_times": {}, "error": None}
+    (vdir_p / RESULT).unlink(missing_ok=True)  # written again only when this run finishes
     if threads:
         import torch  # here, not at import: the parent of a pool need not load it
 
@@ -48,7 +49,8 @@ def run_variant(vdir: str, raw: str, store_root: str, until: str | None, synth_r
             log.write(traceback.format_exc())
             out["error"] = f"{type(exc).__name__}: {exc}"
     out["seconds"] = time.perf_counter() - t0
-    out["overhead_seconds"] = out["seconds"] - out["stage_seconds"]
+    # start, config, hashing, linking: what the sweep adds to the stages' own work
+    out["overhead_seconds"] = out["seconds"] - out["stage_seconds"] - out["wait_seconds"]
     if out["error"] is None:
         atomic.write_json(vdir_p / RESULT, out)
     return out
@@ -87,12 +89,15 @@ def _stage(stage: stages.Stage, cfg: settings.Settings, paths: Paths, vdir: Path
         return
     key, inputs = stage_key(stage.name, spec, vdir)
     if not store.has(key):
+        t = time.perf_counter()
         with store.lock(key):
+            out["wait_seconds"] += time.perf_counter() - t  # another variant computing it
             if not store.has(key):
                 before = snapshot(paths)
                 t = time.perf_counter()
                 runner.run_stage(stage, cfg, paths=paths, force=True)
                 out["stage_seconds"] += time.perf_counter() - t
+                out["stage_times"][stage.name] = round(time.perf_counter() - t, 3)
                 record = stages.read_lock(paths)[stage.name]
                 store.publish(key, vdir, changed(before, snapshot(paths)), record)
                 out["ran"].append(stage.name)

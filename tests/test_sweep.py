@@ -1,0 +1,222 @@
+"""approach-rl sweep: the grid, sharing stages by content hash, failures, re-runs, summaries."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from approach_rl import runner, settings
+from approach_rl.cli.main import app
+from approach_rl.errors import ApproachRLError, ConfigError
+from approach_rl.sweep import executors, grid, summary
+from approach_rl.sweep.run import prepare, resolve, run_sweep
+from approach_rl.sweep.variant import CONFIG, RESULT, variant_paths
+from typer.testing import CliRunner
+
+# smaller than --quick: the data, recognizers and P1 of every test here take seconds
+TINY = """
+[synth]
+participants = 2
+minutes = 1.0
+camera_clip_fraction = 0.25
+[ar]
+epochs_max = 1
+patience_epochs = 1
+folds = 2
+split_kinds = ["grouped"]
+batch_size = 256
+[policy.p1]
+episodes = 1024
+episodes_per_update = 256
+epsilon_decay_episodes = 512
+test_episodes = 100
+stop_min_episodes = 0
+checkpoint_every_updates = 0
+"""
+P1 = "train-policy p1"
+
+
+def test_grid_product_ids_and_values():
+    axes = grid.parse_sets(["sim.r2_form=literal,product", "sim.p2_failure_reward=0,-1,-10.5",
+                            "sim.start_gap_m=[0.5, 1.0],[0.2, 0.4]"])
+    assert axes["sim.p2_failure_reward"] == [0, -1, -10.5]
+    assert axes["sim.start_gap_m"] == [[0.5, 1.0], [0.2, 0.4]]
+    vs = grid.variants(axes, seeds=3)
+    assert len(vs) == 2 * 3 * 2 * 3
+    assert len({v.id for v in vs}) == len(vs)
+    # the id is the content, not the order the keys were given in
+    a = grid.Variant({"sim.r2_form": "literal", "sim.p2_failure_reward": 0}, 1)
+    b = grid.Variant({"sim.p2_failure_reward": 0, "sim.r2_form": "literal"}, 1)
+    assert a.id == b.id and a.id.startswith("p2_failure_reward-0_r2_form-literal_s1-")
+    with pytest.raises(ConfigError):
+        grid.parse_sets(["r2_form=literal"])
+
+
+def test_spec_file_and_seeds(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text('[sweep]\nname = "x"\nseeds = 2\n[grid]\n"sim.r2_form" = ["literal", "product"]\n')
+    opts, axes = grid.read_spec(spec)
+    assert opts == {"name": "x", "seeds": 2} and axes == {"sim.r2_form": ["literal", "product"]}
+    v = grid.Variant({"sim.r2_form": "product"}, 2)
+    cfg = resolve(v, None, quick=True)
+    base = settings.load(None, quick=True)
+    # a sweep seed moves the policy seeds only: data, recognizers and test episodes are shared
+    assert (cfg.policy.p1.seed, cfg.policy.p2.seed) == (base.policy.p1.seed + 2, base.policy.p2.seed + 2)
+    assert (cfg.synth, cfg.ar, cfg.evaluate) == (base.synth, base.ar, base.evaluate)
+    assert cfg.sim == dataclasses.replace(base.sim, r2_form="product")
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    """One runs/ folder for the module: later sweeps link the first one's data and recognizers."""
+    d = tmp_path_factory.mktemp("sweep")
+    (d / "tiny.toml").write_text(TINY)
+    return d
+
+
+@pytest.fixture(scope="module")
+def first(root):
+    cwd = os.getcwd()
+    os.chdir(root)
+    try:
+        vs = grid.variants({"sim.r2_form": ["literal", "product"]}, seeds=2)
+        res = run_sweep("first", vs, executors.Inline(), root=Path("runs"),
+                        config_file=Path("tiny.toml"), until=P1, swept=["sim.r2_form"])
+    finally:
+        os.chdir(cwd)
+    return vs, res
+
+
+def _count(results, stage):
+    return sum(stage in r["ran"] for r in results.values())
+
+
+def test_shared_stages_run_once(root, first):
+    vs, res = first
+    assert not res.failed
+    # 4 variants: the data and recognizers once; P1 (blind to r2_form) once per seed
+    assert [_count(res.results, s) for s in ("ingest", "train-ar", "derive-ranges", P1)] == [1, 1, 1, 2]
+    for v in vs:
+        vdir = root / "runs" / "first" / v.id
+        cfg = settings.load(vdir / CONFIG)
+        assert cfg == resolve(v, root / "tiny.toml", quick=False)  # the stored config is what ran
+        paths = variant_paths(vdir, root / "runs" / "_store" / next(
+            p.name for p in (root / "runs" / "_store").glob("synth-*")) / "raw")
+        states = {s.stage.name: s.up_to_date for s in runner.status(cfg, paths=paths)}
+        assert all(states[n] for n in ("synth", "ingest", "train-ar", "derive-ranges", P1)), states
+    # linked, not copied: one inode for the camera windows of all four variants
+    inodes = {(root / "runs" / "first" / v.id / "data/processed/camera.h5").stat().st_ino for v in vs}
+    assert len(inodes) == 1
+
+
+def test_rerun_skips_finished_variants(root, first):
+    vs, _ = first
+    cwd = os.getcwd()
+    os.chdir(root)
+    try:
+        res = run_sweep("first", vs, executors.Inline(), root=Path("runs"),
+                        config_file=Path("tiny.toml"), until=P1, swept=["sim.r2_form"])
+    finally:
+        os.chdir(cwd)
+    assert all(r["ran"] == [] and r["linked"] == [] for r in res.results.values())
+
+
+def test_a_failing_variant_does_not_stop_the_others(root, first, monkeypatch):
+    i = next(i for i, s in enumerate(runner.STAGES) if s.name == P1)
+    real = runner.STAGES[i]
+
+    def execute(cfg, paths):
+        if cfg.policy.p1.lr > 0.05:
+            raise ApproachRLError("injected failure")
+        return real.execute(cfg, paths)
+
+    monkeypatch.setattr(runner, "STAGES", (*runner.STAGES[:i], dataclasses.replace(real, execute=execute),
+                                           *runner.STAGES[i + 1:]))
+    monkeypatch.chdir(root)
+    out = CliRunner().invoke(app, ["sweep", "-c", "tiny.toml", "--set", "policy.p1.lr=0.1,0.02",
+                                   "--executor", "inline", "--until", P1, "--name", "fails"])
+    assert out.exit_code == 1, out.output
+    folders = {p.name: p for p in (root / "runs" / "fails").iterdir() if p.is_dir()}
+    done = {n for n, p in folders.items() if (p / RESULT).exists()}
+    assert len(folders) == 2 and len(done) == 1 and next(iter(done)).startswith("lr-0.02")
+    rows = json.loads((root / "reports" / "sweep" / "fails" / "summary.json").read_text())["per_seed"]
+    assert sorted(r["status"] for r in rows) == ["failed", "ok"]
+
+
+def test_killed_sweep_reruns_only_unfinished_variants(root, first):
+    cmd = [sys.executable, "-m", "approach_rl.cli.main", "-q", "sweep", "-c", "tiny.toml", "--set",
+           "sim.r2_form=literal", "--seeds", "3", "--executor", "inline", "--until", P1,
+           "--name", "killed"]
+    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    folder = root / "runs" / "killed"
+    deadline = time.time() + 60
+    while time.time() < deadline and proc.poll() is None and not any(folder.glob(f"*/{RESULT}")):
+        time.sleep(0.02)
+    assert proc.poll() is None, "the sweep ended before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    finished = {p.parent.name for p in folder.glob(f"*/{RESULT}")}
+    assert 1 <= len(finished) < 3
+    subprocess.run(cmd, cwd=root, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    results = json.loads((folder / "sweep.json").read_text())["results"]
+    assert len(results) == 3
+    for vid, r in results.items():
+        assert r["error"] is None
+        assert (r["ran"] + r["linked"] == []) == (vid in finished), (vid, r)
+
+
+def test_local_workers_run_variants_in_processes(root, first):
+    vs, _ = first
+    cwd = os.getcwd()
+    os.chdir(root)
+    try:
+        more = grid.variants({"sim.r2_form": ["literal", "product"]}, seeds=4)
+        res = run_sweep("first", more, executors.Local(2), root=Path("runs"),
+                        config_file=Path("tiny.toml"), until=P1, swept=["sim.r2_form"])
+    finally:
+        os.chdir(cwd)
+    assert not res.failed
+    new = {v.id for v in more} - {v.id for v in vs}
+    # seed 2's P1 is in the store already (the killed sweep's); seed 3's runs once, in a worker
+    assert _count({k: res.results[k] for k in new}, P1) == 1
+    assert all(not res.results[v.id]["ran"] and not res.results[v.id]["linked"] for v in vs)
+
+
+def test_summary_rows_and_intervals(tmp_path):
+    vs = grid.variants({"sim.r2_form": ["literal", "product"]}, seeds=2)
+    planned = [(v, tmp_path / v.id, None) for v in vs]
+    for i, (_v, vdir, _) in enumerate(planned):
+        t = vdir / "reports" / "tables"
+        t.mkdir(parents=True)
+        head = dict.fromkeys(summary.HEADLINE, float(i))
+        (t / "headline.json").write_text(json.dumps(head))
+        (t / "table4.csv").write_text("last_step,mean_distance_m,mean_disengagement,success_rate_pct\n"
+                                      f"0,9,9,9\nP2,{1 + i},{0.5 + i / 10},{90 + i}\n")
+    results = {v.id: {"error": None} for v in vs}
+    per_seed, agg = summary.rows(planned, results, ["sim.r2_form"], tmp_path / "out")
+    assert [r["p2_mean_distance_m"] for r in per_seed] == [1, 2, 3, 4]
+    assert [(r["sim.r2_form"], r["seed"], r["p1_success_rate_pct"]) for r in agg] == [("literal", 2, 0.5),
+                                                                                       ("product", 2, 2.5)]
+    assert agg[0]["p1_success_rate_pct_lo"] < 0.5 < agg[0]["p1_success_rate_pct_hi"]
+    files = summary.write("s", planned, results, ["sim.r2_form"], tmp_path / "reports")
+    assert {f.name for f in files} >= {"summary.csv", "summary.json", "summary.md"}
+    assert "[report](" in (tmp_path / "reports" / "s" / "summary.md").read_text()
+
+
+def test_ray_missing_says_how_to_install(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)
+    with pytest.raises(ApproachRLError, match=r"pip install 'approach-rl\[ray\]'"):
+        executors.Ray(None, 1)
+
+
+def test_prepare_checks_every_variant_first(tmp_path):
+    vs = grid.variants({"sim.r2_form": ["literal", "nonsense"]}, seeds=1)
+    with pytest.raises(ConfigError, match="r2_form"):
+        prepare("bad", vs, tmp_path, None, quick=True)
