@@ -220,3 +220,25 @@ def test_prepare_checks_every_variant_first(tmp_path):
     vs = grid.variants({"sim.r2_form": ["literal", "nonsense"]}, seeds=1)
     with pytest.raises(ConfigError, match="r2_form"):
         prepare("bad", vs, tmp_path, None, quick=True)
+
+
+def test_ray_executor_on_a_local_instance(root, first):
+    """Ray (a dev dependency) on a local instance limited to this machine's CPUs: the same
+    variants give the same files as in-process."""
+    ray = pytest.importorskip("ray")
+    vs, _ = first
+    cwd = os.getcwd()
+    os.chdir(root)
+    try:
+        res = run_sweep("on-ray", vs, executors.Ray(None, 1), root=Path("runs"),
+                        config_file=Path("tiny.toml"), until=P1, swept=["sim.r2_form"])
+    finally:
+        os.chdir(cwd)
+        ray.shutdown()
+    assert not res.failed and all(not r["ran"] for r in res.results.values())  # all from the store
+
+    def outputs(sweep, v):
+        lock = json.loads((root / "runs" / sweep / v.id / "data/processed/approach-rl.lock.json").read_text())
+        return {name: sorted(e["outputs"].values()) for name, e in lock.items()}
+
+    assert all(outputs("on-ray", v) == outputs("first", v) for v in vs)
