@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from approach_rl import stages
 from approach_rl.cli._common import DEFAULT_PATHS, ConfigOpt, RawDir, friendly_errors
 from approach_rl.console import info
 from approach_rl.errors import ConfigError
@@ -64,7 +63,6 @@ def command(
         ex = executors.Ray(address, cpus, 1.0 if device == "cuda" else 0.0)
     else:
         raise ConfigError(f"--executor: expected local, ray or inline, got {executor!r}")
-    stages.WAIT = True  # a variant folder still held by a killed sweep's worker: wait for it
     res = run.run_sweep(name or opts.get("name", "sweep"), vs, ex, root=storage, config_file=config,
                         quick=quick, until=until, raw_dir=raw_dir, swept=list(axes))
     info(f"sweep {res.name}: {len(res.results) - len(res.failed)} of {len(res.results)} variants "

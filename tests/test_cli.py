@@ -14,7 +14,7 @@ def test_version():
 
 
 COMMANDS = ["run", "synth", "ingest", "train-ar", "derive-ranges", "train-policy", "evaluate",
-            "export", "status", "config"]
+            "export", "status", "sweep", "config"]
 
 
 def test_help_lists_commands():

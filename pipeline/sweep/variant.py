@@ -38,6 +38,8 @@ def run_variant(vdir: str, raw: str, store_root: str, until: str | None, synth_r
     out: dict[str, Any] = {"id": vdir_p.name, "ran": [], "linked": [], "up_to_date": [],
                            "stage_seconds": 0.0, "wait_seconds": 0.0, "stage_times": {}, "error": None}
     (vdir_p / RESULT).unlink(missing_ok=True)  # written again only when this run finishes
+    # a variant folder still held by a killed sweep's worker (finishing its stage): wait for it
+    stages.WAIT = True
     if threads:
         import torch  # here, not at import: the parent of a pool need not load it
 
