@@ -61,12 +61,17 @@ def run_variant(vdir: str, raw: str, store_root: str, until: str | None, synth_r
 @contextlib.contextmanager
 def _console_to(log: Any):
     """A variant's stage output goes to its sweep.log, not between the sweep's progress bar."""
-    saved = console.console.file, console.err_console.file
-    console.console.file = console.err_console.file = log
+    # rich's `file` getter answers sys.stdout when none was set; restoring that would pin this
+    # moment's stdout (a test runner's capture) for good, so the unset value itself is kept
+    consoles = (console.console, console.err_console)
+    saved = [c._file for c in consoles]
+    for c in consoles:
+        c.file = log
     try:
         yield
     finally:
-        console.console.file, console.err_console.file = saved
+        for c, f in zip(consoles, saved, strict=True):
+            c._file = f
 
 
 def _stages(vdir: Path, raw: Path, store: Store, until: str | None, synth_record: dict | None,
