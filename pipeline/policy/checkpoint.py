@@ -18,7 +18,28 @@ from approach_rl import atomic, errors
 
 
 def save(path: Path, state: dict[str, Any]) -> None:
-    atomic.write_torch(path, {**state, "global_rng": _global_rng()})
+    """``state["curve"]`` (rows of numbers) is stored as one tensor per column: pickled as a
+    list of dicts it made every save cost O(updates), and P2's 469 saves took half its
+    training time."""
+    atomic.write_torch(path, {**state, "curve": _columns(state.get("curve", [])),
+                              "global_rng": _global_rng()})
+
+
+def _columns(rows: list[dict[str, Any]]) -> dict[str, torch.Tensor]:
+    if not rows:
+        return {}
+    out = {}
+    for k in rows[0]:
+        values = [r[k] for r in rows]
+        ints = all(isinstance(v, int) and not isinstance(v, bool) for v in values)
+        out[k] = torch.tensor(values, dtype=torch.int64 if ints else torch.float64)
+    return out
+
+
+def _rows(columns: dict[str, torch.Tensor]) -> list[dict[str, Any]]:
+    lists = {k: v.tolist() for k, v in columns.items()}
+    n = len(next(iter(lists.values()), []))
+    return [{k: lists[k][i] for k in lists} for i in range(n)]
 
 
 def load(path: Path | None, fingerprint: str) -> dict[str, Any] | None:
@@ -32,7 +53,7 @@ def load(path: Path | None, fingerprint: str) -> dict[str, Any] | None:
             f"{path}: checkpoint was written with another config; rerun without --resume "
             "(or with the config it was started with)")
     _set_global_rng(state["global_rng"])
-    return state
+    return {**state, "curve": _rows(state["curve"])}
 
 
 def _global_rng() -> dict[str, Any]:

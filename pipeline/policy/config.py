@@ -142,6 +142,9 @@ class P2Config(PolicyConfig):
     updates, seeds 0/1: lookup-to-Bayes 0.893/0.893 -> 0.923/0.907, failed last steps 19/24
     -> 13/16; stand-in 0.932 -> 0.944, 3 -> 0 failures. Under ``r2_form = "literal"`` it
     lowered the best-constant-to-oracle share 0.871 -> 0.808 (no failures either way)."""
+    checkpoint_every_updates: NonNegInt = 250
+    """P2's updates take ~2 ms, so every 10 (P1's value) spent ~20% of training writing
+    checkpoints; 250 updates is still under a second of work lost at most."""
     samples_per_state: PosInt = 4
     """K sampled actions per hand-over state. 1: plain REINFORCE,
     one episode per hand-over. K > 1: the K actions replay the state with the same random
