@@ -5,7 +5,7 @@ Prints both wall times, their ratio (target, issue 12: >= 1.7x on 2 cores), the 
 overhead (process start, config, hashing, linking, summary: wall time less the stages' own
 seconds, per variant; target <= 2 s locally, 5 s on Ray) and whether the summary rows agree.
 
-    .venv/bin/python bench/bench_sweep.py [--ray] [--keep DIR]
+    .venv/bin/python bench/bench_sweep.py [--ray] [--full] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -23,8 +23,13 @@ AXIS = "policy.p2.lr=0.005,0.01,0.02,0.04"
 BIN = Path(sys.executable).with_name("approach-rl")
 
 
+QUICK = ["--quick"]
+"""``--full`` empties it: the default (demo-size) stages, so each variant's P2 is ~13 s of work
+instead of ~4 s and the sweep's serial part (resolving configs, the summary) weighs less."""
+
+
 def sweep(folder: Path, name: str, *extra: str) -> float:
-    cmd = [str(BIN), "-q", "sweep", "--quick", "--set", AXIS, "--name", name, *extra]
+    cmd = [str(BIN), "-q", "sweep", *QUICK, "--set", AXIS, "--name", name, *extra]
     t0 = time.perf_counter()
     subprocess.run(cmd, cwd=folder, check=True)
     return time.perf_counter() - t0
@@ -46,7 +51,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ray", action="store_true", help="also the Ray executor (local instance)")
     ap.add_argument("--keep", type=Path, default=None, help="keep the folders here")
+    ap.add_argument("--full", action="store_true",
+                    help="default settings instead of --quick (about 4 min: the shared stages run per folder)")
     args = ap.parse_args()
+    if args.full:
+        QUICK.clear()
     base = args.keep or Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     runs = {"w1": measure(base / "w1", "w1", "--workers", "1"),
             "w2": measure(base / "w2", "w2", "--workers", "2")}
