@@ -43,7 +43,7 @@ def command(
 ) -> None:
     """Run every variant of a grid of settings (times seeds) and summarise them side by side.
 
-    Example: `approach-rl sweep --set sim.r2_form=literal,product --set sim.p2_failure_reward=0,-1,-10 --seeds 3`.
+    Example: `approach-rl sweep --set sim.r2_form=literal,product --set sim.p2_failure_reward=-1,-10 --seeds 3`.
     """
     opts, axes = grid.read_spec(spec) if spec else ({}, {})
     axes |= grid.parse_sets(sets or [])
