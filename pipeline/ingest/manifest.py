@@ -11,6 +11,11 @@ from approach_rl.errors import InputError, MissingArtifactError, finite_number
 
 COLUMNS = ("recording", "modality", "participant", "activity", "start_s", "end_s", "fps")
 MODALITIES = ("wearable", "camera")
+OPTIONAL = ("format", "time_unit", "rate_hz", "accel_unit")
+"""Optional columns after the seven above, in any order; a manifest without them reads as before."""
+FORMATS = ("e4", "csv")
+TIME_UNITS = ("s", "ms", "ns")
+ACCEL_UNITS = ("g", "m/s^2")
 
 
 @dataclass(frozen=True)
@@ -25,6 +30,14 @@ class Segment:
     start_s: float
     end_s: float | None
     fps: float
+    format: str = "e4"
+    """Wearable reader: ``e4`` (ACC.csv) or ``csv`` (generic CSV, options below; docs/data.md)."""
+    time_unit: str = ""
+    rate_hz: float | None = None
+    accel_unit: str = ""
+
+    def options(self) -> tuple:
+        return (self.format, self.time_unit, self.rate_hz, self.accel_unit)
 
     def where(self, manifest: Path) -> str:
         return f"{manifest}:{self.line}"
@@ -47,16 +60,22 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
     if not rows or not any(c.strip() for c in rows[0]):
         raise InputError(f"{path}:1: expected the header {','.join(COLUMNS)}, got an empty file")
     header = [c.strip().lower() for c in rows[0]]
-    if tuple(header) != COLUMNS:
-        raise InputError(f"{path}:1: expected the header {','.join(COLUMNS)}, got {','.join(rows[0])}")
+    extra = header[len(COLUMNS):]
+    if tuple(header[: len(COLUMNS)]) != COLUMNS or len(set(extra)) != len(extra) or set(extra) - set(OPTIONAL):
+        raise InputError(
+            f"{path}:1: expected the header {','.join(COLUMNS)} (then optionally any of "
+            f"{', '.join(OPTIONAL)}), got {','.join(rows[0])}"
+        )
     lookup = {a.lower(): i for i, a in enumerate(activities)}
     segments: list[Segment] = []
     for lineno, row in enumerate(rows[1:], start=2):
         if not any(c.strip() for c in row):
             continue
-        if len(row) != len(COLUMNS):
-            raise InputError(f"{path}:{lineno}: expected {len(COLUMNS)} fields, got {len(row)}")
-        seg = _row(path, lineno, [c.strip() for c in row], raw_root, lookup, activities, default_fps)
+        if len(row) != len(header):
+            raise InputError(f"{path}:{lineno}: expected {len(header)} fields, got {len(row)}")
+        row = [c.strip() for c in row]
+        opts = dict(zip(extra, row[len(COLUMNS):], strict=True))
+        seg = _row(path, lineno, row[: len(COLUMNS)], opts, raw_root, lookup, activities, default_fps)
         if not allow_outside_raw:
             _contained(seg.where(path), Path(raw_root) / seg.recording, Path(raw_root).resolve())
         segments.append(seg)
@@ -66,7 +85,7 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
     return segments
 
 
-def _row(path, lineno, row, raw_root, lookup, activities, default_fps) -> Segment:
+def _row(path, lineno, row, opts, raw_root, lookup, activities, default_fps) -> Segment:
     rec, modality, participant, activity, start, end, fps = row
     where = f"{path}:{lineno}"
     if not rec:
@@ -87,14 +106,51 @@ def _row(path, lineno, row, raw_root, lookup, activities, default_fps) -> Segmen
     rate = finite_number(where, "fps", fps) if fps else default_fps
     if rate <= 0:
         raise InputError(f"{where}: expected fps > 0, got {rate}")
+    fmt, time_unit, rate_hz, accel_unit = _options(where, modality, opts)
     target = raw_root / rec
-    if modality == "wearable":
+    if modality == "wearable" and fmt == "csv":
+        if not target.is_file():
+            raise InputError(f"{where}: expected an accelerometer CSV file (format csv), got no file {target}")
+    elif modality == "wearable":
         acc = target / "ACC.csv" if target.is_dir() else target
         if not acc.is_file():
             raise InputError(f"{where}: expected an E4 export folder holding ACC.csv, got no {acc}")
     elif not target.is_dir():
         raise InputError(f"{where}: expected an OpenPose --write_json folder, got no folder {target}")
-    return Segment(lineno, rec, modality, participant, lookup[activity.lower()], start_s, end_s, rate)
+    return Segment(lineno, rec, modality, participant, lookup[activity.lower()], start_s, end_s, rate,
+                   fmt, time_unit, rate_hz, accel_unit)
+
+
+def _options(where: str, modality: str, opts: dict[str, str]) -> tuple[str, str, float | None, str]:
+    """The reader and its options. Units are never guessed: a wrong one (ms read as s, m/s^2 read as
+    g) would give plausible-looking but wrong windows, so a CSV row must say them."""
+    fmt = opts.get("format", "").lower() or "e4"
+    time_unit = opts.get("time_unit", "").lower()
+    accel_unit = opts.get("accel_unit", "").lower().replace("m/s2", "m/s^2")
+    rate_text = opts.get("rate_hz", "")
+    if modality == "camera":
+        if any(opts.values()):
+            raise InputError(f"{where}: expected format, time_unit, rate_hz and accel_unit empty on a camera row "
+                             "(they describe wearable CSV files)")
+        return "e4", "", None, ""
+    if fmt not in FORMATS:
+        raise InputError(f"{where}: expected format {' or '.join(FORMATS)}, got {fmt!r}")
+    if fmt == "e4":
+        if time_unit or rate_text or accel_unit:
+            raise InputError(f"{where}: expected time_unit, rate_hz and accel_unit empty for format e4 "
+                             "(ACC.csv states its own rate and unit)")
+        return fmt, "", None, ""
+    if time_unit and time_unit not in TIME_UNITS:
+        raise InputError(f"{where}: expected time_unit {', '.join(TIME_UNITS)} or empty, got {time_unit!r}")
+    if accel_unit not in ACCEL_UNITS:
+        raise InputError(f"{where}: expected accel_unit g or m/s^2 for format csv, got {accel_unit!r}")
+    rate_hz = finite_number(where, "rate_hz", rate_text) if rate_text else None
+    if rate_hz is not None and rate_hz <= 0:
+        raise InputError(f"{where}: expected rate_hz > 0, got {rate_hz:g}")
+    if (rate_hz is None) == (not time_unit):
+        raise InputError(f"{where}: expected exactly one of time_unit (the file has a time column) or rate_hz "
+                         "(it has none) for format csv")
+    return fmt, time_unit, rate_hz, accel_unit
 
 
 def _contained(where: str, target: Path, root: Path) -> None:
@@ -115,6 +171,11 @@ def _check_consistency(path: Path, segments: list[Segment]) -> None:
     for rec, segs in by_rec.items():
         first = segs[0]
         for s in segs[1:]:
+            if s.options() != first.options():
+                raise InputError(
+                    f"{path}:{s.line}: expected recording {rec!r} to keep the format and options of "
+                    f"line {first.line}, got different ones"
+                )
             if s.participant != first.participant or s.modality != first.modality:
                 raise InputError(
                     f"{path}:{s.line}: expected recording {rec!r} to keep participant "

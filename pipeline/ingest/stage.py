@@ -15,7 +15,7 @@ from approach_rl.console import progress, warn
 from approach_rl.errors import InputError
 from approach_rl.paths import Paths
 
-from . import e4, manifest, openpose, pose, report
+from . import accel_csv, e4, manifest, openpose, pose, report
 from .config import (
     CAMERA_WINDOW_FRAMES,
     COCO_JOINTS,
@@ -66,7 +66,9 @@ class IngestResult:
 
 def _source(paths: Paths, seg: manifest.Segment) -> Path:
     target = paths.raw / seg.recording
-    return e4.acc_file(target) if seg.modality == "wearable" else target
+    if seg.modality == "wearable" and seg.format == "e4":
+        return e4.acc_file(target)
+    return target
 
 
 def _segments(cfg: IngestConfig, paths: Paths) -> list[manifest.Segment]:
@@ -137,8 +139,15 @@ def _check_end(cfg: IngestConfig, paths: Paths, seg: manifest.Segment, duration_
         )
 
 
+def _read_wearable(src: Path, seg: manifest.Segment) -> e4.Accelerometer:
+    """The reader the manifest's ``format`` names; each returns g at ``WEARABLE_RATE_HZ``."""
+    if seg.format == "csv":
+        return accel_csv.read_csv(src, seg.time_unit, seg.rate_hz, seg.accel_unit)
+    return e4.read_acc(src)
+
+
 def _wearable(cfg, paths, src: Path, segs, w: Windows) -> None:
-    acc = e4.read_acc(src)
+    acc = _read_wearable(src, segs[0])
     xyz = acc.xyz_g
     n = xyz.shape[0]
     for seg in segs:

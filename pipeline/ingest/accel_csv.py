@@ -1,0 +1,115 @@
+"""Generic accelerometer CSV (manifest ``format = csv``): a header row, then one sample per row.
+
+Columns are found by name, case-insensitively; other columns are ignored. The result is the same
+:class:`e4.Accelerometer` the E4 reader returns (g at ``WEARABLE_RATE_HZ``), so windowing is shared.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from approach_rl.errors import InputError
+
+from .config import WEARABLE_RATE_HZ
+from .e4 import Accelerometer, resample
+
+TIME_NAMES = ("time", "timestamp", "t")
+AXIS_NAMES = {"x": ("x", "ax", "acc_x"), "y": ("y", "ay", "acc_y"), "z": ("z", "az", "acc_z")}
+SECONDS_PER = {"s": 1.0, "ms": 1e-3, "ns": 1e-9}
+STANDARD_GRAVITY = 9.80665
+"""m/s^2 per g (the SI definition; Android and Apple export m/s^2 with it)."""
+MAX_GAP_S = 1.0
+"""Longest gap between timestamps that is bridged by interpolation: a longer one (watch off, lost
+connection) would become invented windows of straight lines, so it stops with its line."""
+
+
+def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str) -> Accelerometer:
+    """Read one CSV; ``time_unit`` when it has a time column, else ``rate_hz`` (see manifest._options)."""
+    path = Path(path)
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        head = f.readline()
+    if not head.strip():
+        raise InputError(f"{path}:1: expected a header row naming the columns x, y, z, got an empty file")
+    # the separator is the header's: phone apps write ',', ';' or tabs
+    sep = next((c for c in ",;\t" if c in head), ",")
+    names = [c.strip().lower() for c in next(csv.reader([head], delimiter=sep))]
+    cols = [_column(path, names, axis, AXIS_NAMES[axis]) for axis in "xyz"]
+    # with rate_hz the samples are taken as evenly spaced at that rate, and a time column is ignored
+    tcol = _column(path, names, "time", TIME_NAMES) if rate_hz is None else None
+    use = ([tcol] if tcol is not None else []) + cols
+    data, lines = _rows(path, sep, len(names), use)
+    xyz = data[:, -3:] / (STANDARD_GRAVITY if accel_unit == "m/s^2" else 1.0)
+    if tcol is None:
+        return Accelerometer(0.0, float(rate_hz), resample(xyz, rate_hz, WEARABLE_RATE_HZ).astype(np.float32))
+    t = data[:, 0] * SECONDS_PER[time_unit]
+    _check_times(path, t, lines)
+    rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 else WEARABLE_RATE_HZ
+    return Accelerometer(float(t[0]), float(rate), _resample_times(xyz, t - t[0], rate).astype(np.float32))
+
+
+def _column(path: Path, names: list[str], what: str, accepted: tuple[str, ...]) -> int:
+    found = [i for i, n in enumerate(names) if n in accepted]
+    if len(found) > 1:
+        raise InputError(f"{path}:1: expected one {what} column, got {len(found)}: "
+                         f"{', '.join(names[i] for i in found)}")
+    if not found:
+        hint = " (or set rate_hz in the manifest for a file without one)" if what == "time" else ""
+        raise InputError(f"{path}:1: expected a {what} column named {' or '.join(accepted)}{hint}, "
+                         f"got the header {','.join(names)}")
+    return found[0]
+
+
+def _rows(path: Path, sep: str, width: int, use: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """The used columns as float64 and each row's file line. Fast parse first; when it fails (or
+    leaves a blank), the slow scan finds the first bad line to name it. Blank lines are skipped."""
+    try:
+        df = pd.read_csv(path, sep=sep, header=None, skiprows=1, names=list(range(width)), dtype=np.float64,
+                         skipinitialspace=True, skip_blank_lines=False, encoding="utf-8-sig", engine="c")
+        arr = df[use].to_numpy()
+        if len(arr) and np.isfinite(arr).all():
+            return arr, np.arange(len(arr)) + 2
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
+        pass
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        rows = list(csv.reader(f, delimiter=sep))
+    vals, lines = [], []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not any(c.strip() for c in row):
+            continue
+        if len(row) != width:
+            raise InputError(f"{path}:{lineno}: expected {width} fields as in the header, got {len(row)}")
+        try:
+            v = [float(row[i]) for i in use]
+        except ValueError:
+            raise InputError(f"{path}:{lineno}: expected numbers in the time and x, y, z columns, "
+                             f"got {sep.join(row)!r}") from None
+        if not np.isfinite(v).all():
+            raise InputError(f"{path}:{lineno}: expected finite numbers, got {sep.join(row)!r}")
+        vals.append(v)
+        lines.append(lineno)
+    if not vals:
+        raise InputError(f"{path}:2: expected accelerometer rows after the header, got none")
+    return np.array(vals), np.array(lines)
+
+
+def _check_times(path: Path, t: np.ndarray, lines: np.ndarray) -> None:
+    dt = np.diff(t)
+    for bad, what in ((dt <= 0, "increasing time"), (dt > MAX_GAP_S, f"samples at most {MAX_GAP_S:g} s apart")):
+        if bad.any():
+            i = int(np.argmax(bad)) + 1
+            raise InputError(f"{path}:{lines[i]}: expected {what}, got {t[i]:.9g} s after {t[i - 1]:.9g} s")
+
+
+def _resample_times(xyz: np.ndarray, t: np.ndarray, rate: float) -> np.ndarray:
+    """Irregular timestamps onto the 32 Hz grid by linear interpolation, after the same box filter
+    as ``e4.resample`` when the mean rate is higher (evenly spaced times then give E4's result)."""
+    width = int(round(rate / WEARABLE_RATE_HZ))
+    if width > 1:
+        kernel = np.ones(width) / width
+        padded = np.pad(xyz, ((width // 2, width - 1 - width // 2), (0, 0)), mode="edge")
+        xyz = np.stack([np.convolve(padded[:, k], kernel, mode="valid") for k in range(3)], axis=1)
+    t_out = np.arange(int(np.floor(t[-1] * WEARABLE_RATE_HZ + 1e-6)) + 1) / WEARABLE_RATE_HZ
+    return np.stack([np.interp(t_out, t, xyz[:, k]) for k in range(3)], axis=1)
