@@ -15,7 +15,6 @@ from approach_rl.cli.main import app
 from approach_rl.errors import InputError
 from approach_rl.paths import Paths
 from approach_rl.sim.predictions import PredictionPools
-from approach_rl.sim.user_model import UserModel
 from typer.testing import CliRunner
 
 runner = CliRunner()
@@ -169,21 +168,14 @@ def test_a_hard_link_cycle_is_read_once(tmp_path):
     assert PredictionPools.load(path).count.sum() == 120
 
 
-@pytest.fixture
-def policy_project(in_tmp):
-    paths = Paths()
-    UserModel.paper().save(paths.user_model)
-    return paths
-
-
-def test_a_garbage_prediction_cache_is_one_line(policy_project):
-    policy_project.ar_predictions.write_bytes(b"not hdf5 at all\n" * 10)
+def test_a_garbage_prediction_cache_is_one_line(paper_project):
+    paper_project.ar_predictions.write_bytes(b"not hdf5 at all\n" * 10)
     _one_line(runner.invoke(app, ["train-policy", "p1", "--episodes", "256"]),
-              f"{policy_project.ar_predictions}: not an HDF5 file written by approach-rl train-ar")
+              f"{paper_project.ar_predictions}: not an HDF5 file written by approach-rl train-ar")
 
 
-def test_an_external_link_in_the_prediction_cache_stops_evaluate_reading_outside(policy_project, in_tmp):
-    path = _predictions(policy_project.ar_predictions)
+def test_an_external_link_in_the_prediction_cache_stops_evaluate_reading_outside(paper_project, in_tmp):
+    path = _predictions(paper_project.ar_predictions)
     _external_link(path, in_tmp / "outside.h5")
     _one_line(runner.invoke(app, ["train-policy", "p1", "--episodes", "256"]), "is a link to")
 

@@ -7,8 +7,6 @@ from pathlib import Path
 import pytest
 import torch
 from approach_rl.cli.main import app
-from approach_rl.paths import Paths
-from approach_rl.sim.user_model import UserModel
 from typer.testing import CliRunner
 
 runner = CliRunner()
@@ -28,12 +26,6 @@ def _crafted(path: Path, marker: Path, **fields) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     torch.save({"format": "approach-rl-policy/1", "payload": _Payload(marker), **fields}, path)
 
-
-@pytest.fixture
-def project(in_tmp):
-    paths = Paths()
-    UserModel.paper().save(paths.user_model)
-    return paths
 
 
 def _check(result, marker: Path, path: Path) -> None:
@@ -55,17 +47,17 @@ def test_the_payload_does_run_code_when_unpickled_unsafely(tmp_path):
     ["export", "p1", "--out", "robot"],
     ["train-policy", "p2", "--navigator", "p1", "--episodes", "256"],
 ])
-def test_crafted_policy_runs_no_code(project, args):
-    marker = project.models.resolve().parent / "marker"
+def test_crafted_policy_runs_no_code(paper_project, args):
+    marker = paper_project.models.resolve().parent / "marker"
     for which in ("p1", "p2"):
-        _crafted(project.policy_model(which), marker)
+        _crafted(paper_project.policy_model(which), marker)
     result = runner.invoke(app, args)
-    _check(result, marker, project.policy_model("p1"))
+    _check(result, marker, paper_project.policy_model("p1"))
 
 
-def test_crafted_checkpoint_runs_no_code_on_resume(project):
-    marker = project.models.resolve().parent / "marker"
-    ckpt = project.models / "checkpoints" / "p1_seed0.ckpt"
+def test_crafted_checkpoint_runs_no_code_on_resume(paper_project):
+    marker = paper_project.models.resolve().parent / "marker"
+    ckpt = paper_project.models / "checkpoints" / "p1_seed0.ckpt"
     _crafted(ckpt, marker, fingerprint="anything")
     result = runner.invoke(app, ["train-policy", "p1", "--resume", "--episodes", "256"])
     _check(result, marker, ckpt)

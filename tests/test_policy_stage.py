@@ -13,7 +13,6 @@ from approach_rl.cli.main import app
 from approach_rl.paths import Paths
 from approach_rl.policy import PolicyNet, load_policy, save_policy, spec
 from approach_rl.sim.navigator import scripted_actions
-from approach_rl.sim.user_model import UserModel
 from typer.testing import CliRunner
 
 runner = CliRunner()
@@ -49,16 +48,10 @@ def scripted_p1(paths: Paths) -> None:
     save_policy(net, paths.policy_model("p1"), {"which": "p1", "config": {}})
 
 
-@pytest.fixture
-def project(in_tmp):
-    paths = Paths()
-    UserModel.paper().save(paths.user_model)
-    return paths
 
-
-def test_p1_writes_model_test_metrics_and_curves(project, capsys):
-    metrics = train("p1", paths=project, **TINY)
-    rep = project.reports / "policy"
+def test_p1_writes_model_test_metrics_and_curves(paper_project, capsys):
+    metrics = train("p1", paths=paper_project, **TINY)
+    rep = paper_project.reports / "policy"
     saved = json.loads((rep / "p1_test.json").read_text())
     assert saved == metrics
     for key in ("success_rate", "per_activity", "mean_distance", "success_distance", "mean_reward"):
@@ -67,14 +60,14 @@ def test_p1_writes_model_test_metrics_and_curves(project, capsys):
     assert saved["episodes"] == 200 and "scripted" in saved
     assert (rep / "p1_curves.csv").read_text().startswith("update,episodes,epsilon,success_rate")
     assert (rep / "p1_curves.png").stat().st_size > 0
-    net = load_policy(project.policy_model("p1"))
+    net = load_policy(paper_project.policy_model("p1"))
     assert net.meta["config"]["episodes"] == 512 and net.meta["actions"] == ["FWD", "L", "R"]
     a = net.act(np.zeros((5, 12), np.float32))
     assert a.shape == (5,) and a.dtype == np.int64
-    blob = torch.load(project.policy_model("p1"), weights_only=False)
+    blob = torch.load(paper_project.policy_model("p1"), weights_only=False)
     assert all(torch.equal(blob["state_dict"][k], v) for k, v in net.state_dict().items())
     capsys.readouterr()
-    assert run("p1", paths=project, **TINY).action == "up to date"
+    assert run("p1", paths=paper_project, **TINY).action == "up to date"
     assert "train-policy p1: up to date (nothing changed)" in capsys.readouterr().out
 
 
@@ -88,19 +81,19 @@ def test_hand_built_p1_is_the_scripted_navigator(tmp_path):
     assert (net.act(obs)[away] == scripted_actions(obs)[away]).all()
 
 
-def test_p2_after_the_scripted_navigator(project):
-    metrics = train("p2", paths=project, navigator="scripted", **TINY)
+def test_p2_after_the_scripted_navigator(paper_project):
+    metrics = train("p2", paths=paper_project, navigator="scripted", **TINY)
     for key in ("success_rate", "per_activity", "mean_distance", "success_distance", "mean_reward",
                 "random_mean_reward", "oracle_mean_reward", "p2_share_best_constant_to_oracle",
                 "p2_share_lookup_to_bayes", "table4"):
         assert key in metrics
     assert metrics["oracle_mean_reward"] >= metrics["random_mean_reward"]
-    assert load_policy(project.policy_model("p2")).meta["navigator"] == "scripted"
+    assert load_policy(paper_project.policy_model("p2")).meta["navigator"] == "scripted"
 
 
-def test_p2_needs_p1_unless_scripted(project):
+def test_p2_needs_p1_unless_scripted(paper_project):
     with pytest.raises(errors.MissingArtifactError, match=r"p1.pt not found: run `approach-rl train-policy p1` first"):
-        train("p2", paths=project, **TINY)
+        train("p2", paths=paper_project, **TINY)
 
 
 def test_missing_user_model_names_derive_ranges(in_tmp):
@@ -108,48 +101,48 @@ def test_missing_user_model_names_derive_ranges(in_tmp):
         train("p1", paths=Paths(), **TINY)
 
 
-def test_unknown_policy_is_a_config_error(project):
+def test_unknown_policy_is_a_config_error(paper_project):
     with pytest.raises(errors.ConfigError, match="expected p1 or p2"):
-        train("p3", paths=project)  # type: ignore[arg-type]
+        train("p3", paths=paper_project)  # type: ignore[arg-type]
 
 
-def test_cli_trains_p2_after_p1(project):
-    scripted_p1(project)
+def test_cli_trains_p2_after_p1(paper_project):
+    scripted_p1(paper_project)
     args = ["--episodes", "512", "--episodes-per-update", "256", "--test-episodes", "200"]
     r2 = runner.invoke(app, ["train-policy", "p2", *args])
     assert r2.exit_code == 0, r2.output
-    assert load_policy(project.policy_model("p2")).meta["navigator"] == "p1"
+    assert load_policy(paper_project.policy_model("p2")).meta["navigator"] == "p1"
 
 
-def test_cli_missing_p1_exits_with_a_one_line_message(project):
+def test_cli_missing_p1_exits_with_a_one_line_message(paper_project):
     r = runner.invoke(app, ["train-policy", "p2", "--episodes", "256"])
     assert r.exit_code == 3
     assert "train-policy p1" in r.output and "Traceback" not in r.output
 
 
-def test_seeds_report_mean_and_confidence_interval(project):
-    train("p1", paths=project, seeds=2, **TINY)
-    summary = json.loads((project.reports / "policy" / "p1_seeds.json").read_text())
+def test_seeds_report_mean_and_confidence_interval(paper_project):
+    train("p1", paths=paper_project, seeds=2, **TINY)
+    summary = json.loads((paper_project.reports / "policy" / "p1_seeds.json").read_text())
     sr = summary["metrics"]["success_rate"]
     assert summary["seeds"] == [0, 1] and sr["ci95_low"] <= sr["mean"] <= sr["ci95_high"]
-    assert (project.models / "p1_seed1.pt").exists()
+    assert (paper_project.models / "p1_seed1.pt").exists()
 
 
-def test_toml_table_sets_the_policy_config(project, tmp_path):
+def test_toml_table_sets_the_policy_config(paper_project, tmp_path):
     toml = tmp_path / "approach-rl.toml"
     toml.write_text("[policy.p1]\nepisodes = 512\nepisodes_per_update = 256\ntest_episodes = 100\n")
-    train("p1", paths=project, toml=toml)
-    assert load_policy(project.policy_model("p1")).meta["config"]["episodes"] == 512
+    train("p1", paths=paper_project, toml=toml)
+    assert load_policy(paper_project.policy_model("p1")).meta["config"]["episodes"] == 512
 
 
 
-def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(project, tmp_path):
-    train("p1", paths=project, **TINY)
-    train("p2", paths=project, navigator="scripted", **TINY)
+def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(paper_project, tmp_path):
+    train("p1", paths=paper_project, **TINY)
+    train("p2", paths=paper_project, navigator="scripted", **TINY)
 
     def state(which, toml=None):
         cfg = settings.load(toml, policy={"navigator": "scripted", which: TINY})
-        return stages.status(f"train-policy {which}", spec(cfg, project, which=which), project)
+        return stages.status(f"train-policy {which}", spec(cfg, paper_project, which=which), paper_project)
 
     assert state("p1").up_to_date and state("p2").up_to_date
     toml = tmp_path / "approach-rl.toml"
@@ -162,38 +155,38 @@ def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(project, tmp_path)
     assert state("p1", toml) == stages.StageStatus(False, "config changed")
 
 
-def test_resume_of_several_seeds_keeps_the_seeds_that_had_finished(project, monkeypatch):
+def test_resume_of_several_seeds_keeps_the_seeds_that_had_finished(paper_project, monkeypatch):
     from approach_rl.policy import stage
 
-    full = train("p1", paths=project, seeds=2, **TINY)
+    full = train("p1", paths=paper_project, seeds=2, **TINY)
     # an interruption during seed 1: its model is not written yet and the stage is not recorded
-    (project.models / "p1_seed1.pt").unlink()
-    project.lock.unlink()
+    (paper_project.models / "p1_seed1.pt").unlink()
+    paper_project.lock.unlink()
     trained = []
     real = stage._train_one
     monkeypatch.setattr(stage, "_train_one", lambda which, stem, cfg, *a: trained.append(cfg.seed) or real(which, stem, cfg, *a))
-    resumed = train("p1", paths=project, seeds=2, resume=True, **TINY)
+    resumed = train("p1", paths=paper_project, seeds=2, resume=True, **TINY)
     assert trained == [1]  # seed 0 kept, only seed 1 trained again
     assert resumed == full
-    seeds = json.loads((project.reports / "policy" / "p1_seeds.json").read_text())
+    seeds = json.loads((paper_project.reports / "policy" / "p1_seeds.json").read_text())
     assert seeds["seeds"] == [0, 1]
     # without --resume every seed trains again
     trained.clear()
-    train("p1", paths=project, seeds=2, force=True, **TINY)
+    train("p1", paths=paper_project, seeds=2, force=True, **TINY)
     assert trained == [0, 1]
 
 
-def test_p2_test_json_and_the_report_print_the_same_figures(project):
+def test_p2_test_json_and_the_report_print_the_same_figures(paper_project):
     """One Table 4 computation: train-policy's test and evaluate agree on the same worlds."""
     from approach_rl import evaluate
 
-    scripted_p1(project)
-    p2 = train("p2", paths=project, **TINY)
+    scripted_p1(paper_project)
+    p2 = train("p2", paths=paper_project, **TINY)
     cfg = settings.load(evaluate={"episodes": TINY["test_episodes"],
                                   "batch_episodes": TINY["test_episodes"], "all_seeds": False})
     pipeline.run_stage(policy.other_reading_stage(), settings.load(policy={"p2": TINY}),
-                       paths=project)
-    rep = pipeline.run_stage(evaluate.STAGE, cfg, paths=project).result
+                       paths=paper_project)
+    rep = pipeline.run_stage(evaluate.STAGE, cfg, paths=paper_project).result
     for key in ("p2_mean_reward", "random_mean_reward", "oracle_mean_reward",
                 "p2_share_best_constant_to_oracle", "p2_share_lookup_to_bayes",
                 "p2_share_random_to_oracle", "p1p2_success_rate_pct", "impact_pct"):

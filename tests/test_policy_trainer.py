@@ -9,7 +9,6 @@ import pytest
 import torch
 from approach_rl import config, errors, policy, runner, seeding, settings
 from approach_rl.errors import ConfigError
-from approach_rl.paths import Paths
 from approach_rl.policy.collect import P1Collector, P2Collector, leave_one_out
 from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
 from approach_rl.policy.net import PolicyNet, sample
@@ -207,15 +206,9 @@ def train(which, *, paths, navigator=None, force=False, **overrides):
     return runner.run_stage(policy.train_stage(which), cfg, paths=paths, force=force).result
 
 
-@pytest.fixture
-def project(in_tmp):
-    paths = Paths()
-    UserModel.paper().save(paths.user_model)
-    return paths
 
-
-def test_p2_trains_and_beats_a_uniform_random_last_step(project):
-    metrics = train("p2", paths=project, navigator="scripted", episodes=24_576,
+def test_p2_trains_and_beats_a_uniform_random_last_step(paper_project):
+    metrics = train("p2", paths=paper_project, navigator="scripted", episodes=24_576,
                     episodes_per_update=1_024, test_episodes=1_500, lr_schedule="constant",
                     entropy_coef=0.01, entropy_schedule="constant", checkpoint_every_updates=0)
     gain = metrics["mean_reward"] - metrics["random_mean_reward"]
@@ -223,10 +216,10 @@ def test_p2_trains_and_beats_a_uniform_random_last_step(project):
     assert gain > 0.5 * gap, metrics["p2_share_random_to_oracle"]
 
 
-def test_p2_runs_are_reproducible(project):
+def test_p2_runs_are_reproducible(paper_project):
     kw = {"samples_per_state": 3, "episodes": 2_048, "episodes_per_update": 512, "test_episodes": 200}
-    a = train("p2", paths=project, navigator="scripted", force=True, **kw)
-    b = train("p2", paths=project, navigator="scripted", force=True, **kw)
+    a = train("p2", paths=paper_project, navigator="scripted", force=True, **kw)
+    b = train("p2", paths=paper_project, navigator="scripted", force=True, **kw)
     assert a == b
 
 
