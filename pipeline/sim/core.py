@@ -294,24 +294,24 @@ def step(world: World, b: Batch, actions: np.ndarray) -> tuple[np.ndarray, np.nd
     too_close = (d < b.stop_lo) & (delta < -NO_CHANGE_M)
     in_range = (d >= b.stop_lo) & (d <= b.stop_hi)
     too_far = d > cfg.too_far_m
-    lost = False
-    if cfg.view_check == "every_step":  # the user left the field of view on this step
-        lost = (np.abs(alpha_prev) <= world.half_fov) & (np.abs(b.alpha) > world.half_fov)
+    # every_step: the user left the field of view on this step
+    lost = ((np.abs(alpha_prev) <= world.half_fov) & (np.abs(b.alpha) > world.half_fov)
+            if cfg.view_check == "every_step" else np.zeros(len(d), dtype=bool))
     done = in_range | too_close | too_far | lost | (b.t >= np.uint64(cfg.max_steps))
     code = np.zeros(len(d), dtype=np.int64)
     if done.any():
         idx = np.flatnonzero(done)
-        code[idx] = terminal_codes(world, b, idx, in_range[idx], too_far[idx])
-        code[idx] = np.where(too_close[idx], TOO_CLOSE, code[idx])
-        if cfg.view_check == "every_step":
-            code[idx] = np.where((code[idx] == TIMEOUT) & lost[idx], OUT_OF_VIEW, code[idx])
+        code[idx] = terminal_codes(world, b, idx, in_range[idx], too_far[idx], too_close[idx],
+                                   lost[idx])
         reward[idx] = np.where(code[idx] == SUCCESS, cfg.r1_success, cfg.r1_failure)
     return obs, reward, code, a, dis
 
 
-def terminal_codes(world: World, b: Batch, idx: np.ndarray, in_range: np.ndarray, too_far: np.ndarray) -> np.ndarray:
-    """End codes of the ended rows ``idx``: in the stopping range the stopping rule decides."""
-    code = np.where(too_far, TOO_FAR, TIMEOUT)
+def terminal_codes(world: World, b: Batch, idx: np.ndarray, in_range: np.ndarray,
+                   too_far: np.ndarray, too_close: np.ndarray, lost: np.ndarray) -> np.ndarray:
+    """End codes of the ended rows ``idx``: in the stopping range the stopping rule decides;
+    elsewhere too_far, too_close, then a user lost from view; else the step limit (timeout)."""
+    code = np.select([too_far, too_close, lost], [TOO_FAR, TOO_CLOSE, OUT_OF_VIEW], TIMEOUT)
     ir = idx[in_range]
     if ir.size:
         code[in_range] = world.stop_code(b.x[ir], b.y[ir], b.fx[ir], b.fy[ir], b.d[ir],
