@@ -174,13 +174,19 @@ def wrote(name: str, path: Path, paths: Paths) -> bool:
 
 def record(name: str, spec: StageSpec, paths: Paths) -> None:
     """Record a finished stage's config and input/output hashes in the lock file."""
-    lock = read_lock(paths)
-    lock[name] = {
+    write_record(name, {
         "config_hash": config_hash(spec.config),
         "config": spec.config,
         "inputs": {key(p): file_hash(p) for p in spec.inputs if Path(p).exists()},
         "outputs": {key(p): file_hash(p) for p in spec.outputs},
-    }
+    }, paths)
+
+
+def write_record(name: str, entry: dict[str, Any], paths: Paths) -> None:
+    """Put one stage's record into the lock file (read, update, replace; callers hold the
+    folder lock). A sweep also writes records whose hashes it already knows."""
+    lock = read_lock(paths)
+    lock[name] = entry
     atomic.write_json(paths.lock, lock)
 
 

@@ -80,7 +80,7 @@ def _stages(vdir: Path, raw: Path, store: Store, until: str | None, synth_record
     paths = variant_paths(vdir, raw)
     with stages.folder_lock(paths):
         if synth_record is not None:  # the sweep wrote the shared raw folder: say so in our lock
-            _write_record(paths, "synth", synth_record)
+            stages.write_record("synth", synth_record, paths)
         for stage in runner.STAGES:
             if stage.name != "synth":
                 _stage(stage, cfg, paths, vdir, store, out)
@@ -110,16 +110,8 @@ def _stage(stage: stages.Stage, cfg: settings.Settings, paths: Paths, vdir: Path
                 out["ran"].append(stage.name)
                 return
     record = store.link_into(key, vdir)
-    _write_record(paths, stage.name, {**record, "inputs": inputs})
+    stages.write_record(stage.name, {**record, "inputs": inputs}, paths)
     out["linked"].append(stage.name)
-
-
-def _write_record(paths: Paths, name: str, record: dict[str, Any]) -> None:
-    """What :func:`approach_rl.stages.record` writes, from hashes already known (the caller
-    holds the folder lock)."""
-    lock = stages.read_lock(paths)
-    lock[name] = record
-    atomic.write_json(paths.lock, lock)
 
 
 def read_result(vdir: Path) -> dict[str, Any] | None:
