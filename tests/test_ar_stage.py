@@ -17,6 +17,10 @@ from approach_rl.paths import Paths
 from approach_rl.settings import Settings
 from typer.testing import CliRunner
 
+# The module-scoped fixture below is built once only if every test here runs on one
+# xdist worker (make test uses --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_ar_stage")
+
 runner = CliRunner()
 
 

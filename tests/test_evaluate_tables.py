@@ -10,6 +10,10 @@ from approach_rl import ACTIVITIES, PAPER_CITATION, stats
 from approach_rl.evaluate import paper, tables
 from approach_rl.evaluate.schema import last_step_methods, ls, required_columns
 
+# The module-scoped fixture below is built once only if every test here runs on one
+# xdist worker (make test uses --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_evaluate_tables")
+
 
 @pytest.fixture(scope="module")
 def episodes() -> pd.DataFrame:

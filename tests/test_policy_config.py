@@ -36,7 +36,8 @@ def test_the_action_table_in_the_toml_alone_changes_both_policies_end_to_end(in_
     paths = Paths()
     kw = {"episodes": 8192, "episodes_per_update": 256, "test_episodes": 300,
           "epsilon_decay_episodes": 2048}  # run --quick's P1 budget: near 100% success
-    cfg = settings.load(toml, policy={"p1": kw, "p2": kw},
+    # P2 only has to train under the new table, not well: a quarter of the budget
+    cfg = settings.load(toml, policy={"p1": kw, "p2": {**kw, "episodes": 2048}},
                         evaluate={"episodes": 300, "batch_episodes": 300})
     runner.run_stage(derive.STAGE, cfg, paths=paths)
     p1 = runner.run_stage(policy.train_stage("p1"), cfg, paths=paths).result

@@ -13,7 +13,7 @@ import pytest
 import torch
 from approach_rl.sim.user_model import UserModel
 
-TOML = "[policy.p1]\nepisodes = 15360\nepisodes_per_update = 256\ntest_episodes = 100\ncheckpoint_every_updates = 1\nnum_threads = 1\n"
+TOML = "[policy.p1]\nepisodes = 7680\nepisodes_per_update = 256\ntest_episodes = 100\ncheckpoint_every_updates = 1\nnum_threads = 1\n"
 CMD = [sys.executable, "-m", "approach_rl.cli.main", "-q", "train-policy", "p1"]
 
 
@@ -35,7 +35,7 @@ def test_resume_after_sigkill_equals_uninterrupted(tmp_path):
     deadline = time.monotonic() + 300
     while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
-    # the first checkpoint lands after update 1 of 60: killing now leaves most of the run to do
+    # the first checkpoint lands after update 1 of 30: killing now leaves most of the run to do
     os.kill(proc.pid, signal.SIGKILL)
     assert proc.wait() == -signal.SIGKILL, "the run ended before the kill"
     assert not (killed / "models" / "p1.pt").exists()

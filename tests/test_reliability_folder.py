@@ -21,6 +21,10 @@ from approach_rl import runner, settings
 from approach_rl.cli.main import app
 from typer.testing import CliRunner
 
+# The module-scoped fixture below is built once only if every test here runs on one
+# xdist worker (make test uses --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_reliability_folder")
+
 cli = CliRunner()
 CMD = [sys.executable, "-m", "approach_rl.cli.main"]
 LOCK = Path("data/processed/approach-rl.lock.json")

@@ -20,6 +20,10 @@ from approach_rl.sweep.run import prepare, resolve, run_sweep
 from approach_rl.sweep.variant import CONFIG, RESULT, run_variant, variant_paths
 from typer.testing import CliRunner
 
+# The module-scoped fixture below is built once only if every test here runs on one
+# xdist worker (make test uses --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_sweep")
+
 # smaller than --quick: the data, recognizers and P1 of every test here take seconds
 TINY = """
 [synth]

@@ -16,6 +16,10 @@ from approach_rl.settings import Settings
 from approach_rl.synth.disengagement import TABLE1_RANGES
 from typer.testing import CliRunner
 
+# The module-scoped fixture below is built once only if every test here runs on one
+# xdist worker (make test uses --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("test_synth")
+
 runner = CliRunner()
 TINY = ["--participants", "3", "--minutes", "2"]
 
