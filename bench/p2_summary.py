@@ -53,7 +53,8 @@ def main() -> None:
            "best_constant": best.replace("ls_", "").replace("_reward", ""),
            "R_oracle": float(orc.mean()), "R_random": float(rnd.mean()),
            "share_best_constant_to_oracle": float(s), "share_ci95": [float(lo), float(hi)],
-           "gap_closed_random": float(head["p2_gap_closed"]),
+           "share_random_to_oracle": float(head["p2_share_random_to_oracle"]),
+           "share_lookup_to_bayes": float(head["p2_share_lookup_to_bayes"]),
            "impact_pct": float(head["impact_pct"]), "p2_closer_m": float(head["p2_closer_m"]),
            "p1p2_success_pct": float(head["p1p2_success_rate_pct"]), "p2_failed_last_steps": fails}
     print(json.dumps(row))

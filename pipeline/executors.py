@@ -8,6 +8,7 @@ bar can name them."""
 from __future__ import annotations
 
 import concurrent.futures as cf
+import importlib
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator
@@ -66,15 +67,22 @@ class Local:
         self.threads = max(1, cores() // workers)
         self.fn = fn
         self.pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+        # start every worker now, importing fn's module (torch and the stages, ~3 s), so that
+        # happens while the caller prepares its tasks rather than after the first submit
+        for _ in range(workers):
+            self._submit(importlib.import_module, fn.__module__)
 
     def submit(self, args: tuple) -> cf.Future:
-        # the pool starts its workers in submit, with this process's environment; a value the
-        # user set wins
+        return self._submit(self.fn, *args, self.threads)
+
+    def _submit(self, fn: Callable[..., Any], *args: Any) -> cf.Future:
+        # the pool starts a worker in submit (while none is idle), with this process's
+        # environment; a value the user set wins
         saved = {k: os.environ.get(k) for k in BLAS_THREADS}
         for k in BLAS_THREADS:
             os.environ.setdefault(k, str(self.threads))
         try:
-            return self.pool.submit(self.fn, *args, self.threads)
+            return self.pool.submit(fn, *args)
         finally:
             for k, v in saved.items():
                 if v is None:

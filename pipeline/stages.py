@@ -79,6 +79,8 @@ def file_hash(path: Path) -> str:
     path = Path(path)
     if not path.is_dir():
         return _cached_file_hash(path, path.stat())
+    if (trusted := _pinned.get(os.path.abspath(path))) is not None:
+        return trusted
     files = _files_under(str(path))
     # a folder whose every file keeps its (name, inode, size, mtime) keeps its hash: one walk,
     # no per-file lookups (54,000 of them in the demo's raw folder)
@@ -143,6 +145,28 @@ def learn_folder_memo(known: dict[str, str]) -> None:
     file's name, device, inode, size and mtime, so an entry only matches a folder whose files
     are all unchanged."""
     _folder_memo.update(known)
+
+
+_pinned: dict[str, str] = {}
+"""Folder hashes trusted by path inside :func:`pinned`."""
+
+
+@contextlib.contextmanager
+def pinned(hashes: dict[str, str]) -> Iterator[None]:
+    """Trust these folder hashes, by path, while the block runs, without walking the folders.
+
+    A sweep's parent hashes the shared raw folder once and its variants run inside this: each
+    would otherwise walk the demo's 54,000 files again just to compute the signature that
+    finds the memo entry (~1 s a variant). A folder changed meanwhile is still caught, one run
+    later: the records then hold the old hash, and the next status sees the new one.
+    """
+    saved = dict(_pinned)
+    _pinned.update({os.path.abspath(p): h for p, h in hashes.items()})
+    try:
+        yield
+    finally:
+        _pinned.clear()
+        _pinned.update(saved)
 
 
 def _cached_file_hash(path: Path | str, st: os.stat_result) -> str:

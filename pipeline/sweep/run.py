@@ -114,13 +114,11 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
             raws[h] = shared_raw(cfg, raw_dir, root)
         raw, record = raws[h]
         todo.append((v.id, (str(vdir), str(raw), str(store), until, record)))
-    # hash each shared raw folder here once (synth's check did it for the demo's), and hand the
-    # workers the result: each would otherwise read its files again to hash them
-    for raw, _ in raws.values():
-        stages.file_hash(raw)
-    known = stages.folder_memo()
-    atomic.write_json(memo, dict(list(known.items())[-64:]))
-    todo = [(vid, (*args, known)) for vid, args in todo]
+    # hash each shared raw folder here once and hand the workers the result (stages.pinned):
+    # each would otherwise walk its files again to hash them
+    hashes = {str(raw): stages.file_hash(raw) for raw, _ in raws.values()}
+    atomic.write_json(memo, dict(list(stages.folder_memo().items())[-64:]))
+    todo = [(vid, (*args, hashes[args[1]])) for vid, args in todo]
     info(f"sweep {name}: {len(todo)} variants in {root / name}, {getattr(executor, 'slots', 1)} at a time")
     results = _drive(executor, todo)
     folder = root / name
