@@ -77,10 +77,10 @@ def file_hash(path: Path) -> str:
     Content hashes, not mtimes: a copied or touched but unchanged dataset is not stale.
     """
     path = Path(path)
+    if _pinned and (trusted := _pinned.get(os.path.abspath(path))) is not None:
+        return trusted
     if not path.is_dir():
         return _cached_file_hash(path, path.stat())
-    if (trusted := _pinned.get(os.path.abspath(path))) is not None:
-        return trusted
     files = _files_under(str(path))
     # a folder whose every file keeps its (name, inode, size, mtime) keeps its hash: one walk,
     # no per-file lookups (54,000 of them in the demo's raw folder)
@@ -148,17 +148,17 @@ def learn_folder_memo(known: dict[str, str]) -> None:
 
 
 _pinned: dict[str, str] = {}
-"""Folder hashes trusted by path inside :func:`pinned`."""
+"""File and folder hashes trusted by path inside :func:`pinned`."""
 
 
 @contextlib.contextmanager
 def pinned(hashes: dict[str, str]) -> Iterator[None]:
-    """Trust these folder hashes, by path, while the block runs, without walking the folders.
+    """Trust these file and folder hashes, by path, while the block runs, without reading.
 
-    A sweep's parent hashes the shared raw folder once and its variants run inside this: each
-    would otherwise walk the demo's 54,000 files again just to compute the signature that
-    finds the memo entry (~1 s a variant). A folder changed meanwhile is still caught, one run
-    later: the records then hold the old hash, and the next status sees the new one.
+    A sweep's parent hashes the shared raw data once and its variants run inside this: each
+    would otherwise read the demo's 54,000 raw files again (3.5 s a variant in a fresh worker).
+    A file changed meanwhile is still caught, one run later: the records then hold the old
+    hash, and the next status sees the new one.
     """
     saved = dict(_pinned)
     _pinned.update({os.path.abspath(p): h for p, h in hashes.items()})

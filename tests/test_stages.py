@@ -72,7 +72,7 @@ def test_folder_hash_is_remembered_by_its_files_stats_and_handed_on(tmp_path):
     assert stages.file_hash(folder) != "0" * 32
 
 
-def test_a_pinned_folder_hash_is_trusted_only_inside_the_block(tmp_path):
+def test_a_pinned_hash_is_trusted_only_inside_the_block(tmp_path):
     folder = tmp_path / "raw"
     (folder / "a").mkdir(parents=True)
     (folder / "a" / "x.json").write_text("1")
@@ -80,6 +80,8 @@ def test_a_pinned_folder_hash_is_trusted_only_inside_the_block(tmp_path):
     with stages.pinned({str(folder): "f" * 32}):
         assert stages.file_hash(folder) == "f" * 32  # not walked: the sweep's parent did that
         assert stages.file_hash(folder / "a") != "f" * 32  # by path: a subfolder is hashed
+        with stages.pinned({str(folder / "a" / "x.json"): "d" * 32}):
+            assert stages.file_hash(folder / "a" / "x.json") == "d" * 32
         with stages.pinned({str(tmp_path / "other"): "e" * 32}):
             assert stages.file_hash(folder) == "f" * 32
     assert stages.file_hash(folder) == real

@@ -214,7 +214,7 @@ def test_local_workers_run_variants_in_processes(root, first):
     assert not res.failed
     new = {v.id for v in more} - {v.id for v in vs}
     # seed 2's P1 is in the store already (the killed sweep's); seed 3's runs once, in a worker
-    assert _count({k: res.results[k] for k in new}, P1) == 1
+    assert _count({k: res.results[k] for k in new}, P1) == 1, {k: res.results[k] for k in new}
     assert all(not res.results[v.id]["ran"] and not res.results[v.id]["linked"] for v in vs)
 
 

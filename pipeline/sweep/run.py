@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from approach_rl import atomic, config, executors, runner, settings, stages, synth
+from approach_rl import atomic, config, executors, ingest, runner, settings, stages, synth
 from approach_rl.console import info, progress, warn
 from approach_rl.errors import ApproachRLError
 from approach_rl.paths import Paths
@@ -94,6 +94,14 @@ def shared_raw(cfg: settings.Settings, raw_dir: Path, root: Path) -> tuple[Path,
     return paths.raw, stages.read_lock(paths)["synth"]
 
 
+def _shared_inputs(cfg: settings.Settings, paths: Paths) -> dict[str, str]:
+    """The hashes of what every variant's ingest reads from the shared raw folder (the manifest
+    and each recording), computed once here: the workers trust them (``stages.pinned``) instead
+    of each reading the demo's 54,000 files again."""
+    spec = ingest.STAGE.spec(cfg, paths)
+    return {str(p): stages.file_hash(p) for p in spec.inputs if Path(p).exists()}
+
+
 def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path = Path("runs"),
               config_file: Path | None = None, quick: bool = False, until: str | None = None,
               raw_dir: Path = Paths().raw, swept: list[str] | None = None) -> SweepResult:
@@ -107,18 +115,20 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
     Store(store).root.mkdir(parents=True, exist_ok=True)
     memo = store / FOLDER_HASHES
     stages.learn_folder_memo(_read_memo(memo))
-    todo = []
+    todo, pins, seen = [], {}, set()
     for v, vdir, cfg in planned:
         h = config.config_hash(cfg.synth)
         if h not in raws:
             raws[h] = shared_raw(cfg, raw_dir, root)
         raw, record = raws[h]
         todo.append((v.id, (str(vdir), str(raw), str(store), until, record)))
-    # hash each shared raw folder here once and hand the workers the result (stages.pinned):
-    # each would otherwise walk its files again to hash them
-    hashes = {str(raw): stages.file_hash(raw) for raw, _ in raws.values()}
-    atomic.write_json(memo, dict(list(stages.folder_memo().items())[-64:]))
-    todo = [(vid, (*args, hashes[args[1]])) for vid, args in todo]
+        if (h, config.config_hash(cfg.ingest)) not in seen:
+            seen.add((h, config.config_hash(cfg.ingest)))
+            pins |= _shared_inputs(cfg, variant_paths(vdir, raw))
+    # the memo keeps the folders' hashes for the next sweep; each raw folder is one entry per
+    # recording (240 in the demo), and a few raw folders are swept at a time
+    atomic.write_json(memo, dict(list(stages.folder_memo().items())[-4096:]))
+    todo = [(vid, (*args, pins)) for vid, args in todo]
     info(f"sweep {name}: {len(todo)} variants in {root / name}, {getattr(executor, 'slots', 1)} at a time")
     results = _drive(executor, todo)
     folder = root / name

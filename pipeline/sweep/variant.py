@@ -30,10 +30,10 @@ def variant_paths(vdir: Path, raw: Path) -> Paths:
 
 
 def run_variant(vdir: str, raw: str, store_root: str, until: str | None, synth_record: dict | None,
-                raw_hash: str | None = None, threads: int = 0) -> dict[str, Any]:
+                shared_hashes: dict[str, str] | None = None, threads: int = 0) -> dict[str, Any]:
     """Every stage of the variant in ``vdir`` (up to ``until``); never raises: a failure is
-    reported in the result (``error``), so one variant does not stop the others. ``raw_hash``:
-    the shared raw folder's hash, as the sweep computed it (``stages.pinned``)."""
+    reported in the result (``error``), so one variant does not stop the others. ``shared_hashes``:
+    what the sweep hashed of the shared raw folder, by path (``stages.pinned``)."""
     t0 = time.perf_counter()
     vdir_p = Path(os.path.abspath(vdir))
     out: dict[str, Any] = {"id": vdir_p.name, "ran": [], "linked": [], "up_to_date": [],
@@ -45,8 +45,8 @@ def run_variant(vdir: str, raw: str, store_root: str, until: str | None, synth_r
         import torch  # here, not at import: the parent of a pool need not load it
 
         torch.set_num_threads(threads)
-    pins = {raw: raw_hash} if raw_hash else {}
-    with open(vdir_p / LOG, "a", encoding="utf-8") as log, _console_to(log), stages.pinned(pins):
+    with (open(vdir_p / LOG, "a", encoding="utf-8") as log, _console_to(log),
+          stages.pinned(shared_hashes or {})):
         try:
             _stages(vdir_p, Path(raw), Store(Path(store_root)), until, synth_record, out)
         except Exception as exc:  # noqa: BLE001 - any failure is this variant's, reported
