@@ -4,10 +4,14 @@ reading on CPU, grouped-fold accuracy per reading on a dataset, and the whole `t
     python bench/bench_ar.py                      # speed per reading (about a minute)
     python bench/bench_ar.py --data /tmp/ardemo/data/processed --accuracy
     python bench/bench_ar.py --data /tmp/ardemo/data/processed --stage
+    python bench/bench_ar.py --data /tmp/paper/data/processed --epoch-time --batch 64 512
 
 --accuracy cross-validates every reading on grouped folds (the 1024-step reading takes most of
 an hour on 2 cores; --readings picks a subset). --stage times `approach-rl train-ar` with the
-default config on a copy of the dataset. Figures are printed; docs/activity_recognition.md
+default config on a copy of the dataset. --epoch-time trains grouped fold 0 of each modality for
+one epoch per --batch size, one torch thread (what each of train-ar's fold workers gets), and
+prints seconds per epoch: at the paper's size (configs/paper-size.toml) a whole stage takes too
+long to time for every setting. Figures are printed; docs/activity_recognition.md
 records the ones measured for the defaults.
 """
 
@@ -107,6 +111,32 @@ def bench_accuracy(cfg: ArConfig, data: Path, readings: dict[str, list[int]]) ->
                   f"{mt['macro_f1']:8.3f} {str(r.best_epochs):>16} {time.perf_counter() - t0:7.0f}", flush=True)
 
 
+def bench_epoch(cfg: ArConfig, data: Path, batches: list[int]) -> None:
+    from approach_rl.ar.cv import assign_folds, fit_fold
+
+    torch.set_num_threads(1)
+    device = torch.device("cpu")
+    print(f"# one training epoch of grouped fold 0 on {data}, 1 thread, units {cfg.units}")
+    for m in cfg.modalities:
+        t0 = time.perf_counter()
+        w = load_windows(data / f"{m}.h5", m)
+        s, f = reading(m, getattr(cfg, f"{m}_steps"))
+        seqs = as_sequence(w.X, s, f)
+        fold = assign_folds(w, cfg, "grouped")
+        load = time.perf_counter() - t0
+        for b in batches:
+            c = dataclasses.replace(cfg, batch_size=b)
+            t0 = time.perf_counter()
+            with deterministic(device, 1):
+                res, test, proba = fit_fold(w, seqs, c, "grouped", fold, 0, device=device, fixed_epochs=1)
+            sec = time.perf_counter() - t0
+            n_train = int((fold != 0).sum())
+            acc = float((proba.argmax(1) == w.y[test]).mean())
+            print(f"{m:9} {len(w.y):6d} windows (load {load:.0f} s), batch {b:4d}: {sec:6.1f} s an epoch "
+                  f"of {n_train} windows ({n_train / sec:5.0f} windows/s); fold-0 accuracy after it "
+                  f"{acc:.2%}", flush=True)
+
+
 def bench_stage(cfg: ArConfig, data: Path) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         paths = Paths(raw=Path(tmp) / "raw", processed=Path(tmp) / "processed",
@@ -130,6 +160,8 @@ def main() -> None:
     ap.add_argument("--data", type=Path, help="folder with wearable.h5 and camera.h5 (for --accuracy, --stage)")
     ap.add_argument("--accuracy", action="store_true", help="grouped-fold accuracy per reading")
     ap.add_argument("--stage", action="store_true", help="time the whole stage with the default config")
+    ap.add_argument("--epoch-time", action="store_true", help="seconds per training epoch, fold 0")
+    ap.add_argument("--batch", type=int, nargs="*", default=[64], help="batch sizes for --epoch-time")
     ap.add_argument("--readings", nargs="*", default=None, help="e.g. wearable:128 wearable:1024 camera:100")
     ap.add_argument("--seconds", type=float, default=3.0, help="seconds per speed measurement")
     ap.add_argument("--threads", type=int, default=2)
@@ -149,8 +181,10 @@ def main() -> None:
     if args.bf16:
         cfg = dataclasses.replace(cfg, autocast_bf16=True)
     if (args.accuracy or args.stage) and args.data is None:
-        ap.error("--accuracy and --stage need --data")
-    if args.stage:
+        ap.error("--accuracy, --stage and --epoch-time need --data")
+    if args.epoch_time:
+        bench_epoch(cfg, args.data, args.batch)
+    elif args.stage:
         bench_stage(cfg, args.data)
     elif args.accuracy:
         bench_accuracy(cfg, args.data, readings)
