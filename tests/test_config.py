@@ -58,3 +58,19 @@ def test_missing_or_bad_toml(tmp_path):
 def test_hash_is_stable_and_sensitive():
     assert config.config_hash(Outer()) == config.config_hash(Outer())
     assert config.config_hash(Outer()) != config.config_hash(Outer(seed=1))
+
+
+def test_the_paper_size_file_loads_and_gives_the_papers_window_counts():
+    """configs/paper-size.toml stays a valid config, and its arithmetic (docs/data.md) still
+    gives about 80,000 wearable and 60,000 camera windows for 20 participants x 6 activities."""
+    from pathlib import Path
+
+    cfg = settings.load(Path(__file__).resolve().parents[1] / "configs" / "paper-size.toml")
+    pairs = cfg.synth.participants * len(cfg.ingest.activities)
+    stride_s = cfg.ingest.wearable_stride_samples / 32  # the E4's 32 Hz; windows of 1,024 samples
+    wearable_per_pair = int((cfg.synth.minutes * 60 - 32) // stride_s) + 1
+    clip_frames = int(cfg.synth.minutes * 60 * cfg.synth.camera_clip_fraction * cfg.synth.camera_fps)
+    camera_per_pair = 2 * ((clip_frames - 100) // cfg.ingest.camera_stride_frames + 1)
+    assert 79_000 <= pairs * wearable_per_pair <= 81_000
+    assert 59_000 <= pairs * camera_per_pair <= 61_000
+    assert cfg.ar.patience_epochs < settings.Settings().ar.patience_epochs
