@@ -128,7 +128,7 @@ def bench_epoch(cfg: ArConfig, data: Path, batches: list[int]) -> None:
             c = dataclasses.replace(cfg, batch_size=b)
             t0 = time.perf_counter()
             with deterministic(device, 1):
-                res, test, proba = fit_fold(w, seqs, c, "grouped", fold, 0, device=device, fixed_epochs=1)
+                _, test, proba = fit_fold(w, seqs, c, "grouped", fold, 0, device=device, fixed_epochs=1)
             sec = time.perf_counter() - t0
             n_train = int((fold != 0).sum())
             acc = float((proba.argmax(1) == w.y[test]).mean())
@@ -157,7 +157,7 @@ def bench_stage(cfg: ArConfig, data: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--data", type=Path, help="folder with wearable.h5 and camera.h5 (for --accuracy, --stage)")
+    ap.add_argument("--data", type=Path, help="folder with wearable.h5 and camera.h5 (for --accuracy, --stage, --epoch-time)")
     ap.add_argument("--accuracy", action="store_true", help="grouped-fold accuracy per reading")
     ap.add_argument("--stage", action="store_true", help="time the whole stage with the default config")
     ap.add_argument("--epoch-time", action="store_true", help="seconds per training epoch, fold 0")
@@ -180,7 +180,7 @@ def main() -> None:
         cfg = dataclasses.replace(cfg, epochs_max=args.epochs)
     if args.bf16:
         cfg = dataclasses.replace(cfg, autocast_bf16=True)
-    if (args.accuracy or args.stage) and args.data is None:
+    if (args.accuracy or args.stage or args.epoch_time) and args.data is None:
         ap.error("--accuracy, --stage and --epoch-time need --data")
     if args.epoch_time:
         bench_epoch(cfg, args.data, args.batch)

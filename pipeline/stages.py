@@ -134,9 +134,9 @@ _FRESH_NS = 2_000_000_000
 
 
 def folder_memo() -> dict[str, str]:
-    """The folder hashes this process knows, for :func:`learn_folder_memo` in another one (a
-    sweep's parent hands them to its workers, which would otherwise each read the raw folder's
-    54,000 files again)."""
+    """The folder hashes this process knows, for :func:`learn_folder_memo` in a later one (a
+    sweep keeps them in its store, so the next sweep's parent does not read the raw folder's
+    54,000 files again; its workers get pinned hashes instead, :func:`pinned`)."""
     return dict(_folder_memo)
 
 

@@ -115,15 +115,16 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
     Store(store).root.mkdir(parents=True, exist_ok=True)
     memo = store / FOLDER_HASHES
     stages.learn_folder_memo(_read_memo(memo))
-    todo, pins, seen = [], {}, set()
+    todo, pins, pinned_for = [], {}, set()
     for v, vdir, cfg in planned:
         h = config.config_hash(cfg.synth)
         if h not in raws:
             raws[h] = shared_raw(cfg, raw_dir, root)
         raw, record = raws[h]
         todo.append((v.id, (str(vdir), str(raw), str(store), until, record)))
-        if (h, config.config_hash(cfg.ingest)) not in seen:
-            seen.add((h, config.config_hash(cfg.ingest)))
+        reads = (h, config.config_hash(cfg.ingest))  # what ingest reads depends on both
+        if reads not in pinned_for:
+            pinned_for.add(reads)
             pins |= _shared_inputs(cfg, variant_paths(vdir, raw))
     # the memo keeps the folders' hashes for the next sweep; each raw folder is one entry per
     # recording (240 in the demo), and a few raw folders are swept at a time
