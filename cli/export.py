@@ -7,10 +7,9 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from approach_rl import stages
+from approach_rl import policy, stages
 from approach_rl.cli._common import ModelsDir, friendly_errors
 from approach_rl.paths import Paths
-from approach_rl.policy import export
 
 _D = Paths()
 
@@ -47,4 +46,4 @@ def command(
     held = stages.folder_lock(_D) if _D.processed.is_dir() else contextlib.nullcontext()
     with held:
         for w in which or ["p1", "p2"]:
-            export(w, paths=Paths(models=models_dir), fmt=fmt, out_dir=out)  # type: ignore[arg-type]
+            policy.export(w, paths=Paths(models=models_dir), fmt=fmt, out_dir=out)  # type: ignore[arg-type]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import hashlib
+import importlib
 import json
 import os
 import re
@@ -63,6 +64,20 @@ class Stage:
     left_out: Callable[[Paths], str | None] = _runs
     """Why ``approach-rl run`` leaves the stage out this time (``None``: it runs). Only synth
     has one: it never writes over a user's own data."""
+
+
+def deferred(module: str, name: str = "execute") -> Callable[..., Any]:
+    """A stage's execute step, imported from ``module`` on its first call.
+
+    Describing a stage (its spec, its place in the runner) must not load what doing it needs:
+    torch alone takes 2-3 s to import, and ``--help``, ``status`` and a sweep's parent process
+    only ever read specs.
+    """
+    def execute(settings: Settings, paths: Paths, **kwargs: Any) -> Any:
+        return getattr(importlib.import_module(module), name)(settings, paths, **kwargs)
+
+    execute.__qualname__ = execute.__name__ = f"{module}.{name}"
+    return execute
 
 
 @dataclass

@@ -1,10 +1,33 @@
 from __future__ import annotations
 
+import subprocess
+import sys
+
 from approach_rl import __version__
 from approach_rl.cli.main import app
 from typer.testing import CliRunner
 
 runner = CliRunner()
+
+
+def test_settings_and_stage_specs_do_not_import_torch(tmp_path):
+    """`--help`, `status` and a sweep's parent only read settings and stage specs: torch's
+    2-3 s import stays out of them (approach_rl.lazy, stages.deferred)."""
+    code = ("import sys\n"
+            "from approach_rl.cli.main import app\n"
+            "from approach_rl import runner, settings\n"
+            "from approach_rl.paths import Paths\n"
+            "cfg = settings.load(quick=True)\n"
+            "from approach_rl.errors import ApproachRLError\n"
+            "for stage in runner.STAGES:\n"
+            "    try:\n"
+            "        stage.spec(cfg, Paths())\n"
+            "    except ApproachRLError:  # an empty folder: ingest's spec asks for a manifest\n"
+            "        pass\n"
+            "    assert 'torch' not in sys.modules, stage.name\n"
+            "from approach_rl import ar, policy\n"
+            "assert ar.load_recognizer and policy.PolicyNet and 'torch' in sys.modules\n")
+    subprocess.run([sys.executable, "-c", code], cwd=tmp_path, check=True)
 
 
 def test_version():

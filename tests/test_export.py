@@ -54,7 +54,7 @@ def test_sidecar_documents_the_input_vector(models):
 
 
 def test_onnx_without_onnx_gives_the_install_hint(models, monkeypatch):
-    module = importlib.import_module("approach_rl.policy.export")  # the package attribute is the function
+    module = importlib.import_module("approach_rl.policy.exporting")
     monkeypatch.setattr(module, "onnx_available", lambda: False)
     with pytest.raises(errors.ApproachRLError, match="pip install onnx onnxscript"):
         export("p1", paths=models, fmt="onnx")

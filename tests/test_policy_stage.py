@@ -156,7 +156,7 @@ def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(paper_project, tmp
 
 
 def test_resume_of_several_seeds_keeps_the_seeds_that_had_finished(paper_project, monkeypatch):
-    from approach_rl.policy import stage
+    from approach_rl.policy import training as stage
 
     full = train("p1", paths=paper_project, seeds=2, **TINY)
     # an interruption during seed 1: its model is not written yet and the stage is not recorded

@@ -102,7 +102,7 @@ def test_a_non_finite_loss_stops_training_with_an_error():
 
 def test_p1_batch_is_every_step_of_every_episode_once():
     collect, net = P1Collector(WORLD, TINY), PolicyNet(3)
-    batch, stats = collect(0, net.probs, lambda p: p.argmax(1))
+    batch, stats = collect(0, net, lambda p: p.argmax(1))
     ep = play(WORLD, collect.keys(0), lambda obs: net.probs(obs).argmax(1))
     assert len(batch.obs) == ep.steps.sum() and stats["mean_length"] == ep.steps.mean()
 
@@ -179,7 +179,7 @@ def test_leave_one_out_baseline_on_a_hand_made_batch():
 def test_k_samples_share_the_hand_overs_and_their_random_draws():
     cfg = P2Config(episodes_per_update=64, samples_per_state=4, returns="none")
     collect = P2Collector(WORLD, cfg, "scripted")
-    batch, _ = collect(3, PolicyNet(4).probs, lambda p: np.arange(len(p)) % 4)
+    batch, _ = collect(3, PolicyNet(4), lambda p: np.arange(len(p)) % 4)
     rows = batch.obs[batch.obs_index]  # the K samples of a state share its observation row
     assert batch.obs.shape == (64, 12) and rows.shape == (256, 12)
     assert (rows[:64] == rows[64:128]).all()
@@ -193,11 +193,11 @@ def test_shared_observation_rows_give_the_loss_of_the_tiled_batch():
     cfg = P2Config(episodes_per_update=64, samples_per_state=4)
     collect = P2Collector(WORLD, cfg, "scripted")
     net = PolicyNet(4)
-    batch, _ = collect(1, net.probs, lambda p: np.arange(len(p)) % 4)
+    batch, _ = collect(1, net, lambda p: np.arange(len(p)) % 4)
     tiled = Batch(obs=batch.obs[batch.obs_index], actions=batch.actions, weights=batch.weights)
     shared, h_shared = loss(net, batch, 0.3)
     full, h_full = loss(net, tiled, 0.3)
-    assert float(shared) == pytest.approx(float(full), rel=1e-6) and h_shared == pytest.approx(h_full, rel=1e-6)
+    assert float(shared.detach()) == pytest.approx(float(full.detach()), rel=1e-6) and h_shared == pytest.approx(h_full, rel=1e-6)
 
 
 def train(which, *, paths, navigator=None, force=False, **overrides):

@@ -10,8 +10,12 @@ Python API::
     proba = rec.predict_proba(X)                         # (N, len(rec.activities)), float32
 """
 
+from approach_rl import lazy
 from approach_rl.ar.config import ArConfig
-from approach_rl.ar.model import Recognizer, load_recognizer
-from approach_rl.ar.stage import STAGE, ArResult, write_cache
+from approach_rl.ar.stage import STAGE, ArResult
+
+__getattr__ = lazy.exports(__name__, {"Recognizer": "approach_rl.ar.model",
+                                      "load_recognizer": "approach_rl.ar.model",
+                                      "write_cache": "approach_rl.ar.run"})
 
 __all__ = ["STAGE", "ArConfig", "ArResult", "Recognizer", "load_recognizer", "write_cache"]

@@ -10,95 +10,14 @@ Python API::
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import TYPE_CHECKING
-
-import approach_rl.config as configlib  # not `config`: that name is our submodule
-import pandas as pd
-from approach_rl import errors, policy, stages
-from approach_rl.console import info
-from approach_rl.evaluate import figures, rollout
+from approach_rl import lazy
 from approach_rl.evaluate.config import EvaluateConfig
-from approach_rl.evaluate.report import (
-    TABLES,
-    Report,
-    episodes_csv,
-    figures_dir,
-    headline_json,
-    report_md,
-    tables_dir,
-    write_report,
-)
-from approach_rl.evaluate.seeds import policy_pairs
-from approach_rl.paths import Paths
-from approach_rl.policy import net
-from approach_rl.policy.world import load_world
+from approach_rl.evaluate.stage import STAGE, outputs, spec
 
-if TYPE_CHECKING:  # annotations only: settings imports this package
-    from approach_rl.settings import Settings
+__getattr__ = lazy.exports(__name__, {
+    "execute": "approach_rl.evaluate.run",
+    "Report": "approach_rl.evaluate.report",
+    "write_report": "approach_rl.evaluate.report",
+}, submodules=("figures", "report", "rollout", "tables"))
 
-
-def outputs(paths: Paths) -> list[Path]:
-    """The files the lock tracks (figures are rebuilt with them but not hashed)."""
-    out = [report_md(paths), episodes_csv(paths), headline_json(paths)]
-    return out + [tables_dir(paths) / f"{t}.csv" for t in TABLES]
-
-
-def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
-    """Inputs: both policies, the user model, the prediction cache when there is one; the
-    ``[sim]`` table is part of the config (a changed world re-runs the evaluation)."""
-    pairs = policy_pairs(paths, all_seeds=settings.evaluate.all_seeds)
-    inputs = [p for _, p1, p2 in pairs for p in (p1, p2)] + [paths.user_model,
-                                                               paths.policy_model(policy.OTHER_P2)]
-    if paths.ar_predictions.exists():
-        inputs.append(paths.ar_predictions)
-    conf = {"evaluate": configlib.to_dict(settings.evaluate),
-            "sim": configlib.to_dict(settings.sim)}
-    return stages.StageSpec(config=conf, inputs=inputs, outputs=outputs(paths))
-
-
-def execute(settings: Settings, paths: Paths) -> Report:
-    """Play ``[evaluate] episodes`` test episodes and write reports/."""
-    cfg = settings.evaluate
-    for which, stage in (("p1", "p1"), ("p2", "p2"), (policy.OTHER_P2, "p2-other")):
-        if not paths.policy_model(which).exists():
-            raise errors.missing(paths.policy_model(which), f"train-policy {stage}")
-    world = load_world(paths, sim_cfg=settings.sim)
-    pairs = policy_pairs(paths, all_seeds=cfg.all_seeds)
-    info(f"evaluate: {cfg.episodes:,} test episodes (seed {cfg.seed})"
-         + (f" for each of {len(pairs)} policy seeds" if len(pairs) > 1 else ""))
-    runs = []
-    for seed, p1_path, p2_path in pairs:
-        one = rollout.play(cfg, world=world, p1=net.load_policy(p1_path),
-                           p2=net.load_policy(p2_path))
-        one.episodes["seed"] = seed
-        runs.append(one)
-    # every seed plays the same test episodes, so the spread over seeds is training variance
-    played = rollout.Rollout(pd.concat([r.episodes for r in runs], ignore_index=True),
-                             runs[0].examples)
-    traj = None
-    if "trajectories" in cfg.figures and played.examples:
-        traj = figures.plot_trajectories(played.examples, sim_cfg=world.sim_config,
-                                         user_model=world.user_model,
-                                         target=figures_dir(paths) / "trajectories.png")
-    ranges = {a: tuple(m.stopping_range_m) for a, m in world.user_model.activities.items()}
-    p1 = net.load_policy(pairs[0][1])
-    # the other reading of Eq. 6: the main P1, P2 trained under the other r2_form, same episodes
-    other = load_world(paths, sim_cfg=policy.other_reading(settings.sim), quiet=True)
-    readings = {world.sim_config.r2_form: runs[0].episodes,
-                other.sim_config.r2_form: rollout.play(
-                    cfg, world=other, p1=p1,
-                    p2=net.load_policy(paths.policy_model(policy.OTHER_P2))).episodes}
-    rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj,
-                       ranges_m=ranges, p1_training=p1.meta.get("test", {}).get("training"),
-                       readings=readings,
-                       recognizers=world.sim.pools.bands(world.sim_config.wearable_above_m))
-    h = rep.headline
-    info(f"evaluate: P1 success {h['p1_success_rate_pct']:.1f}% (paper 82.11), P1+P2 "
-         f"{h['p1p2_success_rate_pct']:.1f}% (paper 82.46); report in {report_md(paths)}")
-    return rep
-
-
-STAGE = stages.Stage("evaluate", spec, execute)
-
-__all__ = ["STAGE", "EvaluateConfig", "Report", "execute", "spec", "write_report"]
+__all__ = ["STAGE", "EvaluateConfig", "Report", "execute", "outputs", "spec", "write_report"]

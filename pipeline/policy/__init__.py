@@ -10,18 +10,23 @@ Public API::
 
 from __future__ import annotations
 
+from approach_rl import lazy
 from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
-from approach_rl.policy.export import export
-from approach_rl.policy.net import OBS_FIELDS, PolicyNet, action_names, load_policy, save_policy
 from approach_rl.policy.stage import (
     OTHER_P2,
     other_reading,
     other_reading_stage,
     outputs,
     spec,
-    train,
     train_stage,
 )
+
+__getattr__ = lazy.exports(__name__, {
+    "export": "approach_rl.policy.exporting",
+    "train": "approach_rl.policy.training",
+    **{name: "approach_rl.policy.net" for name in
+       ("OBS_FIELDS", "PolicyNet", "action_names", "load_policy", "save_policy")},
+})
 
 __all__ = [
     "OBS_FIELDS",

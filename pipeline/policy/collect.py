@@ -1,6 +1,6 @@
 """What P1 and P2 learn from: each policy's collector plays one update's episodes.
 
-A collector maps (update k, the policy's probabilities, the behaviour rule) to a REINFORCE
+A collector maps (update k, the policy being trained, the behaviour rule) to a REINFORCE
 :class:`~approach_rl.policy.reinforce.Batch` and the numbers of the training curve. Every
 random draw of update k is a function of (seed, k), so a checkpoint needs no env state to
 resume exactly.
@@ -13,15 +13,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import torch
 from approach_rl.policy.config import P2Config, PolicyConfig
+from approach_rl.policy.net import PolicyNet
 from approach_rl.policy.reinforce import Batch, centre, discounted_returns
 from approach_rl.sim import core
 from approach_rl.sim.last_step import HandoverStates, apply_last_step
 from approach_rl.sim.navigator import resolve_navigator
 from approach_rl.sim.rollout import generate_handovers, play, seed_keys, train_reset_seed
 
-ProbsFn = Callable[[np.ndarray], np.ndarray]
-"""Observations (n, 12) -> action probabilities (n, k): ``PolicyNet.probs``."""
 ChooseFn = Callable[[np.ndarray], np.ndarray]
 """Action probabilities (n, k) -> actions (n,): exploration lives here."""
 
@@ -39,8 +39,8 @@ class P1Collector:
     def start_obs(self) -> np.ndarray:
         return core.start(self.world, self.keys(0))[1]
 
-    def __call__(self, k: int, probs: ProbsFn, choose: ChooseFn) -> tuple[Batch, dict[str, float]]:
-        ep = play(self.world, self.keys(k), lambda obs: choose(probs(obs)), trace=True)
+    def __call__(self, k: int, net: PolicyNet, choose: ChooseFn) -> tuple[Batch, dict[str, float]]:
+        ep = play(self.world, self.keys(k), lambda obs: choose(net.probs(obs)), trace=True)
         alive = ep.alive
         g = discounted_returns(ep.rewards, alive, self.cfg.gamma)[alive]
         batch = Batch(obs=ep.obs[alive], actions=ep.actions[alive], weights=centre(g, self.cfg.returns))
@@ -94,10 +94,14 @@ class P2Collector:
     def start_obs(self) -> np.ndarray:
         return self.states(0).obs
 
-    def __call__(self, k: int, probs: ProbsFn, choose: ChooseFn) -> tuple[Batch, dict[str, float]]:
+    def __call__(self, k: int, net: PolicyNet, choose: ChooseFn) -> tuple[Batch, dict[str, float]]:
         states, table = self._entry(k)
         n, kk = len(states), self.cfg.samples_per_state
-        p = probs(states.obs)
+        obs = np.asarray(states.obs, np.float32)
+        # the batch's rows are these states, so one forward, kept with its graph, serves both
+        # the behaviour probabilities and the loss
+        logits = net(torch.as_tensor(obs))
+        p = torch.softmax(logits.detach(), dim=-1).numpy()
         a = np.asarray(choose(np.tile(p, (kk, 1))), dtype=np.int64).reshape(kk, n)
         r = table.reward[np.arange(n), a]  # (K, n), sample-major like the rows below
         if kk == 1:
@@ -106,8 +110,8 @@ class P2Collector:
             w = leave_one_out(r).reshape(-1)
             if self.cfg.returns == "normalize":
                 w = w / (r.std() + 1e-8)
-        batch = Batch(obs=np.asarray(states.obs, np.float32), actions=a.reshape(-1), weights=w,
-                      obs_index=np.tile(np.arange(n), kk))
+        batch = Batch(obs=obs, actions=a.reshape(-1), weights=w,
+                      obs_index=np.tile(np.arange(n), kk), logits=logits)
         success = table.success[np.arange(n), a].mean()
         return batch, {"success_rate": float(success), "mean_return": float(r.mean()),
                        "mean_length": 1.0}

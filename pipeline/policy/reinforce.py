@@ -30,6 +30,8 @@ class Batch:
     obs_index: np.ndarray | None = None
     """Row i's observation is ``obs[obs_index[i]]`` when set: P2's K samples of one state share
     it, so the net runs once per state, not K times (the same loss)."""
+    logits: torch.Tensor | None = None
+    """The net's output on ``obs`` with its graph, when the collector already computed it."""
 
 
 def epsilon(cfg: PolicyConfig, episodes_done: int) -> float:
@@ -93,7 +95,7 @@ def loss(net: PolicyNet, batch: Batch, entropy_coef: float) -> tuple[torch.Tenso
     obs = torch.as_tensor(batch.obs, dtype=torch.float32)
     act = torch.as_tensor(batch.actions, dtype=torch.int64)
     w = torch.as_tensor(batch.weights, dtype=torch.float32)
-    logp_all = torch.log_softmax(net(obs), dim=-1)
+    logp_all = torch.log_softmax(net(obs) if batch.logits is None else batch.logits, dim=-1)
     if batch.obs_index is not None:
         logp_all = logp_all[torch.as_tensor(batch.obs_index, dtype=torch.int64)]
     logp = logp_all.gather(1, act[:, None]).squeeze(1)
@@ -117,7 +119,8 @@ def update(net: PolicyNet, opt: torch.optim.Optimizer, batch: Batch, *, lr: floa
     opt.zero_grad(set_to_none=True)
     total.backward()
     opt.step()
-    if not all(bool(torch.isfinite(p).all()) for p in net.parameters()):
+    # one check over every weight at once: per-tensor checks cost a forward's worth a step
+    if not bool(torch.cat([p.detach().view(-1) for p in net.parameters()]).isfinite().all()):
         raise ApproachRLError("training diverged: a weight is not finite after the update (check lr "
                               "and the reward settings in approach-rl.toml)")
     return float(total.detach()), entropy

@@ -57,7 +57,7 @@ def train_loop(collect: Any, n_actions: int, cfg: PolicyConfig, *, which: str,
                fingerprint: str = "", checkpoint_path: Path | None = None, resume: bool = False,
                on_update: Callable[[int, dict[str, float]], None] | None = None,
                label: str = "") -> TrainResult:
-    """Train a fresh :class:`PolicyNet` on the batches ``collect(k, probs, choose)`` plays
+    """Train a fresh :class:`PolicyNet` on the batches ``collect(k, net, choose)`` plays
     (``policy.collect``). ``fingerprint`` identifies the run; a checkpoint with another one
     refuses to resume. ``on_update(k, row)`` runs after each update and its checkpoint."""
     torch.set_num_threads(max(1, cfg.num_threads))
@@ -80,7 +80,7 @@ def train_loop(collect: Any, n_actions: int, cfg: PolicyConfig, *, which: str,
         for k in range(start, start if stopped else n_updates):  # a stopped run resumes done
             eps = reinforce.epsilon(cfg, k * batch_size)
             rng = seeding.rng(cfg.seed, "policy", which, "explore", k)
-            batch, stats = collect(k, net.probs,
+            batch, stats = collect(k, net,
                                    lambda p, e=eps, g=rng: reinforce.behaviour_actions(p, e, g, cfg.exploit))
             total, entropy = reinforce.update(
                 net, opt, batch, lr=reinforce.lr_at(cfg, k, n_updates),

@@ -1,0 +1,38 @@
+"""The `evaluate` stage as the runner sees it: what it reads and writes. Playing the test
+episodes and writing the report is :mod:`approach_rl.evaluate.run`, imported when it runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import approach_rl.config as configlib  # not `config`: that name is our submodule
+from approach_rl import policy, stages
+from approach_rl.evaluate.report import TABLES, episodes_csv, headline_json, report_md, tables_dir
+from approach_rl.evaluate.seeds import policy_pairs
+from approach_rl.paths import Paths
+
+if TYPE_CHECKING:  # annotations only: settings imports this package
+    from approach_rl.settings import Settings
+
+
+def outputs(paths: Paths) -> list[Path]:
+    """The files the lock tracks (figures are rebuilt with them but not hashed)."""
+    out = [report_md(paths), episodes_csv(paths), headline_json(paths)]
+    return out + [tables_dir(paths) / f"{t}.csv" for t in TABLES]
+
+
+def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
+    """Inputs: both policies, the user model, the prediction cache when there is one; the
+    ``[sim]`` table is part of the config (a changed world re-runs the evaluation)."""
+    pairs = policy_pairs(paths, all_seeds=settings.evaluate.all_seeds)
+    inputs = [p for _, p1, p2 in pairs for p in (p1, p2)] + [paths.user_model,
+                                                               paths.policy_model(policy.OTHER_P2)]
+    if paths.ar_predictions.exists():
+        inputs.append(paths.ar_predictions)
+    conf = {"evaluate": configlib.to_dict(settings.evaluate),
+            "sim": configlib.to_dict(settings.sim)}
+    return stages.StageSpec(config=conf, inputs=inputs, outputs=outputs(paths))
+
+
+STAGE = stages.Stage("evaluate", spec, stages.deferred("approach_rl.evaluate.run"))
