@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from approach_rl import executors
+from approach_rl import executors, runner, stages
 from approach_rl.cli._common import DEFAULT_PATHS, ConfigOpt, RawDir, friendly_errors
 from approach_rl.console import info
 from approach_rl.errors import ConfigError
@@ -63,7 +63,8 @@ def command(
     config = config or (Path(opts["config"]) if "config" in opts else None)
     executor = opts.get("executor", executor) if executor == "local" else executor
     ex = executors.make(executor, run_variant, workers=workers or opts.get("workers") or 0, tasks=len(vs),
-                        address=address, cpus=cpus, gpus=1.0 if device == "cuda" else 0.0)
+                        address=address, cpus=cpus, gpus=1.0 if device == "cuda" else 0.0,
+                        preload=stages.execute_modules(runner.STAGES))
     res = run.run_sweep(name or opts.get("name", "sweep"), vs, ex, root=storage, config_file=config,
                         quick=quick, until=until, raw_dir=raw_dir, swept=list(dict.fromkeys(k for v in vs for k in v.overrides)))
     info(f"sweep {res.name}: {len(res.results) - len(res.failed)} of {len(res.results)} variants "

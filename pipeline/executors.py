@@ -62,15 +62,16 @@ class Local:
     """``workers`` spawned processes, each with ``cores // workers`` torch and BLAS threads
     (spawn, not fork: torch's thread pools do not survive a fork)."""
 
-    def __init__(self, fn: Callable[..., dict], workers: int) -> None:
+    def __init__(self, fn: Callable[..., dict], workers: int, preload: tuple[str, ...] = ()) -> None:
         self.slots = workers
         self.threads = max(1, cores() // workers)
         self.fn = fn
         self.pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
-        # start every worker now, importing fn's module (torch and the stages, ~3 s), so that
-        # happens while the caller prepares its tasks rather than after the first submit
+        # start every worker now, importing fn's module and ``preload`` (the stages' execute
+        # steps, torch with them, ~3 s), while the caller prepares its tasks rather than after
+        # the first submit
         for _ in range(workers):
-            self._submit(importlib.import_module, fn.__module__)
+            self._submit(_import, (fn.__module__, *preload))
 
     def submit(self, args: tuple) -> cf.Future:
         return self._submit(self.fn, *args, self.threads)
@@ -96,6 +97,11 @@ class Local:
 
     def close(self) -> None:
         self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _import(modules: tuple[str, ...]) -> None:
+    for m in modules:
+        importlib.import_module(m)
 
 
 def _result(f: cf.Future) -> dict:
@@ -143,12 +149,13 @@ class Ray:
 
 
 def make(kind: str, fn: Callable[..., dict], *, workers: int = 0, tasks: int | None = None,
-         address: str | None = None, cpus: int = 1, gpus: float = 0.0) -> Inline | Local | Ray:
+         address: str | None = None, cpus: int = 1, gpus: float = 0.0,
+         preload: tuple[str, ...] = ()) -> Inline | Local | Ray:
     """The executor named ``kind`` running ``fn``; ``workers`` 0 is one per core, and never more
-    than there are ``tasks``."""
+    than there are ``tasks``. Local workers import ``preload`` as they start."""
     if kind == "local":
         n = workers or cores()
-        return Local(fn, max(1, min(n, tasks)) if tasks else n)
+        return Local(fn, max(1, min(n, tasks)) if tasks else n, preload)
     if kind == "inline":
         return Inline(fn)
     if kind == "ray":

@@ -19,7 +19,7 @@ import re
 import shutil
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -66,18 +66,32 @@ class Stage:
     has one: it never writes over a user's own data."""
 
 
-def deferred(module: str, name: str = "execute") -> Callable[..., Any]:
-    """A stage's execute step, imported from ``module`` on its first call.
+@dataclass(frozen=True)
+class Deferred:
+    """A stage's execute step, ``module.name(settings, paths, **kwargs)``, imported on its
+    first call.
 
     Describing a stage (its spec, its place in the runner) must not load what doing it needs:
     torch alone takes 2-3 s to import, and ``--help``, ``status`` and a sweep's parent process
     only ever read specs.
     """
-    def execute(settings: Settings, paths: Paths, **kwargs: Any) -> Any:
-        return getattr(importlib.import_module(module), name)(settings, paths, **kwargs)
 
-    execute.__qualname__ = execute.__name__ = f"{module}.{name}"
-    return execute
+    module: str
+    name: str = "execute"
+    kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def __call__(self, settings: Settings, paths: Paths) -> Any:
+        return getattr(importlib.import_module(self.module), self.name)(settings, paths, **self.kwargs)
+
+
+def deferred(module: str, name: str = "execute", **kwargs: Any) -> Deferred:
+    return Deferred(module, name, kwargs)
+
+
+def execute_modules(stages: Iterable[Stage]) -> tuple[str, ...]:
+    """The modules the stages' deferred execute steps live in, for a worker to import before
+    its first task."""
+    return tuple(dict.fromkeys(s.execute.module for s in stages if isinstance(s.execute, Deferred)))
 
 
 @dataclass

@@ -16,7 +16,6 @@ from approach_rl.sim.config import SimConfig
 if TYPE_CHECKING:  # annotations only: settings imports this package
     from approach_rl.settings import Settings
 
-_train = stages.deferred("approach_rl.policy.training", "train")
 
 
 def reports_dir(paths: Paths) -> Path:
@@ -44,16 +43,17 @@ def other_reading(sim: SimConfig) -> SimConfig:
     return dataclasses.replace(sim, r2_form=other, p2_failure_reward=None)
 
 
+def other_settings(settings: Settings) -> Settings:
+    return dataclasses.replace(settings, sim=other_reading(settings.sim))
+
+
 def other_reading_stage() -> stages.Stage:
     """``train-policy p2-other``: P2 exactly as ``train-policy p2`` trains it, under
     :func:`other_reading`, written as ``models/p2_other.pt``; cached like any stage."""
-    def as_other(settings: Settings) -> Settings:
-        return dataclasses.replace(settings, sim=other_reading(settings.sim))
-
     return stages.Stage(
         "train-policy p2-other",
-        lambda settings, paths: spec(as_other(settings), paths, which="p2", stem=OTHER_P2),
-        lambda settings, paths: _train(as_other(settings), paths, which="p2", stem=OTHER_P2))
+        lambda settings, paths: spec(other_settings(settings), paths, which="p2", stem=OTHER_P2),
+        stages.deferred("approach_rl.policy.training", "train_other"))
 
 
 P2_ONLY_SIM_FIELDS: tuple[str, ...] = ("last_steps_m", "r2_form", "p2_failure_reward",
@@ -94,4 +94,5 @@ def train_stage(which: str, *, seeds: int = 1, resume: bool = False) -> stages.S
     if seeds < 1:
         raise errors.ConfigError(f"--seeds: expected at least 1, got {seeds}")
     return stages.Stage(f"train-policy {which}", partial(spec, which=which, seeds=seeds),
-                        partial(_train, which=which, seeds=seeds, resume=resume))
+                        stages.deferred("approach_rl.policy.training", "train", which=which,
+                                        seeds=seeds, resume=resume))

@@ -15,7 +15,7 @@ from approach_rl.policy import curves, scoring
 from approach_rl.policy.collect import P1Collector, P2Collector
 from approach_rl.policy.config import PolicyConfig, Which
 from approach_rl.policy.net import action_names, load_policy, save_policy
-from approach_rl.policy.stage import reports_dir, spec
+from approach_rl.policy.stage import OTHER_P2, other_settings, reports_dir, spec
 from approach_rl.policy.trainer import TrainResult, train_loop
 from approach_rl.policy.world import World, load_world
 from approach_rl.stats import mean_ci
@@ -122,6 +122,11 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
         atomic.write_json(paths.policy_seeds(stem), seed_summary(per_seed))
     info(scoring.headline(which, first, stage=f"train-policy {stem.replace('_', '-')}"))
     return first
+
+
+def train_other(settings: Settings, paths: Paths) -> dict[str, Any]:
+    """``train-policy p2-other``: P2 under :func:`~approach_rl.policy.stage.other_reading`."""
+    return train(other_settings(settings), paths, which="p2", stem=OTHER_P2)
 
 
 def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
