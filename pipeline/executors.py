@@ -96,7 +96,9 @@ class Local:
         return [(f, _result(f)) for f in done]
 
     def close(self) -> None:
-        self.pool.shutdown(wait=True, cancel_futures=True)
+        # no wait: the workers exit (about 1 s, torch's teardown) while the caller writes its
+        # summary; the interpreter joins them before it exits
+        self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _import(modules: tuple[str, ...]) -> None:
