@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from approach_rl import atomic
+from approach_rl import atomic, plotting
 from approach_rl.ar.cv import CvResult
 
 METRIC_KEYS = ("accuracy_mean", "accuracy_std", "macro_f1", "n_windows", "n_participants")
@@ -32,19 +32,9 @@ def _csv(target: Path, header: list[str], rows: list[list[Any]]) -> None:
     atomic.write_text(target, buf.getvalue())
 
 
-def _savefig(fig: Any, target: Path) -> None:
-    with atomic.atomic_path(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-
-
 def _plot_confusion(cm: np.ndarray, activities: tuple[str, ...], title: str, target: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     rates = cm / np.maximum(cm.sum(axis=1, keepdims=True), 1)
-    fig, ax = plt.subplots(figsize=(5.2, 4.4))
+    fig, ax = plotting.subplots(figsize=(5.2, 4.4))
     im = ax.imshow(rates, vmin=0, vmax=1, cmap="Blues")
     n = len(activities)
     ax.set_xticks(range(n), activities, rotation=45, ha="right")
@@ -57,17 +47,11 @@ def _plot_confusion(cm: np.ndarray, activities: tuple[str, ...], title: str, tar
                     color="white" if rates[i, j] > 0.5 else "black")
     ax.set_title(title, fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.046, label="share of true class")
-    _savefig(fig, target)
-    plt.close(fig)
+    plotting.save(fig, target)
 
 
 def _plot_curves(res: CvResult, title: str, target: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax_loss, ax_acc) = plt.subplots(1, 2, figsize=(9, 3.4))
+    fig, (ax_loss, ax_acc) = plotting.subplots(1, 2, figsize=(9, 3.4))
     for f, h in enumerate(res.histories):
         epochs = np.arange(1, len(h["train_loss"]) + 1)
         ax_loss.plot(epochs, h["train_loss"], label=f"fold {f + 1}")
@@ -82,8 +66,7 @@ def _plot_curves(res: CvResult, title: str, target: Path) -> None:
     if any("val_acc" in h for h in res.histories):
         ax_acc.legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
-    _savefig(fig, target)
-    plt.close(fig)
+    plotting.save(fig, target)
 
 
 def write_reports(out: Path, results: dict[str, dict[str, CvResult]], activities: dict[str, tuple[str, ...]],

@@ -6,32 +6,15 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from approach_rl import atomic
+from approach_rl import plotting
 from approach_rl.evaluate.schema import ZONES_M
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save(fig, target: Path) -> Path:
-    with atomic.atomic_path(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-    _plt().close(fig)
-    return target
 
 
 def plot_fig4(fig4: pd.DataFrame, target: Path) -> Path:
     """Like the paper's Fig. 4: per activity, one bar per P2 action, three panels."""
-    plt = _plt()
     data = fig4[fig4["activity"] != "All"]
     acts = list(dict.fromkeys(data["activity"]))
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    fig, axes = plotting.subplots(1, 3, figsize=(13, 3.6))
     steps_m = sorted(set(data["action"]))
     width = 0.8 / max(1, len(steps_m))
     x = np.arange(len(acts))
@@ -48,13 +31,12 @@ def plot_fig4(fig4: pd.DataFrame, target: Path) -> Path:
         ax.set_title(title)
     axes[0].legend(title="last step", fontsize=8)
     fig.suptitle("P2's last step per activity (successful episodes)")
-    return save(fig, target)
+    return plotting.save(fig, target)
 
 
 def plot_proxemics(prox: pd.DataFrame, reasons: pd.DataFrame, target: Path) -> Path:
     """Share of steps per proxemic zone, and how episodes ended, per activity (P1+P2)."""
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
+    fig, axes = plotting.subplots(1, 2, figsize=(12, 3.8))
     labels = list(prox["activity"])
     bottom = np.zeros(len(labels))
     for zone, (lo, hi) in ZONES_M.items():
@@ -74,7 +56,7 @@ def plot_proxemics(prox: pd.DataFrame, reasons: pd.DataFrame, target: Path) -> P
     axes[1].set_ylabel("episodes (%)")
     axes[1].legend(fontsize=8)
     axes[1].set_title("End reasons (P1+P2)")
-    return save(fig, target)
+    return plotting.save(fig, target)
 
 
 def robot_path(letters: str, last_step_m: float, *, actions: dict[str, tuple[float, float]]) -> np.ndarray:
@@ -97,11 +79,10 @@ def robot_path(letters: str, last_step_m: float, *, actions: dict[str, tuple[flo
 def plot_trajectories(examples: list[dict], *, sim_cfg, user_model, target: Path) -> Path:
     """Like the paper's Figs. 2-3: the robot's path, the user's shoulders and facing, and the
     stopping-range annulus (success region) around the user."""
-    plt = _plt()
     k = max(1, len(examples))
     cols = min(3, k)
     rows = int(np.ceil(k / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False)
+    fig, axes = plotting.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False)
     for ax in axes.flat[k:]:
         ax.axis("off")
     for ax, ex in zip(axes.flat, examples, strict=False):
@@ -126,4 +107,4 @@ def plot_trajectories(examples: list[dict], *, sim_cfg, user_model, target: Path
         ax.set_title(f"{ex['activity']}: {ex['end_reason']}", fontsize=10)
     axes.flat[0].legend(fontsize=7, loc="best")
     fig.suptitle("Example test episodes (P1 then P2), robot starting at (0, 0) facing +x")
-    return save(fig, target)
+    return plotting.save(fig, target)

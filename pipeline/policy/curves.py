@@ -6,7 +6,7 @@ import csv
 import importlib.util
 from pathlib import Path
 
-from approach_rl import atomic
+from approach_rl import atomic, plotting
 from approach_rl.console import log
 
 PANELS = (
@@ -28,12 +28,7 @@ def write_csv(curve: list[dict[str, float]], target: Path) -> Path:
 
 
 def write_png(curve: list[dict[str, float]], target: Path, title: str) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(PANELS), figsize=(4 * len(PANELS), 3.2))
+    fig, axes = plotting.subplots(1, len(PANELS), figsize=(4 * len(PANELS), 3.2))
     x = [r["episodes"] for r in curve]
     for ax, (key, label) in zip(axes, PANELS, strict=True):
         ax.plot(x, [r[key] for r in curve], lw=1.2)
@@ -42,10 +37,7 @@ def write_png(curve: list[dict[str, float]], target: Path, title: str) -> Path:
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    with atomic.atomic_path(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return target
+    return plotting.save(fig, target, tight=False)
 
 
 def write_tensorboard(curve: list[dict[str, float]], log_dir: Path) -> Path | None:

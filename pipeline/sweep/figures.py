@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from approach_rl import atomic
+from approach_rl import plotting
 from approach_rl.evaluate import paper
 from approach_rl.stats import mean_ci
 
@@ -17,12 +17,7 @@ EFFECTS = (("p1_success_rate_pct", "P1 success (%)"), ("p1p2_success_rate_pct", 
 
 
 def tradeoff(agg: list[dict[str, Any]], target: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = plotting.subplots(figsize=(6.4, 4.8))
     pts = [r for r in agg if r.get("p2_mean_distance_m") is not None]
     if pts:
         sc = ax.scatter([r["p2_mean_distance_m"] for r in pts], [r["p2_mean_disengagement"] for r in pts],
@@ -38,23 +33,15 @@ def tradeoff(agg: list[dict[str, Any]], target: Path) -> Path:
     ax.set_title("Distance against disengagement")
     if pts:
         ax.legend(loc="best", fontsize=7)
-    with atomic.atomic_path(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    return target
+    return plotting.save(fig, target, dpi=120)
 
 
 def effects(per_seed: list[dict[str, Any]], swept: list[str], target: Path) -> Path:
     """One column per swept key, one row per metric: for each value of the key, the mean over
     every variant and seed that has it, with its 95% interval. A marginal view: an effect that
     depends on another key shows as a wide interval, read the summary table for the cells."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     ok = [r for r in per_seed if r.get("status") == "ok"]
-    fig, axes = plt.subplots(len(EFFECTS), len(swept), figsize=(2.6 * len(swept) + 0.8, 1.9 * len(EFFECTS)),
+    fig, axes = plotting.subplots(len(EFFECTS), len(swept), figsize=(2.6 * len(swept) + 0.8, 1.9 * len(EFFECTS)),
                              squeeze=False, sharey="row")
     for j, key in enumerate(swept):
         values = list(dict.fromkeys(r[key] for r in ok))
@@ -77,7 +64,4 @@ def effects(per_seed: list[dict[str, Any]], swept: list[str], target: Path) -> P
     fig.suptitle("Effect of each swept key (mean and 95% CI over the other keys and seeds; grey: each run)",
                  fontsize=9)
     fig.tight_layout()
-    with atomic.atomic_path(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    return target
+    return plotting.save(fig, target, dpi=120)
