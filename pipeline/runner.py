@@ -17,6 +17,7 @@ from typing import Any
 from approach_rl import ar, evaluate, ingest, policy, stages, synth
 from approach_rl.console import console, info
 from approach_rl.errors import ApproachRLError, InputError, MissingArtifactError
+from approach_rl.evaluate.markdown import number, percent
 from approach_rl.evaluate.report import headline_json
 from approach_rl.paths import Paths
 from approach_rl.settings import Settings
@@ -176,17 +177,15 @@ def _summary(outcomes: list[StageOutcome], headline: dict[str, Any] | None, seco
         h = Table(title="headline (ours vs the paper)", title_justify="left")
         for col in ("", "ours", "paper"):
             h.add_column(col, justify="left" if not col else "right")
-        rows = [
-            ("P1 success rate (%)", "p1_success_rate_pct", "paper_p1_success_rate_pct", 1),
-            ("P1+P2 success rate (%)", "p1p2_success_rate_pct", "paper_p1p2_success_rate_pct", 1),
-            ("P2 closer on success (m)", "p2_closer_m", "paper_p2_closer_m", 2),
-            ("Impact (%)", "impact_pct", "paper_impact_pct", 1),
-        ]
-        for label, ours, ref, d in rows:
-            h.add_row(label, _num(headline.get(ours), d), _num(headline.get(ref), 2))
-        h.add_row("P2 share, best constant step to oracle",
-                  _num(headline.get("p2_share_best_constant_to_oracle"), 3), "")
-        h.add_row("P2 share, lookup to Bayes rule", _num(headline.get("p2_share_lookup_to_bayes"), 3), "")
+        n = lambda key, d: number(headline.get(key), d, blank="n/a")  # noqa: E731
+        h.add_row("P1 success rate (%)", percent(headline.get("p1_success_rate_pct")),
+                  n("paper_p1_success_rate_pct", 2))
+        h.add_row("P1+P2 success rate (%)", percent(headline.get("p1p2_success_rate_pct")),
+                  n("paper_p1p2_success_rate_pct", 2))
+        h.add_row("P2 closer on success (m)", n("p2_closer_m", 2), n("paper_p2_closer_m", 2))
+        h.add_row("Impact (%)", percent(headline.get("impact_pct")), n("paper_impact_pct", 2))
+        h.add_row("P2 share, best constant step to oracle", n("p2_share_best_constant_to_oracle", 3), "")
+        h.add_row("P2 share, lookup to Bayes rule", n("p2_share_lookup_to_bayes", 3), "")
         console.print(h)
     failed = [o.stage for o in outcomes if o.action == "failed"]
     if failed:
@@ -197,12 +196,6 @@ def _summary(outcomes: list[StageOutcome], headline: dict[str, Any] | None, seco
         info(f"Done in {seconds:.1f} s; the report is {paths.reports / 'report.md'}.")
     else:
         info(f"Done in {seconds:.1f} s (stopped before evaluate).")
-
-
-def _num(v: Any, digits: int) -> str:
-    if v is None or not isinstance(v, (int, float)) or v != v:
-        return "n/a"
-    return f"{v:.{digits}f}"
 
 
 __all__ = ["STAGES", "RunResult", "StageOutcome", "StageState", "run", "run_stage", "status"]

@@ -84,3 +84,11 @@ def test_config_validation():
         config.build(EvaluateConfig, {"figures": ["nope"]}, where="evaluate")
     with pytest.raises(ConfigError, match="confidence_level"):
         config.build(EvaluateConfig, {"confidence_level": 1.5}, where="evaluate")
+
+
+def test_a_rate_short_of_100_percent_never_prints_as_100():
+    from approach_rl.evaluate.markdown import percent
+
+    assert percent(100 * 8998 / 9000) == "99.98"  # two failures in 9,000
+    assert percent(100.0) == "100.0" and percent(90.84) == "90.8"
+    assert percent(100 * 2 / 9000) == "0.02" and percent(None) == "n/a"

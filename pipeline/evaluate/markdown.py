@@ -11,12 +11,21 @@ import pandas as pd
 _SUFFIXES = ("_lo", "_hi", "_seeds_lo", "_seeds_hi")
 
 
-def _fmt(v: Any, digits: int) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return "" if math.isnan(v) else f"{v:.{digits}f}"
-    return str(v)
+def number(v: Any, digits: int = 2, blank: str = "") -> str:
+    """``v`` to ``digits`` decimals; ``blank`` for a missing or NaN value."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return blank
+    return f"{v:.{digits}f}" if isinstance(v, float) else str(v)
+
+
+def percent(v: Any, digits: int = 1, blank: str = "n/a") -> str:
+    """A rate in %: with as many more decimals (up to 3) as it takes not to print 99.98 as
+    "100.0" or 0.02 as "0.0": two failures in 9,000 must not read as none."""
+    out = number(v, digits, blank)
+    while isinstance(v, float) and 0 < v < 100 and float(out) in (0.0, 100.0) and digits < 4:
+        digits += 1
+        out = number(v, digits, blank)
+    return out
 
 
 def _digits(name: str) -> int:
@@ -40,13 +49,13 @@ def md_table(df: pd.DataFrame, *, digits: int | None = None) -> str:
             d = digits if digits is not None else _digits(base)
             if c.startswith("paper_"):
                 d = 2  # as the paper prints them
-            text = _fmt(row[c], d)
+            text = number(row[c], d)
             if f"{c}_lo" in cols and text:
-                lo, hi = _fmt(row[f"{c}_lo"], d), _fmt(row[f"{c}_hi"], d)
+                lo, hi = number(row[f"{c}_lo"], d), number(row[f"{c}_hi"], d)
                 if lo:
                     text += f" [{lo}, {hi}]"
-                if f"{c}_seeds_lo" in cols and _fmt(row[f"{c}_seeds_lo"], d):
-                    text += f" (seeds [{_fmt(row[f'{c}_seeds_lo'], d)}, {_fmt(row[f'{c}_seeds_hi'], d)}])"
+                if f"{c}_seeds_lo" in cols and number(row[f"{c}_seeds_lo"], d):
+                    text += f" (seeds [{number(row[f'{c}_seeds_lo'], d)}, {number(row[f'{c}_seeds_hi'], d)}])"
             if c.startswith("diff_") and text and not text.startswith("-"):
                 text = "+" + text
             line.append(text)

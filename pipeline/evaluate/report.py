@@ -13,7 +13,7 @@ from approach_rl import __version__, atomic, stages
 from approach_rl.config import to_dict
 from approach_rl.evaluate import figures, paper, tables
 from approach_rl.evaluate.config import EvaluateConfig
-from approach_rl.evaluate.markdown import md_table
+from approach_rl.evaluate.markdown import md_table, number, percent
 from approach_rl.evaluate.schema import BASELINES
 from approach_rl.paths import Paths
 
@@ -140,9 +140,7 @@ def _rel(path: Path, paths: Paths) -> str:
 
 
 def _fmt(v: Any, digits: int = 2) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "n/a"
-    return f"{v:.{digits}f}" if isinstance(v, float) else str(v)
+    return number(v, digits, blank="n/a")
 
 
 def render(
@@ -172,11 +170,11 @@ def render(
         "",
         "| | ours | paper |",
         "|---|---|---|",
-        f"| P1 success rate, test (%) | {_fmt(head['p1_success_rate_pct'], 1)} | {_fmt(head['paper_p1_success_rate_pct'])} |",
-        f"| P1 success rate over its training episodes, the paper's count (%) | {_fmt(head['p1_training_success_rate_pct'], 1)} | {_fmt(head['paper_p1_training_success_rate_pct'])} |",
-        f"| P1+P2 success rate (%) | {_fmt(head['p1p2_success_rate_pct'], 1)} | {_fmt(head['paper_p1p2_success_rate_pct'])} |",
+        f"| P1 success rate, test (%) | {percent(head['p1_success_rate_pct'])} | {_fmt(head['paper_p1_success_rate_pct'])} |",
+        f"| P1 success rate over its training episodes, the paper's count (%) | {percent(head['p1_training_success_rate_pct'])} | {_fmt(head['paper_p1_training_success_rate_pct'])} |",
+        f"| P1+P2 success rate (%) | {percent(head['p1p2_success_rate_pct'])} | {_fmt(head['paper_p1p2_success_rate_pct'])} |",
         f"| P2 brings successful episodes closer by (m) | {_fmt(head['p2_closer_m'])} | {_fmt(head['paper_p2_closer_m'])} |",
-        f"| Impact: successful episodes where P2 moved closer (%) | {_fmt(head['impact_pct'], 1)} | {_fmt(head['paper_impact_pct'])} |",
+        f"| Impact: successful episodes where P2 moved closer (%) | {percent(head['impact_pct'])} | {_fmt(head['paper_impact_pct'])} |",
         "",
         *([recognizers, ""] if recognizers else []),
         "How good is P2's last step? Mean reward on the same hand-overs, and the share of the "

@@ -10,6 +10,7 @@ import pandas as pd
 from approach_rl import errors, policy
 from approach_rl.console import info
 from approach_rl.evaluate import figures, rollout
+from approach_rl.evaluate.markdown import percent
 from approach_rl.evaluate.report import Report, figures_dir, report_md, write_report
 from approach_rl.evaluate.seeds import policy_pairs
 from approach_rl.paths import Paths
@@ -57,6 +58,6 @@ def execute(settings: Settings, paths: Paths) -> Report:
                        readings=readings,
                        recognizers=world.sim.pools.bands(world.sim_config.wearable_above_m))
     h = rep.headline
-    info(f"evaluate: P1 success {h['p1_success_rate_pct']:.1f}% (paper 82.11), P1+P2 "
-         f"{h['p1p2_success_rate_pct']:.1f}% (paper 82.46); report in {report_md(paths)}")
+    info(f"evaluate: P1 success {percent(h['p1_success_rate_pct'])}% (paper 82.11), P1+P2 "
+         f"{percent(h['p1p2_success_rate_pct'])}% (paper 82.46); report in {report_md(paths)}")
     return rep
