@@ -74,3 +74,11 @@ def test_the_paper_size_file_loads_and_gives_the_papers_window_counts():
     assert 79_000 <= pairs * wearable_per_pair <= 81_000
     assert 59_000 <= pairs * camera_per_pair <= 61_000
     assert cfg.ar.patience_epochs < settings.Settings().ar.patience_epochs
+
+
+def test_the_real_wrist_file_loads_and_sets_what_its_comment_says():
+    from pathlib import Path
+
+    cfg = settings.load(Path(__file__).resolve().parents[1] / "configs" / "real-wrist.toml")
+    assert cfg.ar.modalities == ("wearable",) and cfg.ar.model == "cnn"
+    assert cfg.ar.augment_rotation_deg == 30.0
