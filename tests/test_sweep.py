@@ -212,9 +212,12 @@ def test_local_workers_run_variants_in_processes(root, first):
     finally:
         os.chdir(cwd)
     assert not res.failed
-    new = {v.id for v in more} - {v.id for v in vs}
-    # seed 2's P1 is in the store already (the killed sweep's); seed 3's runs once, in a worker
-    assert _count({k: res.results[k] for k in new}, P1) == 1, {k: res.results[k] for k in new}
+    old = {v.id for v in vs}
+    ran = {seed: sum(P1 in res.results[v.id]["ran"] for v in more if v.seed == seed and v.id not in old)
+           for seed in (2, 3)}
+    # both r2 forms of a seed share one P1: seed 3's (new to this store) runs once, in a worker;
+    # seed 2's ran already if the killed sweep's test did, else once here
+    assert ran[3] == 1 and ran[2] <= 1, (ran, res.results)
     assert all(not res.results[v.id]["ran"] and not res.results[v.id]["linked"] for v in vs)
 
 
