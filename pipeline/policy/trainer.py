@@ -17,9 +17,6 @@ from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import PolicyNet
 from torch import nn
 
-CURVE_COLUMNS = ("update", "episodes", "epsilon", "success_rate", "mean_return", "mean_length",
-                 "entropy", "loss")
-
 
 def init_weights(net: PolicyNet, seed: int, which: str) -> PolicyNet:
     """PyTorch's default Linear initialisation, drawn from our own generator."""

@@ -160,8 +160,4 @@ def _drive(executor: Any, todo: list[tuple[str, tuple]]) -> dict[str, dict[str, 
     return results
 
 
-def load_results(folder: Path) -> dict[str, Any]:
-    return json.loads((folder / "sweep.json").read_text(encoding="utf-8"))
-
-
 __all__ = ["SweepResult", "prepare", "resolve", "run_sweep", "variant_paths"]

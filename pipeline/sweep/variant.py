@@ -4,7 +4,6 @@ one linked from the store when another variant already computed it, else run and
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import time
 import traceback
@@ -114,10 +113,3 @@ def _stage(stage: stages.Stage, cfg: settings.Settings, paths: Paths, vdir: Path
     record = store.link_into(key, vdir)
     stages.write_record(stage.name, {**record, "inputs": inputs}, paths)
     out["linked"].append(stage.name)
-
-
-def read_result(vdir: Path) -> dict[str, Any] | None:
-    try:
-        return json.loads((vdir / RESULT).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
