@@ -78,14 +78,16 @@ class Deferred:
 
     module: str
     name: str = "execute"
-    kwargs: dict[str, Any] = field(default_factory=dict)
+    kwargs: tuple[tuple[str, Any], ...] = ()
+    """Keyword arguments bound to the call, as items: a stage stays hashable."""
 
     def __call__(self, settings: Settings, paths: Paths) -> Any:
-        return getattr(importlib.import_module(self.module), self.name)(settings, paths, **self.kwargs)
+        fn = getattr(importlib.import_module(self.module), self.name)
+        return fn(settings, paths, **dict(self.kwargs))
 
 
 def deferred(module: str, name: str = "execute", **kwargs: Any) -> Deferred:
-    return Deferred(module, name, kwargs)
+    return Deferred(module, name, tuple(sorted(kwargs.items())))
 
 
 def execute_modules(stages: Iterable[Stage]) -> tuple[str, ...]:

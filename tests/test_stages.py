@@ -85,3 +85,11 @@ def test_a_pinned_hash_is_trusted_only_inside_the_block(tmp_path):
         with stages.pinned({str(tmp_path / "other"): "e" * 32}):
             assert stages.file_hash(folder) == "f" * 32
     assert stages.file_hash(folder) == real
+
+
+def test_deferred_execute_steps_keep_the_stages_hashable_and_name_their_modules():
+    from approach_rl import runner
+
+    assert len({hash(s) for s in runner.STAGES}) == len(runner.STAGES)
+    assert stages.execute_modules(runner.STAGES) == (
+        "approach_rl.ar.run", "approach_rl.policy.training", "approach_rl.evaluate.run")
