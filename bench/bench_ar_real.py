@@ -34,12 +34,14 @@ NO_AUGMENT = {"augment_rotation_deg": 0.0, "augment_scale": 0.0, "augment_jitter
 OPTIONS: dict[str, dict] = {
     "lstm-paper": {"model": "lstm", **NO_AUGMENT},
     "lstm": {"model": "lstm"},
+    "lstm-summary": {"model": "lstm", "wearable_reading": "summary", "lstm_output": "mean"},
     "lstm-rot30": {"model": "lstm", "augment_rotation_deg": 30.0},
     "cnn": {"model": "cnn", "augment_rotation_deg": 30.0},
     "cnn-noaug": {"model": "cnn", **NO_AUGMENT},
 }
 """``lstm-paper``: the LSTM's training before issue 13 (no augmentation; constant rate, the
-default); ``lstm``: the current default; ``lstm-rot30`` and ``cnn``: rotation augmentation up to
+default); ``lstm``: the current default; ``lstm-summary``: the LSTM reading step summaries,
+the steps' mean to the softmax; ``lstm-rot30`` and ``cnn``: rotation augmentation up to
 30 degrees (the rows of docs/activity_recognition.md); ``cnn-noaug``: the CNN without it."""
 
 BANDS = 8

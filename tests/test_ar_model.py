@@ -82,3 +82,58 @@ def test_device_auto_and_cuda_without_a_gpu():
     if not torch.cuda.is_available():
         with pytest.raises(errors.ConfigError, match="cuda requested but torch sees no CUDA device"):
             resolve_device("cuda")
+
+
+def test_step_summary_of_known_signals():
+    from approach_rl.ar.model import SUMMARY_FEATURES, step_summary
+
+    t = np.arange(32) / 32.0  # one 32-sample step at 32 Hz
+    x = np.sin(2 * np.pi * 2.0 * t)  # 2 Hz on x: bins 1-4, the first band
+    xyz = np.stack([x, np.zeros(32), np.ones(32)], axis=1)  # y still, z at 1 g
+    s = step_summary(torch.as_tensor(xyz.reshape(1, 1, 96), dtype=torch.float32))[0, 0].numpy()
+    assert s.shape == (SUMMARY_FEATURES,) == (36,)
+    mean, std, lo, hi, change = (s[4 * i : 4 * i + 4] for i in range(5))
+    bands = s[20:].reshape(4, 4)  # band-major: band b of x, y, z, magnitude at 20 + 4 b
+    np.testing.assert_allclose(mean[:3], [0, 0, 1], atol=1e-6)
+    np.testing.assert_allclose(std[:3], [np.sqrt(0.5), 0, 0], atol=1e-5)  # population std
+    np.testing.assert_allclose([lo[0], hi[0], lo[2], hi[2]], [-1, 1, 1, 1], atol=1e-2)
+    assert abs(change[0] - 0.25) < 0.01 and change[1] == change[2] == 0  # ~ step 4 pi / 32 x mean |cos| 2 / pi
+    assert bands[0, 0] > 5 and np.all(bands[1:, 0] < 1e-3)  # x's power in the 0-4 Hz band only
+    np.testing.assert_allclose(bands[:, 1:3], 0, atol=1e-6)  # y, z constant: no power
+
+
+def test_summary_reading_standardises_its_36_statistics_and_survives_the_model_file(tmp_path):
+    net = ArNet(96, (8, 6), len(ACTIVITIES), summary=True, output="mean")
+    net.init_weights(torch.Generator().manual_seed(0))
+    X = np.random.default_rng(2).standard_normal((20, 32, 96)).astype(np.float32)
+    net.fit_standardisation(X)
+    assert net.mean.shape == (36,) and net.lstm1.input_size == 36
+    z = (net.net_inputs(torch.as_tensor(X)) - net.mean) / net.scale
+    np.testing.assert_allclose(z.reshape(-1, 36).mean(0).numpy(), 0, atol=1e-4)
+    rec = Recognizer(net, modality="wearable", activities=ACTIVITIES, config={}, steps=32, features=96)
+    back = load_recognizer(rec.save(tmp_path / "ar_wearable.pt"))
+    assert (back.net.summary, back.net.output) == (True, "mean")
+    np.testing.assert_array_equal(back.predict_proba(X), rec.predict_proba(X))
+
+
+def test_model_files_from_before_the_summary_load_as_samples_and_last_step(tmp_path):
+    from approach_rl import atomic
+
+    rec = _recognizer()
+    path = rec.save(tmp_path / "ar_wearable.pt")
+    blob = atomic.read_torch(path, "a recognizer")
+    del blob["summary"], blob["output"]
+    torch.save(blob, path)
+    back = load_recognizer(path)
+    assert (back.net.summary, back.net.output) == (False, "last")
+    X = np.random.default_rng(3).standard_normal((2, 3072)).astype(np.float32)
+    np.testing.assert_array_equal(back.predict_proba(X), rec.predict_proba(X))
+
+
+def test_the_summary_needs_eight_samples_a_step():
+    from approach_rl.ar.config import ArConfig
+
+    with pytest.raises(ValueError, match="at least 8 samples a step.*wearable_steps = 256 leaves 4"):
+        ArConfig(wearable_steps=256, wearable_reading="summary")
+    assert ArConfig(wearable_steps=256).wearable_steps == 256  # the samples reading has no minimum
+    assert ArConfig(wearable_steps=256, wearable_reading="summary", model="cnn").model == "cnn"

@@ -71,6 +71,7 @@ def test_augment_rotates_scales_and_jitters_per_window():
     {"model": "cnn", "cnn_channels": 8},
     {"lr_schedule": "cosine", "augment_rotation_deg": 20, "augment_scale": 0.2, "augment_jitter_g": 0.05,
      "augment_shift_samples": 16},
+    {"wearable_reading": "summary", "lstm_output": "mean"},
 ])
 def test_fit_is_deterministic_with_each_option(changes):
     rng = np.random.default_rng(0)
@@ -115,3 +116,16 @@ def test_train_ar_with_the_cnn_writes_the_usual_cache_and_model(tmp_path):
 def test_the_units_grid_is_refused_for_the_cnn():
     with pytest.raises(ValueError, match="units grid searches the LSTM"):
         tiny_config(model="cnn", grid=True)
+
+
+def test_the_step_summary_reads_wearable_windows_only():
+    cfg = tiny_config(wearable_reading="summary", lstm_output="mean", camera_steps=10)
+    rng = np.random.default_rng(0)
+    kw = dict(stream=("t",), device=torch.device("cpu"), epochs=1)
+    steps = cfg.steps("wearable")
+    wearable = fit(rng.standard_normal((12, steps, 3072 // steps)).astype(np.float32), np.arange(12) % 6, 6, cfg,
+                   modality="wearable", **kw).net
+    camera = fit(rng.standard_normal((12, 10, 360)).astype(np.float32), np.arange(12) % 6, 6, cfg,
+                 modality="camera", **kw).net
+    assert (wearable.summary, wearable.lstm1.input_size, wearable.output) == (True, 36, "mean")
+    assert (camera.summary, camera.lstm1.input_size, camera.output) == (False, 360, "mean")

@@ -12,6 +12,9 @@ from approach_rl.config import In, NonNegInt, PosFloat, PosInt, Seed, check_fiel
 MODALITIES: tuple[str, ...] = ("wearable", "camera")
 """The two recognizers, in the order they are trained and stored."""
 
+SUMMARY_MIN_SAMPLES = 8
+"""Samples a wearable step must hold for its summary (four power bands need 5 frequency bins)."""
+
 Units = Annotated[int, In("[1, 4096]", "the paper's grid spans 40-100")]
 
 SPLIT_KINDS: tuple[str, ...] = ("grouped", "random")
@@ -32,6 +35,21 @@ class ArConfig:
     """Time steps the 3072 wearable floats (1024 samples x 3 axes) are read as; each step holds
     1024 / steps consecutive samples. 32 (one second of E4 data, 96 values a step) was the most
     accurate reading on the demo data's grouped folds and the fastest; 1024 is the literal one."""
+    wearable_reading: Literal["samples", "summary"] = "samples"
+    """What the LSTM reads at each wearable step: ``samples``, its raw values (the literal
+    reading of "the readings forming the input of the net", Sect. 3.3.1), or ``summary``, 36
+    statistics of them (per axis and the magnitude: mean, standard deviation, minimum, maximum,
+    mean absolute change, log power in four bands of 0-16 Hz), batch-normalised. The paper only
+    fixes the 3072 input floats. Participant-grouped accuracy, samples -> summary (with
+    ``lstm_output = "mean"``): WISDM 72.6 -> 84.2%, DSADS 44.8 -> 70.0%, but the demo
+    88.2 -> 84.1% (random folds 92.9 -> 86.5%), so the default stays the literal reading
+    (docs/activity_recognition.md)."""
+    lstm_output: Literal["last", "mean"] = "last"
+    """What the softmax layer reads: the second LSTM layer's output at the last step (the usual
+    many-to-one reading), or averaged over the steps (the paper does not say). The mean helps
+    the summary reading (DSADS grouped 56.7 -> 64.8% in the first trial) and the camera a
+    little (demo grouped / random 92.2 / 97.0 -> 92.3 / 97.7%), and hurts the samples reading
+    (DSADS 44.8 -> 39.5%)."""
     camera_steps: PosInt = 50
     """Time steps the 3600 camera floats (100 frames x 36 joint coordinates) are read as; each
     step holds 100 / steps consecutive frames. 50 (two frames a step) was as accurate as one
@@ -133,6 +151,11 @@ class ArConfig:
                              "every pair would train the same net: set model = \"lstm\" or grid = false")
         if self.grid and self.grid_executor == "ray" and importlib.util.find_spec("ray") is None:
             raise ValueError("grid_executor: 'ray' needs Ray, an optional extra: pip install 'approach-rl[ray]'")
+        per_step = 1024 // self.wearable_steps if 1024 % self.wearable_steps == 0 else 0
+        if self.model == "lstm" and self.wearable_reading == "summary" and 0 < per_step < SUMMARY_MIN_SAMPLES:
+            raise ValueError(f"wearable_reading: a step summary needs at least {SUMMARY_MIN_SAMPLES} samples a step, "
+                             f"but wearable_steps = {self.wearable_steps} leaves {per_step}: set wearable_steps "
+                             f"<= {1024 // SUMMARY_MIN_SAMPLES} or wearable_reading = \"samples\"")
         if self.grid_units[1] < self.grid_units[0]:
             raise ValueError(f"grid_units: expected (first, last, step) with first <= last, got {self.grid_units}")
 

@@ -20,22 +20,61 @@ INFERENCE_BATCH = 1024
 enough that a 1024-step reading stays well under a GiB of activations."""
 
 
-class ArNet(Standardised):
-    """Standardise per input feature, LSTM(u1) -> LSTM(u2) -> last step -> linear logits.
+SUMMARY_BANDS = 4
 
-    The softmax is applied by the loss in training and by :meth:`Recognizer.predict_proba`.
+
+def step_summary(x: torch.Tensor) -> torch.Tensor:
+    """Wearable sequences (N, steps, 3k: k samples of x, y, z per step) -> (N, steps, 36): per
+    axis and the magnitude, the step's mean, standard deviation, minimum, maximum, mean absolute
+    change and log power in four equal bands of 0-16 Hz (the mean removed)."""
+    n, steps, f = x.shape
+    xyz = x.reshape(n, steps, f // 3, 3)
+    sig = torch.cat([xyz, xyz.norm(dim=3, keepdim=True)], dim=3)  # (N, steps, k, 4)
+    centred = sig - sig.mean(2, keepdim=True)
+    power = torch.fft.rfft(centred, dim=2).abs() ** 2  # bin 0 is the removed mean
+    edges = np.linspace(1, power.shape[2], SUMMARY_BANDS + 1).round().astype(int)
+    bands = [torch.log1p(power[:, :, lo:hi].sum(2)) for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
+    change = (sig[:, :, 1:] - sig[:, :, :-1]).abs().mean(2)
+    return torch.cat([sig.mean(2), centred.square().mean(2).sqrt(), sig.amin(2), sig.amax(2), change, *bands], dim=2)
+
+
+SUMMARY_FEATURES = 4 * (5 + SUMMARY_BANDS)
+
+
+class ArNet(Standardised):
+    """Standardise per input feature, LSTM(u1) -> LSTM(u2) -> the steps' mean (or the last
+    step) -> linear logits.
+
+    ``summary``: the LSTM reads each step's :func:`step_summary` instead of its samples
+    (``[ar] wearable_reading``), standardised and then batch-normalised (no learned scale):
+    normalising each training batch of augmented windows by its own statistics generalised
+    to unseen participants better than the fitted standardisation alone (grouped folds, WISDM
+    80.3 -> 84.2%, DSADS 66.4 -> 70.0%; docs/activity_recognition.md). The softmax is applied
+    by the loss in training and by :meth:`Recognizer.predict_proba`.
     """
 
-    def __init__(self, n_features: int, units: tuple[int, int], n_classes: int) -> None:
-        super().__init__(n_features)
-        self.lstm1 = nn.LSTM(n_features, units[0], batch_first=True)
+    def __init__(self, n_features: int, units: tuple[int, int], n_classes: int, *,
+                 summary: bool = False, output: str = "last") -> None:
+        if output not in ("mean", "last"):
+            raise ValueError(f"output: expected mean or last, got {output!r}")
+        width = SUMMARY_FEATURES if summary else n_features
+        super().__init__(width)
+        self.summary, self.output = summary, output
+        self.norm = nn.BatchNorm1d(width, affine=False) if summary else None
+        self.lstm1 = nn.LSTM(width, units[0], batch_first=True)
         self.lstm2 = nn.LSTM(units[0], units[1], batch_first=True)
         self.head = nn.Linear(units[1], n_classes)
 
+    def net_inputs(self, x: torch.Tensor) -> torch.Tensor:
+        return step_summary(x) if self.summary else x
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h, _ = self.lstm1((x - self.mean) / self.scale)
+        z = (self.net_inputs(x) - self.mean) / self.scale
+        if self.norm is not None:
+            z = self.norm(z.transpose(1, 2)).transpose(1, 2)
+        h, _ = self.lstm1(z)
         h, _ = self.lstm2(h)
-        return self.head(h[:, -1])
+        return self.head(h.mean(1) if self.output == "mean" else h[:, -1])
 
     def init_weights(self, generator: torch.Generator) -> None:
         """Keras' LSTM defaults (the paper's likely framework): Glorot-uniform input weights,
@@ -53,7 +92,8 @@ class ArNet(Standardised):
         nn.init.zeros_(self.head.bias)
 
     def arch(self) -> dict:
-        return {"units": [self.lstm1.hidden_size, self.lstm2.hidden_size]}
+        return {"units": [self.lstm1.hidden_size, self.lstm2.hidden_size], "summary": self.summary,
+                "output": self.output}
 
 
 MODELS = ("lstm", "cnn")
@@ -61,10 +101,12 @@ MODELS = ("lstm", "cnn")
 
 
 def build_net(model: str, n_features: int, arch: dict[str, Any], n_classes: int) -> nn.Module:
-    """The network of family ``model`` with the sizes in ``arch`` (``units`` for the LSTM,
-    ``channels`` for the CNN), untrained."""
+    """The network of family ``model`` with the sizes in ``arch`` (``units``, ``summary`` and
+    ``output`` for the LSTM, ``channels`` for the CNN), untrained."""
     if model == "lstm":
-        return ArNet(n_features, tuple(arch["units"]), n_classes)
+        # files written before the step summaries existed hold a samples reading, last step
+        return ArNet(n_features, tuple(arch["units"]), n_classes, summary=bool(arch.get("summary", False)),
+                     output=str(arch.get("output", "last")))
     if model == "cnn":
         from approach_rl.ar.cnn import CnnNet
 
@@ -166,7 +208,7 @@ def load_recognizer(path: str | Path, *, device: str = "cpu", expect_config: dic
     model = blob.get("model", "lstm")  # files written before [ar] model existed hold an LSTM
     if model not in MODELS:
         raise errors.InputError(f"{path}: expected a recognizer of kind {' or '.join(MODELS)}, got {model!r}: rerun `approach-rl train-ar --force`")
-    arch = {k: blob[k] for k in ("units", "channels") if k in blob}
+    arch = {k: blob[k] for k in ("units", "channels", "summary", "output") if k in blob}
     try:
         net = build_net(model, features, arch, len(blob["activities"]))
         net.load_state_dict(blob["state_dict"])

@@ -115,7 +115,8 @@ def _markdown(results: dict[str, dict[str, CvResult]], paper: dict[str, dict[str
         "# Activity recognition",
         "",
         f"Two stacked LSTMs ({config['units'][0]} and {config['units'][1]} units) and a softmax layer per "
-        f"modality, {config['folds']}-fold cross-validation. Readings: wearable {config['wearable_steps']} steps, "
+        f"modality, {config['folds']}-fold cross-validation. Readings: wearable {config['wearable_steps']} steps"
+        f"{' of step summaries' if config.get('wearable_reading') == 'summary' else ''}, "
         f"camera {config['camera_steps']} steps.",
         "",
         "| modality | split | accuracy (mean +- std over folds) | macro F1 | windows | participants | paper |",

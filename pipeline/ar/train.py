@@ -82,21 +82,6 @@ def parallel_map(fn: Callable[[int], T], items: Iterable[int], workers: int) -> 
         return list(pool.map(fn, items))
 
 
-def standardisation(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-feature mean and standard deviation over windows and steps, of the fit windows only
-    (the test fold must not inform it)."""
-    flat = X.reshape(-1, X.shape[-1])
-    # Chunked float64 sums: a (N*steps, F) float64 copy of 80k windows would not fit in memory.
-    total = np.zeros(flat.shape[1])
-    sq = np.zeros(flat.shape[1])
-    for start in range(0, len(flat), 1 << 18):
-        chunk = flat[start : start + (1 << 18)].astype(np.float64)
-        total += chunk.sum(axis=0)
-        sq += (chunk * chunk).sum(axis=0)
-    mean = total / len(flat)
-    return mean, np.sqrt(np.maximum(sq / len(flat) - mean**2, 0.0))
-
-
 def augment(xb: torch.Tensor, cfg: ArConfig, generator: torch.Generator) -> torch.Tensor:
     """Wearable windows (B, steps, 3 * k, sample-major x, y, z) rolled in time, rotated, scaled
     and jittered per window (``[ar] augment_*``), drawn from ``generator`` (CPU), returned on
@@ -148,10 +133,11 @@ def fit(
     one: exactly ``epochs`` epochs. ``modality`` "wearable" turns on the ``[ar] augment_*``
     transforms (they rotate x, y, z triples, which camera features are not).
     """
-    arch = {"units": list(units or cfg.units), "channels": cfg.cnn_channels}
+    arch = {"units": list(units or cfg.units), "channels": cfg.cnn_channels, "output": cfg.lstm_output,
+            "summary": modality == "wearable" and cfg.wearable_reading == "summary"}
     net = build_net(cfg.model, X.shape[-1], arch, n_classes)
     net.init_weights(seeding.torch_generator(cfg.seed, *stream, "init"))
-    net.set_standardisation(*standardisation(X))
+    net.fit_standardisation(X)
     net.to(device)
     opt = torch.optim.RMSprop(net.parameters(), lr=cfg.learning_rate, alpha=cfg.rmsprop_rho, eps=1e-7)
     loss_fn = nn.CrossEntropyLoss()
