@@ -80,5 +80,7 @@ def test_the_real_wrist_file_loads_and_sets_what_its_comment_says():
     from pathlib import Path
 
     cfg = settings.load(Path(__file__).resolve().parents[1] / "configs" / "real-wrist.toml")
-    assert cfg.ar.modalities == ("wearable",) and cfg.ar.model == "cnn"
-    assert cfg.ar.augment_rotation_deg == 30.0
+    ar = cfg.ar
+    assert ar.modalities == ("wearable",) and ar.model == "lstm"
+    assert (ar.wearable_reading, ar.lstm_output) == ("summary", "mean")
+    assert (ar.augment_rotation_deg, ar.batch_size, ar.patience_epochs, ar.epochs_max) == (30.0, 16, 15, 60)
