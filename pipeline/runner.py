@@ -18,7 +18,7 @@ from approach_rl import ar, evaluate, ingest, policy, stages, synth
 from approach_rl.console import console, info
 from approach_rl.errors import ApproachRLError, InputError, MissingArtifactError
 from approach_rl.evaluate.markdown import number, percent
-from approach_rl.evaluate.report import headline_json
+from approach_rl.evaluate.stage import headline_json
 from approach_rl.paths import Paths
 from approach_rl.settings import Settings
 from approach_rl.sim import derive

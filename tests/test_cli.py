@@ -12,7 +12,7 @@ runner = CliRunner()
 
 def test_settings_and_stage_specs_do_not_import_torch(tmp_path):
     """`--help`, `status` and a sweep's parent only read settings and stage specs: torch's
-    2-3 s import stays out of them (approach_rl.lazy, stages.deferred)."""
+    2-3 s import, and pandas' 0.25 s, stay out of them (approach_rl.lazy, stages.deferred)."""
     code = ("import sys\n"
             "from approach_rl.cli.main import app\n"
             "from approach_rl import runner, settings\n"
@@ -24,7 +24,7 @@ def test_settings_and_stage_specs_do_not_import_torch(tmp_path):
             "        stage.spec(cfg, Paths())\n"
             "    except ApproachRLError:  # an empty folder: ingest's spec asks for a manifest\n"
             "        pass\n"
-            "    assert 'torch' not in sys.modules, stage.name\n"
+            "    assert 'torch' not in sys.modules and 'pandas' not in sys.modules, stage.name\n"
             "from approach_rl import ar, policy\n"
             "assert ar.load_recognizer and policy.PolicyNet and 'torch' in sys.modules\n")
     subprocess.run([sys.executable, "-c", code], cwd=tmp_path, check=True)

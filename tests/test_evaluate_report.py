@@ -10,6 +10,7 @@ from approach_rl.errors import ConfigError
 from approach_rl.evaluate import report
 from approach_rl.evaluate.config import EvaluateConfig
 from approach_rl.evaluate.markdown import md_table
+from approach_rl.evaluate.stage import TABLES
 from approach_rl.paths import Paths
 
 
@@ -28,7 +29,7 @@ def test_every_table_as_csv_and_json_with_paper_labels(paths):
     cfg = EvaluateConfig(figures=("fig4", "proxemics"), html=True)
     rep = report.write_report(fake_episodes(300), cfg=cfg, paths=paths)
     tdir = paths.reports / "tables"
-    for name in report.TABLES:
+    for name in TABLES:
         assert (tdir / f"{name}.csv").exists() and (tdir / f"{name}.json").exists()
     assert _first_column(tdir / "table3.csv") == ["activity", "All", *ACTIVITIES]
     assert _first_column(tdir / "table4.csv") == ["last_step", "Random", "0", "1", "2", "3",

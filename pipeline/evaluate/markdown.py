@@ -4,9 +4,10 @@ difference beside it."""
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
+if TYPE_CHECKING:  # annotations only: the runner's headline formatting needs no pandas
+    import pandas as pd
 
 _SUFFIXES = ("_lo", "_hi", "_seeds_lo", "_seeds_hi")
 

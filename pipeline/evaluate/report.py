@@ -15,30 +15,14 @@ from approach_rl.evaluate import figures, paper, tables
 from approach_rl.evaluate.config import EvaluateConfig
 from approach_rl.evaluate.markdown import md_table, number, percent
 from approach_rl.evaluate.schema import BASELINES
+from approach_rl.evaluate.stage import (
+    episodes_csv,
+    figures_dir,
+    headline_json,
+    report_md,
+    tables_dir,
+)
 from approach_rl.paths import Paths
-
-TABLES: tuple[str, ...] = ("table3", "table4", "fig4", "proxemics", "end_reasons")
-"""Tables written to reports/tables/<name>.csv and .json."""
-
-
-def tables_dir(paths: Paths) -> Path:
-    return paths.reports / "tables"
-
-
-def figures_dir(paths: Paths) -> Path:
-    return paths.reports / "figures"
-
-
-def report_md(paths: Paths) -> Path:
-    return paths.reports / "report.md"
-
-
-def headline_json(paths: Paths) -> Path:
-    return tables_dir(paths) / "headline.json"
-
-
-def episodes_csv(paths: Paths) -> Path:
-    return tables_dir(paths) / "episodes.csv"
 
 
 @dataclass

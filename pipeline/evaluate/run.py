@@ -11,8 +11,9 @@ from approach_rl import errors, policy
 from approach_rl.console import info
 from approach_rl.evaluate import figures, rollout
 from approach_rl.evaluate.markdown import percent
-from approach_rl.evaluate.report import Report, figures_dir, report_md, write_report
+from approach_rl.evaluate.report import Report, write_report
 from approach_rl.evaluate.seeds import policy_pairs
+from approach_rl.evaluate.stage import figures_dir, report_md
 from approach_rl.paths import Paths
 from approach_rl.policy import net
 from approach_rl.policy.world import load_world

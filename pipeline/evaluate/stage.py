@@ -8,12 +8,35 @@ from typing import TYPE_CHECKING
 
 import approach_rl.config as configlib  # not `config`: that name is our submodule
 from approach_rl import policy, stages
-from approach_rl.evaluate.report import TABLES, episodes_csv, headline_json, report_md, tables_dir
 from approach_rl.evaluate.seeds import policy_pairs
 from approach_rl.paths import Paths
 
 if TYPE_CHECKING:  # annotations only: settings imports this package
     from approach_rl.settings import Settings
+
+
+TABLES: tuple[str, ...] = ("table3", "table4", "fig4", "proxemics", "end_reasons")
+"""Tables written to reports/tables/<name>.csv and .json."""
+
+
+def tables_dir(paths: Paths) -> Path:
+    return paths.reports / "tables"
+
+
+def figures_dir(paths: Paths) -> Path:
+    return paths.reports / "figures"
+
+
+def report_md(paths: Paths) -> Path:
+    return paths.reports / "report.md"
+
+
+def headline_json(paths: Paths) -> Path:
+    return tables_dir(paths) / "headline.json"
+
+
+def episodes_csv(paths: Paths) -> Path:
+    return tables_dir(paths) / "episodes.csv"
 
 
 def outputs(paths: Paths) -> list[Path]:

@@ -10,7 +10,6 @@ import csv
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from approach_rl.errors import InputError
 
 from .config import WEARABLE_RATE_HZ
@@ -65,6 +64,8 @@ def _column(path: Path, names: list[str], what: str, accepted: tuple[str, ...]) 
 def _rows(path: Path, sep: str, width: int, use: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """The used columns as float64 and each row's file line. Fast parse first; when it fails (or
     leaves a blank), the slow scan finds the first bad line to name it. Blank lines are skipped."""
+    import pandas as pd  # here, not at the top: a 0.25 s import that only reading a CSV needs, not every command
+
     try:
         df = pd.read_csv(path, sep=sep, header=None, skiprows=1, names=list(range(width)), dtype=np.float64,
                          skipinitialspace=True, skip_blank_lines=False, encoding="utf-8-sig", engine="c")

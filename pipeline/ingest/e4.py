@@ -6,7 +6,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from approach_rl.errors import InputError
 
 from .config import WEARABLE_RATE_HZ
@@ -68,6 +67,8 @@ def _header_row(path: Path, lineno: int, line: str, what: str) -> float:
 
 
 def _data_rows(path: Path) -> np.ndarray:
+    import pandas as pd  # here, not at the top: a 0.25 s import that only reading a recording needs, not every command
+
     try:
         df = pd.read_csv(path, header=None, skiprows=2, names=["x", "y", "z"], dtype=np.float64,
                          skipinitialspace=True, engine="c")
