@@ -97,17 +97,21 @@ def test_default_training_augments_wearable_windows_only():
         torch.testing.assert_close(camera[k], v, rtol=0, atol=0, msg=k)
 
 
-def test_train_ar_with_the_cnn_writes_the_usual_cache_and_model(tmp_path):
+@pytest.mark.parametrize("changes,model,reading", [
+    ({"model": "cnn", "cnn_channels": 8}, "cnn", (1024, 3)),
+    ({"wearable_reading": "summary", "lstm_output": "mean"}, "lstm", (16, 192)),
+])
+def test_train_ar_with_another_recognizer_writes_the_usual_cache_and_model(tmp_path, changes, model, reading):
     paths = _paths(tmp_path)
     write_windows(paths.processed / "wearable.h5", "wearable", participants=3, per_class=2)
-    cfg = Settings(ar=tiny_config(model="cnn", cnn_channels=8, modalities=("wearable",), epochs_max=2))
+    cfg = Settings(ar=tiny_config(**changes, modalities=("wearable",), epochs_max=2))
     out = runner.run_stage(ar.STAGE, cfg, paths=paths)
     assert out.action == "ran" and set(out.result.metrics["wearable"]) == {"grouped", "random"}
     with h5py.File(paths.ar_predictions) as f:
         proba = f["wearable/proba"][()]
     assert proba.shape == (36, 6) and np.isfinite(proba).all()
     rec = ar.load_recognizer(paths.ar_model("wearable"), expect_config=config.to_dict(cfg.ar))
-    assert rec.model == "cnn" and (rec.steps, rec.features) == (1024, 3)
+    assert rec.model == model and (rec.steps, rec.features) == reading
     check = rec.info["check"]
     X = h5py.File(paths.processed / "wearable.h5")["X"][()][check["index"]]
     np.testing.assert_allclose(rec.predict_proba(X), np.asarray(check["proba"]), rtol=1e-5, atol=1e-6)
