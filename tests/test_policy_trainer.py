@@ -9,7 +9,7 @@ import pytest
 import torch
 from approach_rl import config, errors, policy, runner, seeding, settings
 from approach_rl.errors import ConfigError
-from approach_rl.policy.collect import P1Collector, P2Collector, leave_one_out
+from approach_rl.policy.collect import LastStepTable, P1Collector, P2Collector, leave_one_out
 from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
 from approach_rl.policy.net import PolicyNet, sample
 from approach_rl.policy.reinforce import (
@@ -26,7 +26,14 @@ from approach_rl.policy.reinforce import (
 from approach_rl.policy.trainer import train_loop
 from approach_rl.sim import core
 from approach_rl.sim.last_step import apply_last_step
-from approach_rl.sim.rollout import eval_reset_seed, play, seed_keys, train_reset_seed
+from approach_rl.sim.navigator import resolve_navigator
+from approach_rl.sim.rollout import (
+    eval_reset_seed,
+    generate_handovers,
+    play,
+    seed_keys,
+    train_reset_seed,
+)
 from approach_rl.sim.user_model import UserModel
 
 WORLD = core.World.build(user_model=UserModel.paper())
@@ -187,6 +194,20 @@ def test_k_samples_share_the_hand_overs_and_their_random_draws():
     r = np.stack([apply_last_step(states, batch.actions[k * 64:(k + 1) * 64], world=WORLD)["reward"]
                   for k in range(4)])
     assert batch.weights == pytest.approx(leave_one_out(r).reshape(-1))
+
+
+def test_the_pool_built_in_one_batch_is_each_update_built_alone():
+    cfg = P2Config(episodes=5 * 32, episodes_per_update=32, handover_pool_updates=3, seed=4)
+    collect = P2Collector(WORLD, cfg, "scripted")
+    assert collect.states(4) is collect.states(1) and len(collect.pool) == 3
+    for k in range(3):
+        alone = generate_handovers(WORLD, seed_keys(train_reset_seed(4, k, 32), 32), resolve_navigator("scripted", WORLD.cfg))
+        states, table = collect.pool[k]
+        for f in dataclasses.fields(alone):
+            np.testing.assert_array_equal(getattr(states, f.name), getattr(alone, f.name), err_msg=f"{k} {f.name}")
+        expect = LastStepTable.of(alone, WORLD)
+        np.testing.assert_array_equal(table.reward, expect.reward)
+        np.testing.assert_array_equal(table.success, expect.success)
 
 
 def test_shared_observation_rows_give_the_loss_of_the_tiled_batch():
