@@ -13,7 +13,8 @@ MODALITIES: tuple[str, ...] = ("wearable", "camera")
 """The two recognizers, in the order they are trained and stored."""
 
 SUMMARY_MIN_SAMPLES = 8
-"""Samples a wearable step must hold for its summary (four power bands need 5 frequency bins)."""
+"""Samples a wearable step must hold for its summary: ar/model.py's four power bands
+(``SUMMARY_BANDS``) need 5 frequency bins. Kept here so the settings check stays torch-free."""
 
 Units = Annotated[int, In("[1, 4096]", "the paper's grid spans 40-100")]
 
