@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+import tomllib
 from dataclasses import replace
 from pathlib import Path
 
@@ -42,7 +43,21 @@ OPTIONS: dict[str, dict] = {
 """``lstm-paper``: the LSTM's training before issue 13 (no augmentation; constant rate, the
 default); ``lstm``: the current default; ``lstm-summary``: the LSTM reading step summaries,
 the steps' mean to the softmax; ``lstm-rot30`` and ``cnn``: rotation augmentation up to
-30 degrees (the rows of docs/activity_recognition.md); ``cnn-noaug``: the CNN without it."""
+30 degrees (the rows of docs/activity_recognition.md); ``cnn-noaug``: the CNN without it;
+``real-wrist``: the ``[ar]`` table of configs/real-wrist.toml."""
+
+REAL_WRIST = Path(__file__).resolve().parents[1] / "configs" / "real-wrist.toml"
+
+
+def _real_wrist() -> dict:
+    """``configs/real-wrist.toml``'s ``[ar]`` table (its ``modalities`` aside: the bench reads
+    the wearable windows only), so the option and the file cannot drift apart."""
+    table = dict(tomllib.loads(REAL_WRIST.read_text(encoding="utf-8"))["ar"])
+    table.pop("modalities", None)
+    return table
+
+
+OPTIONS["real-wrist"] = _real_wrist()
 
 BANDS = 8
 RATE_HZ = 32.0
