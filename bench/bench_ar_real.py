@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import time
-import tomllib
 from dataclasses import replace
 from pathlib import Path
 
@@ -30,6 +29,7 @@ from approach_rl.ar.config import ArConfig
 from approach_rl.ar.cv import assign_folds, cross_validate
 from approach_rl.ar.data import as_sequence, load_windows, reading
 from approach_rl.ar.train import deterministic
+from approach_rl.config import load_toml
 
 NO_AUGMENT = {"augment_rotation_deg": 0.0, "augment_scale": 0.0, "augment_jitter_g": 0.0, "augment_shift_samples": 0}
 OPTIONS: dict[str, dict] = {
@@ -52,7 +52,7 @@ REAL_WRIST = Path(__file__).resolve().parents[1] / "configs" / "real-wrist.toml"
 def _real_wrist() -> dict:
     """``configs/real-wrist.toml``'s ``[ar]`` table (its ``modalities`` aside: the bench reads
     the wearable windows only), so the option and the file cannot drift apart."""
-    table = dict(tomllib.loads(REAL_WRIST.read_text(encoding="utf-8"))["ar"])
+    table = dict(load_toml(REAL_WRIST)["ar"])
     table.pop("modalities", None)
     return table
 
