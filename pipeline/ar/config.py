@@ -12,9 +12,12 @@ from approach_rl.config import In, NonNegInt, PosFloat, PosInt, Seed, check_fiel
 MODALITIES: tuple[str, ...] = ("wearable", "camera")
 """The two recognizers, in the order they are trained and stored."""
 
-SUMMARY_MIN_SAMPLES = 8
-"""Samples a wearable step must hold for its summary: ar/model.py's four power bands
-(``SUMMARY_BANDS``) need 5 frequency bins. Kept here so the settings check stays torch-free."""
+SUMMARY_BANDS = 4
+"""Power bands of the LSTM's step summary (ar/model.py ``step_summary``), defined here so the
+settings check below stays torch-free."""
+SUMMARY_MIN_SAMPLES = 2 * SUMMARY_BANDS
+"""Samples a wearable step must hold for its summary: k samples give k / 2 frequency bins above
+the mean, one band needs at least one."""
 
 Units = Annotated[int, In("[1, 4096]", "the paper's grid spans 40-100")]
 

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import torch
 from approach_rl import atomic, errors
+from approach_rl.ar.config import SUMMARY_BANDS
 from approach_rl.ar.data import as_sequence, input_floats
 from approach_rl.ar.standardised import Standardised
 from torch import nn
@@ -18,9 +19,6 @@ VERSION = 1
 INFERENCE_BATCH = 1024
 """Windows per forward pass at inference: large enough to amortise Python overhead, small
 enough that a 1024-step reading stays well under a GiB of activations."""
-
-
-SUMMARY_BANDS = 4
 
 
 def step_summary(x: torch.Tensor) -> torch.Tensor:

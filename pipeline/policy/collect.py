@@ -88,9 +88,7 @@ class P2Collector:
         seeds right after update k - 1's, and each hand-over depends on its own key only, so
         one batch of m x n episodes gives the same states as m batches of n, at a quarter of
         the time (fewer, longer numpy and torch calls)."""
-        n = self.cfg.episodes_per_update
-        m = min(self.cfg.handover_pool_updates, -(-self.cfg.episodes // n))
-        self.pool = dict(enumerate(self._fresh(0, m)))
+        self.pool = dict(enumerate(self._fresh(0, min(self.cfg.handover_pool_updates, self.cfg.n_updates))))
 
     def _fresh(self, k: int, updates: int) -> list[tuple[HandoverStates, LastStepTable]]:
         """The hand-overs (and their last-step tables) of updates k .. k + updates - 1."""

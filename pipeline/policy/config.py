@@ -88,6 +88,11 @@ class PolicyConfig:
     def __post_init__(self) -> None:
         check_fields(self)  # config.build turns its errors into one line naming the table
 
+    @property
+    def n_updates(self) -> int:
+        """Gradient steps a full run takes: ``episodes`` in batches of ``episodes_per_update``."""
+        return max(1, -(-self.episodes // self.episodes_per_update))
+
 
 @dataclass(frozen=True)
 class P2Config(PolicyConfig):

@@ -61,7 +61,7 @@ def train_loop(collect: Any, n_actions: int, cfg: PolicyConfig, *, which: str,
     net = init_weights(PolicyNet(n_actions, log_proba_floor=cfg.log_proba_floor), cfg.seed, which)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     batch_size = cfg.episodes_per_update
-    n_updates = max(1, math.ceil(cfg.episodes / batch_size))
+    n_updates = cfg.n_updates
     state = checkpoint.load(checkpoint_path, fingerprint) if resume else None
     if state is not None:
         net.load_state_dict(state["model"])
