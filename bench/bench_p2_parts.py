@@ -42,8 +42,7 @@ def main() -> None:
     t5 = time.perf_counter()
     n = len(result.curve)
     print(f"imports {t1 - t0:.2f} s, world and hand-over pool {t2 - t1:.2f} s, loop {t3 - t2:.2f} s "
-          f"({n} updates, {(t3 - t2) / n * 1e3:.2f} ms each, Adam's first step importing torch._dynamo "
-          f"included), test {t4 - t3:.2f} s, curves figure {t5 - t4:.2f} s; total {t5 - t0:.2f} s")
+          f"({n} updates, {(t3 - t2) / n * 1e3:.2f} ms each), test {t4 - t3:.2f} s, curves figure {t5 - t4:.2f} s; total {t5 - t0:.2f} s")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ from approach_rl.errors import ConfigError
 from approach_rl.policy.collect import LastStepTable, P1Collector, P2Collector, leave_one_out
 from approach_rl.policy.config import P2Config, PoliciesConfig, PolicyConfig
 from approach_rl.policy.net import PolicyNet, sample
+from approach_rl.policy.optim import Adam
 from approach_rl.policy.reinforce import (
     Batch,
     behaviour_actions,
@@ -104,7 +105,7 @@ def test_a_non_finite_loss_stops_training_with_an_error():
     batch = Batch(obs=np.zeros((4, 12), np.float32), actions=np.zeros(4, np.int64),
                   weights=np.array([np.nan, 1, 1, 1]))
     with pytest.raises(errors.ApproachRLError, match="diverged"):
-        update(net, torch.optim.Adam(net.parameters()), batch, lr=1e-2, entropy_coef=0.0)
+        update(net, Adam(net.parameters(), lr=1e-2), batch, lr=1e-2, entropy_coef=0.0)
 
 
 def test_p1_batch_is_every_step_of_every_episode_once():

@@ -122,4 +122,5 @@ def test_a_non_finite_weight_stops_training():
     batch = Batch(obs=rng.normal(size=(64, 12)).astype(np.float32), actions=rng.integers(0, 3, 64),
                   weights=np.full(64, 1e10))
     with pytest.raises(ApproachRLError, match="a weight is not finite after the update"):
-        update(net, torch.optim.SGD(net.parameters()), batch, lr=1e30, entropy_coef=0.0)
+        # SGD, whose step is not normalised: lr 1e30 overflows where Adam's step stays ~lr
+        update(net, torch.optim.SGD(net.parameters(), lr=1e30), batch, lr=1e30, entropy_coef=0.0)

@@ -17,6 +17,7 @@ import torch
 from approach_rl.errors import ApproachRLError
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import PolicyNet, sample
+from approach_rl.policy.optim import Adam
 
 
 @dataclass
@@ -103,20 +104,19 @@ def loss(net: PolicyNet, batch: Batch, entropy_coef: float) -> tuple[torch.Tenso
     return -(logp * w).mean() - entropy_coef * entropy, float(entropy.detach())
 
 
-def update(net: PolicyNet, opt: torch.optim.Optimizer, batch: Batch, *, lr: float,
+def update(net: PolicyNet, opt: Adam, batch: Batch, *, lr: float,
            entropy_coef: float) -> tuple[float, float]:
     """One Adam step on :func:`loss`; the loss and entropy for the training curve.
 
     A non-finite loss, or a step that leaves a weight non-finite (a huge lr can overflow with
     a finite loss), stops training with an error instead of writing NaN weights.
     """
-    for group in opt.param_groups:
-        group["lr"] = lr
+    opt.lr = lr
     total, entropy = loss(net, batch, entropy_coef)
     if not torch.isfinite(total):
         raise ApproachRLError(f"training diverged: the loss is {float(total.detach())} (check lr, the "
                               "reward settings and entropy_coef in approach-rl.toml)")
-    opt.zero_grad(set_to_none=True)
+    opt.zero_grad()
     total.backward()
     opt.step()
     # one check over every weight at once: per-tensor checks cost a forward's worth a step

@@ -15,6 +15,7 @@ from approach_rl.console import log, progress
 from approach_rl.policy import checkpoint, reinforce
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import PolicyNet
+from approach_rl.policy.optim import Adam
 from torch import nn
 
 
@@ -59,7 +60,7 @@ def train_loop(collect: Any, n_actions: int, cfg: PolicyConfig, *, which: str,
     refuses to resume. ``on_update(k, row)`` runs after each update and its checkpoint."""
     torch.set_num_threads(max(1, cfg.num_threads))
     net = init_weights(PolicyNet(n_actions, log_proba_floor=cfg.log_proba_floor), cfg.seed, which)
-    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    opt = Adam(net.parameters(), lr=cfg.lr)
     batch_size = cfg.episodes_per_update
     n_updates = cfg.n_updates
     state = checkpoint.load(checkpoint_path, fingerprint) if resume else None
