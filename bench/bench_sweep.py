@@ -1,11 +1,13 @@
-"""Benchmark: a 4-variant sweep that changes only P2's config (--quick), --workers 1 against
---workers 2, each on a store already holding the shared stages (synth .. train-policy p1).
+"""Benchmark: a 4-variant sweep that changes only P2's config, --workers 1 against --workers 2,
+each on a store already holding the shared stages (synth .. train-policy p1). The variants run
+the demo's default stages (about 25 s each; the whole script about 5 min); ``--quick`` runs
+``sweep --quick`` instead (about 4 s a variant, where the sweep's fixed cost weighs most).
 
 Prints both wall times, their ratio (target, issue 12: >= 1.7x on 2 cores), the per-variant
 overhead (process start, config, hashing, linking, summary: wall time less the stages' own
 seconds, per variant; target <= 2 s locally, 5 s on Ray) and whether the summary rows agree.
 
-    .venv/bin/python bench/bench_sweep.py [--ray] [--full] [--keep DIR]
+    .venv/bin/python bench/bench_sweep.py [--quick] [--ray] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -23,9 +25,8 @@ AXIS = "policy.p2.lr=0.005,0.01,0.02,0.04"
 BIN = Path(sys.executable).with_name("approach-rl")
 
 
-QUICK = ["--quick"]
-"""``--full`` empties it: the default (demo-size) stages, so each variant's P2 is ~13 s of work
-instead of ~4 s and the sweep's serial part (resolving configs, the summary) weighs less."""
+QUICK: list[str] = []
+"""``--quick`` sets it to ``["--quick"]``: each variant's stages shrink from ~25 s to ~4 s."""
 
 
 def sweep(folder: Path, name: str, *extra: str) -> float:
@@ -51,11 +52,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ray", action="store_true", help="also the Ray executor (local instance)")
     ap.add_argument("--keep", type=Path, default=None, help="keep the folders here")
-    ap.add_argument("--full", action="store_true",
-                    help="default settings instead of --quick (about 4 min: the shared stages run per folder)")
+    ap.add_argument("--quick", action="store_true",
+                    help="`sweep --quick` variants (about 1 min in all) instead of the demo's defaults")
     args = ap.parse_args()
-    if args.full:
-        QUICK.clear()
+    if args.quick:
+        QUICK.append("--quick")
     base = args.keep or Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     runs = {"w1": measure(base / "w1", "w1", "--workers", "1"),
             "w2": measure(base / "w2", "w2", "--workers", "2")}
