@@ -70,8 +70,9 @@ from approach_rl.sim.predictions import PredictionPools
 from approach_rl.sim.user_model import UserModel
 
 
-class ApproachEnv(gym.Env):
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+class WorldEnv(gym.Env):
+    """What both single envs share: the world their arguments resolve to, its observation
+    space, the render mode and the stream of episode keys."""
 
     def __init__(
         self,
@@ -87,8 +88,15 @@ class ApproachEnv(gym.Env):
         self.world = core.World.build(config, user_model, predictions, project_dir)
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
-        self.action_space = gym.spaces.Discrete(len(self.world.move))
         self._episodes = rng.EpisodeStream()
+
+
+class ApproachEnv(WorldEnv):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.action_space = gym.spaces.Discrete(len(self.world.move))
         self._batch: core.Batch | None = None
         self._user: tuple[complex, complex] = (0j, 1 + 0j)
         self._path: list[tuple[float, float, float]] = []

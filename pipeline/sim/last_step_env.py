@@ -16,9 +16,9 @@ A last step forward of ``last_steps_m`` = 0.0, 0.3, 0.6 or 0.9 m (actions 0..3).
 After the step, A(t) and disengagement(t) are drawn at the new distance. If the robot is still
 inside the stopping range, the user in view and the robot not behind them:
 ``product`` (default) A x disengagement, or ``literal`` -(1 - A) x disengagement (Eq. 6).
-Otherwise ``p2_failure_reward`` (default 0 under ``product``, -10 under ``literal``: never
-above a success reward, see docs/simulation.md) and ``end_reason`` says why (``too_close``, ``too_far``, ``out_of_view``,
-``behind``).
+Otherwise ``p2_failure_reward`` (default -0.5 under ``product``, -10 under ``literal``: never
+above a success reward, see docs/simulation.md) and ``end_reason`` says why (``too_close``,
+``too_far``, ``out_of_view``, ``behind``).
 
 ## Arguments
 As Approach-v0 (``project_dir`` included), plus ``navigator``. ``info``: ``end_reason``,
@@ -28,42 +28,25 @@ As Approach-v0 (``project_dir`` included), plus ``navigator``. ``info``: ``end_r
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from approach_rl import ACTIVITIES
-from approach_rl.sim import core, rng
-from approach_rl.sim.config import SimConfig
+from approach_rl.sim import core
+from approach_rl.sim.approach_env import WorldEnv
 from approach_rl.sim.last_step import HandoverStates, apply_last_step
 from approach_rl.sim.navigator import Navigator, resolve_navigator
-from approach_rl.sim.predictions import PredictionPools
 from approach_rl.sim.rollout import generate_handovers
-from approach_rl.sim.user_model import UserModel
 
 
-class LastStepEnv(gym.Env):
+class LastStepEnv(WorldEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
-    def __init__(
-        self,
-        *,
-        config: SimConfig | None = None,
-        user_model: UserModel | str | Path | None = None,
-        predictions: PredictionPools | str | Path | None = None,
-        project_dir: str | Path | None = None,
-        navigator: str | Navigator = "scripted",
-        render_mode: str | None = None,
-    ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.world = core.World.build(config, user_model, predictions, project_dir)
+    def __init__(self, *, navigator: str | Navigator = "scripted", **kwargs: Any) -> None:
+        super().__init__(**kwargs)
         self.navigator = resolve_navigator(navigator, self.world.cfg)
-        self.render_mode = render_mode
-        self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
         self.action_space = gym.spaces.Discrete(len(self.world.last_steps))
-        self._episodes = rng.EpisodeStream()
         self._state: HandoverStates | None = None
         self._result: dict[str, np.ndarray] | None = None
 
