@@ -6,6 +6,7 @@ well below the precision any table prints.
 
 from __future__ import annotations
 
+import functools
 import math
 from statistics import NormalDist
 
@@ -26,8 +27,12 @@ def _t_cdf_upper_half(x: float, df: float, intervals: int = 2000) -> float:
     return float(h / 3 * (ys[0] + ys[-1] + 4 * ys[1:-1:2].sum() + 2 * ys[2:-1:2].sum()))
 
 
+@functools.lru_cache(maxsize=256)
 def t_quantile(level: float, df: float) -> float:
-    """Two-sided Student t quantile for ``level`` with ``df`` degrees of freedom."""
+    """Two-sided Student t quantile for ``level`` with ``df`` degrees of freedom.
+
+    Cached: a report asks for a few (level, df) pairs hundreds of times (one per table cell), and
+    each bisection integrates the density 60 times (~5 ms)."""
     if df <= 0:
         return math.nan
     if df > 1000:  # indistinguishable from the normal at printed precision
