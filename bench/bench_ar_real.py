@@ -39,11 +39,14 @@ OPTIONS: dict[str, dict] = {
     "lstm-rot30": {"model": "lstm", "augment_rotation_deg": 30.0},
     "cnn": {"model": "cnn", "augment_rotation_deg": 30.0},
     "cnn-noaug": {"model": "cnn", **NO_AUGMENT},
+    "gb": {"model": "gb"},
 }
 """``lstm-paper``: the LSTM's training before issue 13 (no augmentation; constant rate, the
 default); ``lstm``: the current default; ``lstm-summary``: the LSTM reading step summaries,
 the steps' mean to the softmax; ``lstm-rot30`` and ``cnn``: rotation augmentation up to
 30 degrees (the rows of docs/activity_recognition.md); ``cnn-noaug``: the CNN without it;
+``gb``: ``[ar] model = "gb"``, the features+hgb baseline as a recognizer (through train-ar's
+folds and model file);
 ``real-wrist``: the ``[ar]`` table of configs/real-wrist.toml."""
 
 REAL_WRIST = Path(__file__).resolve().parents[1] / "configs" / "real-wrist.toml"
@@ -59,20 +62,12 @@ def _real_wrist() -> dict:
 
 OPTIONS["real-wrist"] = _real_wrist()
 
-BANDS = 8
-RATE_HZ = 32.0
-
-
 def features(X: np.ndarray) -> np.ndarray:
-    """(N, 3072) sample-major windows -> (N, 52): 13 statistics per axis and magnitude."""
-    xyz = X.reshape(len(X), -1, 3).astype(np.float64)
-    sig = np.concatenate([xyz, np.linalg.norm(xyz, axis=2, keepdims=True)], axis=2)  # (N, T, 4)
-    stats = [sig.mean(1), sig.std(1), *np.percentile(sig, [10, 50, 90], axis=1)]
-    power = np.abs(np.fft.rfft(sig - sig.mean(1, keepdims=True), axis=1)) ** 2
-    freq = np.fft.rfftfreq(sig.shape[1], 1 / RATE_HZ)
-    edges = np.linspace(0, RATE_HZ / 2, BANDS + 1)
-    bands = [np.log1p(power[:, (freq > lo) & (freq <= hi)].sum(1)) for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
-    return np.concatenate(stats + bands, axis=1)
+    """(N, 3072) sample-major windows -> (N, 52): the features ``[ar] model = "gb"`` reads
+    (pipeline/ar/features.py), so the baselines and the option cannot drift apart."""
+    from approach_rl.ar.trees import features as window_features
+
+    return window_features(torch.as_tensor(X.reshape(len(X), -1, 3)), accelerometer=True).numpy()
 
 
 def baseline(name: str, F: np.ndarray, y: np.ndarray, fold: np.ndarray, k: int) -> list[float]:

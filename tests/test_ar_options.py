@@ -38,7 +38,7 @@ def test_a_model_file_of_unknown_kind_is_refused(tmp_path):
     Recognizer(CnnNet(3, 4, 6), modality="wearable", activities=ACTIVITIES, config={}, steps=1024, features=3).save(path)
     blob = torch.load(path, weights_only=True)
     torch.save({**blob, "model": "transformer"}, path)
-    with pytest.raises(errors.InputError, match="expected a recognizer of kind lstm or cnn, got 'transformer'"):
+    with pytest.raises(errors.InputError, match="expected a recognizer of kind lstm or cnn or gb, got 'transformer'"):
         load_recognizer(path)
 
 
@@ -72,6 +72,7 @@ def test_augment_rotates_scales_and_jitters_per_window():
     {"lr_schedule": "cosine", "augment_rotation_deg": 20, "augment_scale": 0.2, "augment_jitter_g": 0.05,
      "augment_shift_samples": 16},
     {"wearable_reading": "summary", "lstm_output": "mean"},
+    {"model": "gb"},
 ])
 def test_fit_is_deterministic_with_each_option(changes):
     rng = np.random.default_rng(0)
@@ -100,6 +101,7 @@ def test_default_training_augments_wearable_windows_only():
 @pytest.mark.parametrize("changes,model,reading", [
     ({"model": "cnn", "cnn_channels": 8}, "cnn", (1024, 3)),
     ({"wearable_reading": "summary", "lstm_output": "mean"}, "lstm", (16, 192)),
+    ({"model": "gb"}, "gb", (1024, 3)),
 ])
 def test_train_ar_with_another_recognizer_writes_the_usual_cache_and_model(tmp_path, changes, model, reading):
     paths = _paths(tmp_path)

@@ -26,6 +26,8 @@ class CnnNet(Standardised):
     window at full width everywhere trained about 7x slower than the 32 x 96 LSTM reading.
     """
 
+    family = "cnn"
+
     def __init__(self, n_features: int, channels: int, n_classes: int) -> None:
         super().__init__(n_features)
         layers: list[nn.Module] = []

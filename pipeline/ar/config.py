@@ -29,10 +29,13 @@ SPLIT_KINDS: tuple[str, ...] = ("grouped", "random")
 class ArConfig:
     """Two LSTM activity recognizers (Sect. 3.3.1), cross-validated, and the prediction cache."""
 
-    model: Literal["lstm", "cnn"] = "lstm"
-    """Recognizer family: the paper's two stacked LSTMs, or a 1D convolutional net (ar/cnn.py)
-    that reads every sample (the ``*_steps`` readings apply to the LSTM only). Both write the
-    same prediction cache and model file."""
+    model: Literal["lstm", "cnn", "gb"] = "lstm"
+    """Recognizer family: the paper's two stacked LSTMs, a 1D convolutional net (ar/cnn.py)
+    that reads every sample, or ``gb``: window features and scikit-learn's gradient-boosted
+    trees with its defaults (ar/trees.py; needs ``pip install 'approach-rl[gb]'`` to train, not
+    to load). The ``*_steps`` readings apply to the LSTM only, the training keys (epochs,
+    batches, rates, augmentation) to the nets only; for ``gb`` an "epoch" is a boosting
+    iteration. All write the same prediction cache and model file."""
     units: tuple[Units, Units] = (52, 46)
     """LSTM units of the first and second layer: the paper's grid-search winner (Sect. 3.3.1)."""
     wearable_steps: PosInt = 32
@@ -153,6 +156,8 @@ class ArConfig:
         if self.grid and self.model != "lstm":
             raise ValueError(f"grid: the units grid searches the LSTM's units; with model = {self.model!r} "
                              "every pair would train the same net: set model = \"lstm\" or grid = false")
+        if self.model == "gb" and importlib.util.find_spec("sklearn") is None:
+            raise ValueError("model: 'gb' trains with scikit-learn, an optional extra: pip install 'approach-rl[gb]'")
         if self.grid and self.grid_executor == "ray" and importlib.util.find_spec("ray") is None:
             raise ValueError("grid_executor: 'ray' needs Ray, an optional extra: pip install 'approach-rl[ray]'")
         per_step = 1024 // self.wearable_steps if 1024 % self.wearable_steps == 0 else 0
@@ -165,8 +170,8 @@ class ArConfig:
 
     def steps(self, modality: str) -> int:
         """Time steps of ``modality``'s input reading: the configured one for the LSTM, one per
-        sample (1024 wearable, 100 camera frames) for the CNN."""
-        if self.model == "cnn":
+        sample (1024 wearable, 100 camera frames) for the CNN and the trees."""
+        if self.model in ("cnn", "gb"):
             return 1024 if modality == "wearable" else 100
         return self.wearable_steps if modality == "wearable" else self.camera_steps
 

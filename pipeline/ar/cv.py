@@ -66,7 +66,7 @@ def fit_fold(w: Windows, seqs: np.ndarray, cfg: ArConfig, kind: str, fold: np.nd
     train = np.flatnonzero(fold != f)
     stream = ("ar", w.modality, kind, f, *(units or ()))
     X_val = y_val = None
-    if fixed_epochs is None:
+    if fixed_epochs is None and cfg.model != "gb":  # the trees keep scikit-learn's own stopping rule
         rng = seeding.rng(cfg.seed, *stream, "validation")
         train, val = foldlib.validation_split(train, w.y, w.participant, kind, cfg.validation_fraction, rng)
         X_val, y_val = seqs[val], w.y[val]

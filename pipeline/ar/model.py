@@ -51,6 +51,8 @@ class ArNet(Standardised):
     by the loss in training and by :meth:`Recognizer.predict_proba`.
     """
 
+    family = "lstm"
+
     def __init__(self, n_features: int, units: tuple[int, int], n_classes: int, *,
                  summary: bool = False, output: str = "last") -> None:
         if output not in ("mean", "last"):
@@ -94,13 +96,17 @@ class ArNet(Standardised):
                 "output": self.output}
 
 
-MODELS = ("lstm", "cnn")
-"""Recognizer families (``[ar] model``): the paper's two stacked LSTMs, or a 1D CNN (ar/cnn.py)."""
+MODELS = ("lstm", "cnn", "gb")
+"""Recognizer families (``[ar] model``): the paper's two stacked LSTMs, a 1D CNN (ar/cnn.py),
+or window features and gradient-boosted trees (ar/trees.py)."""
+ARCH_KEYS = ("units", "channels", "summary", "output", "trees", "nodes", "depth", "accelerometer")
+"""What a model file stores of its net's sizes (``net.arch()``), per family a subset."""
 
 
 def build_net(model: str, n_features: int, arch: dict[str, Any], n_classes: int) -> nn.Module:
     """The network of family ``model`` with the sizes in ``arch`` (``units``, ``summary`` and
-    ``output`` for the LSTM, ``channels`` for the CNN), untrained."""
+    ``output`` for the LSTM, ``channels`` for the CNN, ``trees``, ``nodes``, ``depth`` and
+    ``accelerometer`` for the trees), untrained."""
     if model == "lstm":
         # files written before the step summaries existed hold a samples reading, last step
         return ArNet(n_features, tuple(arch["units"]), n_classes, summary=bool(arch.get("summary", False)),
@@ -109,6 +115,10 @@ def build_net(model: str, n_features: int, arch: dict[str, Any], n_classes: int)
         from approach_rl.ar.cnn import CnnNet
 
         return CnnNet(n_features, int(arch["channels"]), n_classes)
+    if model == "gb":
+        from approach_rl.ar.trees import TreeNet
+
+        return TreeNet(int(arch["trees"]), int(arch["nodes"]), int(arch["depth"]), n_classes, bool(arch["accelerometer"]))
     raise ValueError(f"model: expected one of {', '.join(MODELS)}, got {model!r}")
 
 
@@ -121,8 +131,13 @@ def predict_logits(net: nn.Module, X: np.ndarray | torch.Tensor, device: torch.d
             xb = torch.as_tensor(X[start : start + batch], dtype=torch.float32).to(device)
             out.append(net(xb).float().cpu().numpy())
     if not out:
-        return np.zeros((0, net.head.out_features), dtype=np.float32)
+        return np.zeros((0, n_outputs(net)), dtype=np.float32)
     return np.concatenate(out)
+
+
+def n_outputs(net: nn.Module) -> int:
+    """Classes a recognizer net scores."""
+    return int(getattr(net, "n_classes", None) or net.head.out_features)
 
 
 def softmax(logits: np.ndarray) -> np.ndarray:
@@ -149,7 +164,7 @@ class Recognizer:
         self.features = features
         self.info = dict(info or {})
         self.device = torch.device(device)
-        self.model = "cnn" if not isinstance(net, ArNet) else "lstm"
+        self.model = net.family
 
     def predict_proba(self, X: np.ndarray) -> np.ndarray:
         """Class probabilities, float32 (N, n_activities), for windows ``X``: flat as ingest
@@ -206,7 +221,7 @@ def load_recognizer(path: str | Path, *, device: str = "cpu", expect_config: dic
     model = blob.get("model", "lstm")  # files written before [ar] model existed hold an LSTM
     if model not in MODELS:
         raise errors.InputError(f"{path}: expected a recognizer of kind {' or '.join(MODELS)}, got {model!r}: rerun `approach-rl train-ar --force`")
-    arch = {k: blob[k] for k in ("units", "channels", "summary", "output") if k in blob}
+    arch = {k: blob[k] for k in ARCH_KEYS if k in blob}
     try:
         net = build_net(model, features, arch, len(blob["activities"]))
         net.load_state_dict(blob["state_dict"])

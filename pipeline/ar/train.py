@@ -66,7 +66,7 @@ def fold_workers(cfg: ArConfig, device: torch.device) -> int:
     """Folds trained side by side. Each fit runs single-threaded in its own Python thread:
     torch releases the GIL inside the LSTM kernels, and a small LSTM scales far better across
     folds than across intra-op threads. On CUDA one at a time (the GPU serialises them anyway)."""
-    if device.type != "cpu":
+    if device.type != "cpu" or cfg.model == "gb":  # scikit-learn spreads one fit over the cores
         return 1
     n = cfg.fold_workers or (os.cpu_count() or 1)
     return max(1, min(n, cfg.folds))
@@ -132,7 +132,16 @@ def fit(
     ``cfg.patience_epochs`` without a lower validation error rate, best weights kept. Without
     one: exactly ``epochs`` epochs. ``modality`` "wearable" turns on the ``[ar] augment_*``
     transforms (they rotate x, y, z triples, which camera features are not).
+
+    ``[ar] model = "gb"`` fits trees instead (ar/trees.py): no validation set; ``epochs`` is
+    then the number of boosting iterations, ``best_epoch`` the number fitted.
     """
+    if cfg.model == "gb":
+        from approach_rl.ar.trees import fit_trees
+
+        seed = int(seeding.rng(cfg.seed, *stream, "init").integers(2**31))
+        net, history = fit_trees(X, y, n_classes, accelerometer=modality == "wearable", seed=seed, iterations=epochs)
+        return FitResult(net=net.to(device), best_epoch=len(history["train_loss"]), history=history)
     arch = {"units": list(units or cfg.units), "channels": cfg.cnn_channels, "output": cfg.lstm_output,
             "summary": modality == "wearable" and cfg.wearable_reading == "summary"}
     net = build_net(cfg.model, X.shape[-1], arch, n_classes)
