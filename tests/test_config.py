@@ -84,3 +84,10 @@ def test_the_real_wrist_file_loads_and_sets_what_its_comment_says():
     assert ar.modalities == ("wearable",) and ar.model == "lstm"
     assert (ar.wearable_reading, ar.lstm_output) == ("summary", "mean")
     assert (ar.augment_rotation_deg, ar.batch_size, ar.patience_epochs, ar.epochs_max) == (30.0, 16, 15, 60)
+
+
+def test_the_real_wrist_trees_file_loads_and_sets_what_its_comment_says():
+    from pathlib import Path
+
+    cfg = settings.load(Path(__file__).resolve().parents[1] / "configs" / "real-wrist-trees.toml")
+    assert cfg.ar.modalities == ("wearable",) and cfg.ar.model == "gb"
