@@ -50,7 +50,8 @@ def command(
 ) -> None:
     """Train the wearable and camera activity recognizers with 5-fold cross-validation
     (random and participant-grouped folds), cache every window's out-of-fold probabilities for
-    the simulation, and save a final fit of each.
+    the simulation, and save a final fit of each. The paper's LSTM by default; `[ar] model =
+    "cnn"` or `"gb"` (window features and boosted trees) in approach-rl.toml for the others.
 
     Example: `approach-rl train-ar --epochs 10 --device cpu`; the paper's units grid on a Ray
     cluster: `approach-rl train-ar --grid --executor ray --address auto` (docs/sweep.md).
