@@ -84,3 +84,18 @@ def test_gb_without_scikit_learn_says_how_to_install_it(monkeypatch):
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "sklearn" else real(name, *a))
     with pytest.raises(ValueError, match=r"pip install 'approach-rl\[gb\]'"):
         tiny_config(model="gb")
+
+
+def test_a_tree_file_pointing_outside_its_arrays_is_refused_in_one_line(tmp_path):
+    from approach_rl import errors
+
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(30, 1024, 3)).astype(np.float32)
+    net, _ = fit_trees(X, np.arange(30) % 6, 6, accelerometer=True, seed=0, iterations=2)
+    path = Recognizer(net, modality="wearable", activities=tuple("ABCDEF"), config={}, steps=1024,
+                      features=3).save(tmp_path / "ar_wearable.pt")
+    blob = torch.load(path, weights_only=True)
+    blob["state_dict"]["feature"][0, 0] = 999  # there are 52 features
+    torch.save(blob, path)
+    with pytest.raises(errors.InputError, match=r"ar_wearable.pt: weights do not match .*feature indices outside 0..51"):
+        load_recognizer(path)

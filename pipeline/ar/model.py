@@ -225,7 +225,9 @@ def load_recognizer(path: str | Path, *, device: str = "cpu", expect_config: dic
     try:
         net = build_net(model, features, arch, len(blob["activities"]))
         net.load_state_dict(blob["state_dict"])
-    except (KeyError, RuntimeError) as exc:
+        if model == "gb":
+            net.check(steps, features)
+    except (KeyError, RuntimeError, ValueError) as exc:
         raise errors.InputError(f"{path}: weights do not match the stored {model} sizes {arch}: {str(exc).splitlines()[0]}") from None
     return Recognizer(net, modality=modality, activities=tuple(blob["activities"]), config=blob["config"],
                       steps=steps, features=features, info=blob.get("info", {}), device=device)

@@ -51,6 +51,20 @@ class TreeNet(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.logits_of(features(x, self.accelerometer))
 
+    def check(self, steps: int, per_step: int) -> None:
+        """Refuse loaded trees whose indices point outside their arrays (a damaged or hand-made
+        model file), so they fail here in one line rather than inside a prediction."""
+        trees, nodes = self.feature.shape
+        width = features(torch.zeros(0, steps, per_step), self.accelerometer).shape[1]
+        for name, top in (("left", nodes), ("right", nodes), ("feature", width)):
+            t = getattr(self, name)
+            if t.numel() and (int(t.min()) < 0 or int(t.max()) >= top):
+                raise ValueError(f"tree {name} indices outside 0..{top - 1}")
+        if trees and (int(self.tree_class.min()) < 0 or int(self.tree_class.max()) >= self.n_classes):
+            raise ValueError(f"tree classes outside 0..{self.n_classes - 1}")
+        if not 0 <= self.depth <= nodes:
+            raise ValueError(f"depth {self.depth} outside 0..{nodes}")
+
     def logits_of(self, F: torch.Tensor) -> torch.Tensor:
         n, trees = len(F), len(self.tree_class)
         tree = torch.arange(trees, device=F.device).expand(n, trees)
