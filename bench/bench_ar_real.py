@@ -65,7 +65,7 @@ OPTIONS["real-wrist"] = _real_wrist()
 def features(X: np.ndarray) -> np.ndarray:
     """(N, 3072) sample-major windows -> (N, 52): the features ``[ar] model = "gb"`` reads
     (pipeline/ar/features.py), so the baselines and the option cannot drift apart."""
-    from approach_rl.ar.trees import features as window_features
+    from approach_rl.ar.features import window_features
 
     return window_features(torch.as_tensor(X.reshape(len(X), -1, 3)), accelerometer=True).numpy()
 

@@ -11,7 +11,7 @@ import torch
 from _ar_data import tiny_config
 from approach_rl.ar.features import window_features
 from approach_rl.ar.model import Recognizer, load_recognizer
-from approach_rl.ar.trees import TreeNet, features, fit_trees, from_sklearn
+from approach_rl.ar.trees import TreeNet, fit_trees, from_sklearn
 
 sklearn = pytest.importorskip("sklearn")
 from sklearn.ensemble import HistGradientBoostingClassifier  # noqa: E402
@@ -76,7 +76,7 @@ def test_a_tree_model_file_round_trips_as_weights(tmp_path):
 
 
 def test_features_of_no_windows():
-    assert features(torch.zeros(0, 1024, 3), accelerometer=True).shape[0] == 0
+    assert window_features(torch.zeros(0, 1024, 3), accelerometer=True).shape[0] == 0
 
 
 def test_gb_without_scikit_learn_says_how_to_install_it(monkeypatch):

@@ -17,6 +17,8 @@ from approach_rl.ingest.config import WEARABLE_RATE_HZ
 BANDS = 8
 """Equal power bands between 0 Hz (exclusive) and the Nyquist rate (16 Hz) per wearable channel."""
 QUANTILES = (0.1, 0.5, 0.9)
+BATCH = 4096
+"""Windows per computation: a wearable window's sort and FFT hold ~100 kB in float64."""
 
 
 def _quantiles(sig: torch.Tensor) -> list[torch.Tensor]:
@@ -32,7 +34,14 @@ def _quantiles(sig: torch.Tensor) -> list[torch.Tensor]:
 
 
 def window_features(x: torch.Tensor, accelerometer: bool) -> torch.Tensor:
-    """(N, samples, values per sample) windows -> float64 (N, features); see the module text."""
+    """(N, samples, values per sample) windows -> float64 (N, features), in batches; see the
+    module text."""
+    if not len(x):  # the feature count, from one blank window
+        return _features(x.new_zeros((1, *x.shape[1:])), accelerometer)[:0]
+    return torch.cat([_features(x[i:i + BATCH], accelerometer) for i in range(0, len(x), BATCH)])
+
+
+def _features(x: torch.Tensor, accelerometer: bool) -> torch.Tensor:
     sig = x.to(torch.float64)
     if accelerometer:
         sig = torch.cat([sig, torch.linalg.vector_norm(sig, dim=2, keepdim=True)], dim=2)

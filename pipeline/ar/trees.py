@@ -15,24 +15,14 @@ from torch import nn
 
 ABSENT_LOGIT = -30.0
 """Logit of a class the fit never saw (a fold whose training windows lack it): probability ~1e-13."""
-FEATURE_BATCH = 4096
-"""Windows per feature computation: a wearable window's sort and FFT hold ~100 kB in float64."""
-
-
-def features(x: torch.Tensor, accelerometer: bool) -> torch.Tensor:
-    """(N, samples, values per sample) -> float64 (N, features), in batches."""
-    if not len(x):  # the feature count, from one blank window
-        return window_features(x.new_zeros((1, *x.shape[1:])), accelerometer)[:0]
-    return torch.cat([window_features(x[i:i + FEATURE_BATCH], accelerometer)
-                      for i in range(0, len(x), FEATURE_BATCH)])
 
 
 class TreeNet(nn.Module):
     """Boosted regression trees over window features, one tree per class and iteration.
 
-    Nodes are padded to ``nodes`` per tree; a window walks ``depth`` levels (a leaf points to
-    itself). Logits: each class's baseline plus its trees' leaf values, as scikit-learn's
-    ``decision_function``.
+    Nodes are padded to ``nodes`` per tree; a window walks ``depth`` levels, and since a leaf
+    (and padding) has itself as both children, it stays on the leaf it reaches. Logits: each
+    class's baseline plus its trees' leaf values, as scikit-learn's ``decision_function``.
     """
 
     family = "gb"
@@ -43,19 +33,19 @@ class TreeNet(nn.Module):
         shape = (trees, nodes)
         for name, dtype in (("feature", torch.int64), ("left", torch.int64), ("right", torch.int64),
                             ("threshold", torch.float64), ("value", torch.float64),
-                            ("leaf", torch.bool), ("nan_left", torch.bool)):
+                            ("nan_left", torch.bool)):
             self.register_buffer(name, torch.zeros(shape, dtype=dtype))
         self.register_buffer("tree_class", torch.zeros(trees, dtype=torch.int64))
         self.register_buffer("baseline", torch.zeros(n_classes, dtype=torch.float64))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.logits_of(features(x, self.accelerometer))
+        return self.logits_of(window_features(x, self.accelerometer))
 
     def check(self, steps: int, per_step: int) -> None:
         """Refuse loaded trees whose indices point outside their arrays (a damaged or hand-made
         model file), so they fail here in one line rather than inside a prediction."""
         trees, nodes = self.feature.shape
-        width = features(torch.zeros(0, steps, per_step), self.accelerometer).shape[1]
+        width = window_features(torch.zeros(0, steps, per_step), self.accelerometer).shape[1]
         for name, top in (("left", nodes), ("right", nodes), ("feature", width)):
             t = getattr(self, name)
             if t.numel() and (int(t.min()) < 0 or int(t.max()) >= top):
@@ -72,8 +62,7 @@ class TreeNet(nn.Module):
         for _ in range(self.depth):
             v = F.gather(1, self.feature[tree, node])
             left = (v <= self.threshold[tree, node]) | (v.isnan() & self.nan_left[tree, node])
-            step = torch.where(left, self.left[tree, node], self.right[tree, node])
-            node = torch.where(self.leaf[tree, node], node, step)
+            node = torch.where(left, self.left[tree, node], self.right[tree, node])
         per_class = torch.zeros((n, self.n_classes), dtype=torch.float64, device=F.device)
         per_class.index_add_(1, self.tree_class, self.value[tree, node])
         return (per_class + self.baseline).float()
@@ -97,8 +86,6 @@ def from_sklearn(clf, n_classes: int, accelerometer: bool) -> TreeNet:
     for i, (n, c) in enumerate(flat):
         m = len(n)
         idx = np.arange(nodes)
-        leaf = np.ones(nodes, dtype=bool)
-        leaf[:m] = n["is_leaf"]
         # padding and leaves point to themselves
         left, right = idx.copy(), idx.copy()
         left[:m] = np.where(n["is_leaf"], idx[:m], n["left"])
@@ -106,7 +93,7 @@ def from_sklearn(clf, n_classes: int, accelerometer: bool) -> TreeNet:
         for name, col in (("feature", n["feature_idx"]), ("threshold", n["num_threshold"]),
                           ("value", n["value"]), ("nan_left", n["missing_go_to_left"].astype(bool))):
             getattr(net, name)[i, :m] = torch.as_tensor(np.asarray(col))
-        net.left[i], net.right[i], net.leaf[i] = torch.as_tensor(left), torch.as_tensor(right), torch.as_tensor(leaf)
+        net.left[i], net.right[i] = torch.as_tensor(left), torch.as_tensor(right)
         net.tree_class[i] = c
     base = np.full(n_classes, ABSENT_LOGIT)
     raw = np.asarray(clf._baseline_prediction, dtype=np.float64).ravel()
@@ -126,7 +113,7 @@ def fit_trees(X: np.ndarray, y: np.ndarray, n_classes: int, *, accelerometer: bo
     log-loss and accuracy (``train_loss``, ``train_acc``: one entry per iteration fitted)."""
     from sklearn.ensemble import HistGradientBoostingClassifier
 
-    F = features(torch.as_tensor(X), accelerometer).numpy()
+    F = window_features(torch.as_tensor(X), accelerometer).numpy()
     kw = {} if iterations is None else {"max_iter": iterations, "early_stopping": False}
     clf = HistGradientBoostingClassifier(random_state=seed, **kw).fit(F, y)
     own = np.searchsorted(clf.classes_, y)
