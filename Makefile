@@ -6,14 +6,17 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 # torch is installed first and pinned: pip takes the CPU wheel on disk instead of a CUDA build.
 TORCH ?= torch==2.13.0
+# --no-compile: pip would byte-compile all ~15,000 modules of torch, ray and the rest (about 70 s
+# on 2 cores); Python compiles the ~4,500 a run imports on first use instead (about 10-15 s).
+PIP_INSTALL := $(BIN)/pip install --quiet --no-compile
 
 .PHONY: venv demo quick test bench lint clean
 
 $(BIN)/approach-rl: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet "$(TORCH)"
-	$(BIN)/pip install --quiet -e ".[dev]"
+	$(PIP_INSTALL) "$(TORCH)"
+	$(PIP_INSTALL) -e ".[dev]"
 	touch $@
 
 venv: $(BIN)/approach-rl

@@ -66,8 +66,10 @@ def greedy_success(model, n: int = 2000, seed: int = 10_000) -> float:
 
 
 @pytest.mark.slow
-def test_ppo_learns_the_approach_in_100k_steps():
+def test_ppo_learns_the_approach_in_100k_steps(tmp_path, monkeypatch):
     from stable_baselines3 import PPO
+
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path))  # SB3 makes an empty log folder even at verbose 0
 
     t0 = time.perf_counter()
     env = make_vec_env(n_envs=32, seed=0)
