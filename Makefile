@@ -7,7 +7,8 @@ BIN := $(VENV)/bin
 # torch is installed first and pinned: pip takes the CPU wheel on disk instead of a CUDA build.
 TORCH ?= torch==2.13.0
 # --no-compile: pip would byte-compile all ~15,000 modules of torch, ray and the rest (about 70 s
-# on 2 cores); Python compiles the ~4,500 a run imports on first use instead (about 10-15 s).
+# on 2 cores); Python compiles the ~4,500 a run imports on first use instead (about 10-15 s,
+# once: the .pyc files land in $(VENV), which must stay writable, or every start pays it again).
 PIP_INSTALL := $(BIN)/pip install --quiet --no-compile
 
 .PHONY: venv demo quick test bench lint clean
