@@ -28,6 +28,7 @@ import torch
 from approach_rl.ar.config import ArConfig
 from approach_rl.ar.cv import assign_folds, cross_validate
 from approach_rl.ar.data import as_sequence, load_windows, reading
+from approach_rl.ar.features import window_features
 from approach_rl.ar.train import deterministic
 from approach_rl.config import load_toml
 
@@ -65,8 +66,6 @@ OPTIONS["real-wrist"] = _real_wrist()
 def features(X: np.ndarray) -> np.ndarray:
     """(N, 3072) sample-major windows -> (N, 52): the features ``[ar] model = "gb"`` reads
     (pipeline/ar/features.py), so the baselines and the option cannot drift apart."""
-    from approach_rl.ar.features import window_features
-
     return window_features(torch.as_tensor(X.reshape(len(X), -1, 3)), accelerometer=True).numpy()
 
 
