@@ -42,8 +42,9 @@ class Settings:
 
 
 QUICK: dict[str, dict[str, Any]] = {
-    # 2 min at a 0.25 clip share: 30 s camera clips, so every clip yields 100-frame windows
-    "synth": {"participants": 4, "minutes": 2.0, "camera_clip_fraction": 0.25},
+    # 2 min at a 0.15 clip share: 18 s camera clips, 5 100-frame windows each (0.25's 30 s
+    # clips made each quick run 5-6 s slower, 30-33 s against 24-28 s, and the suite makes 6)
+    "synth": {"participants": 4, "minutes": 2.0, "camera_clip_fraction": 0.15},
     "ar": {"epochs_max": 2, "patience_epochs": 1, "folds": 2, "split_kinds": ["grouped"],
            "batch_size": 128},
     # small batches and a higher rate: 32 quick updates bring P1 near 100% success (measured over

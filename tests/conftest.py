@@ -1,5 +1,8 @@
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -33,3 +36,27 @@ def paper_project(in_tmp):
     paths = Paths()
     UserModel.paper().save(paths.user_model)
     return paths
+
+
+CLI_CMD = [sys.executable, "-m", "approach_rl.cli.main"]
+
+
+def subprocess_env(tmp: Path) -> dict[str, str]:
+    """The environment for a CLI subprocess: its own system temp dir, wide rich tables."""
+    (tmp / "systmp").mkdir(exist_ok=True)
+    return {**os.environ, "TMPDIR": str(tmp / "systmp"), "COLUMNS": "200"}
+
+
+@pytest.fixture(scope="session")
+def quick_race(tmp_path_factory):
+    """Two ``run --quick`` in one fresh folder, started together: (root, [(rc, out, err)]), the
+    project in ``root / "p"``. One whole quick run is the dearest thing the suite does, so the
+    modules that need a finished quick project share this one: they mark themselves
+    ``xdist_group("quick_project")`` so that it is built once."""
+    root = tmp_path_factory.mktemp("race")
+    (root / "p").mkdir()
+    procs = [subprocess.Popen(CLI_CMD + ["run", "--quick"], cwd=root / "p",
+                              env=subprocess_env(root), text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
+    done = [(p.wait(timeout=600), *p.communicate()) for p in procs]
+    return root, done

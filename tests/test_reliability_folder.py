@@ -18,14 +18,14 @@ import pytest
 import tomli_w
 from approach_rl import runner, settings
 from approach_rl.cli.main import app
+from conftest import CLI_CMD, subprocess_env
 from typer.testing import CliRunner
 
-# The module-scoped fixture below is built once only if every test here runs on one
-# xdist worker (make test uses --dist loadgroup).
-pytestmark = pytest.mark.xdist_group("test_reliability_folder")
+# conftest's quick_race is built once only if every test using it runs on one xdist worker
+# (make test uses --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("quick_project")
 
 cli = CliRunner()
-CMD = [sys.executable, "-m", "approach_rl.cli.main"]
 LOCK = Path("data/processed/approach-rl.lock.json")
 HOLD = """
 import sys
@@ -46,27 +46,11 @@ for i in range(100):
 """
 
 
-def _env(tmp: Path) -> dict[str, str]:
-    (tmp / "systmp").mkdir(exist_ok=True)
-    return {**os.environ, "TMPDIR": str(tmp / "systmp"), "COLUMNS": "200"}
-
-
-@pytest.fixture(scope="module")
-def race(tmp_path_factory):
-    """Two ``run --quick`` in one fresh folder, started together: (folder, [(rc, out, err)])."""
-    root = tmp_path_factory.mktemp("race")
-    (root / "p").mkdir()
-    procs = [subprocess.Popen(CMD + ["run", "--quick"], cwd=root / "p", env=_env(root), text=True,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
-    done = [(p.wait(timeout=600), *p.communicate()) for p in procs]
-    return root, done
-
-
 @pytest.fixture
-def project(race, tmp_path, monkeypatch):
-    """A copy of the finished project, as the current directory (``cp -a``: its 14,000 files
+def project(quick_race, tmp_path, monkeypatch):
+    """A copy of the finished project, as the current directory (``cp -a``: its 8,700 files
     copy in a third of shutil.copytree's time)."""
-    subprocess.run(["cp", "-a", str(race[0] / "p"), str(tmp_path / "p")], check=True)
+    subprocess.run(["cp", "-a", str(quick_race[0] / "p"), str(tmp_path / "p")], check=True)
     monkeypatch.chdir(tmp_path / "p")
     return tmp_path / "p"
 
@@ -87,8 +71,8 @@ def _files(root: Path, rel: str) -> dict[str, bytes]:
 
 
 @pytest.mark.slow
-def test_two_runs_at_once_one_runs_the_other_says_busy(race, monkeypatch):
-    root, done = race
+def test_two_runs_at_once_one_runs_the_other_says_busy(quick_race, monkeypatch):
+    root, done = quick_race
     assert sorted(rc for rc, _, _ in done) == [0, 75], done
     _, _, err = next(d for d in done if d[0] == 75)
     assert err.strip().count("\n") == 0 and "Traceback" not in err, err
@@ -100,8 +84,8 @@ def test_two_runs_at_once_one_runs_the_other_says_busy(race, monkeypatch):
 
 
 @pytest.mark.slow
-def test_quick_keeps_nothing_in_the_system_temp_dir(race):
-    root, _ = race
+def test_quick_keeps_nothing_in_the_system_temp_dir(quick_race):
+    root, _ = quick_race
     # torch creates its (empty) compiler cache folder there on import of an optimizer
     assert [p.name for p in (root / "systmp").iterdir() if not p.name.startswith("torchinductor_")] == []
     assert [p for p in (root / "p").rglob("*") if p.name.endswith(".tmp") or ".synth-" in p.name] == []
@@ -123,8 +107,8 @@ def test_busy_folder_refuses_in_one_line_or_waits(tmp_path, monkeypatch):
     assert busy.exit_code == 75 and busy.stderr.count("\n") == 1, busy.output
     assert busy.stderr.startswith("error: data/processed is busy: pid ")
     assert leftover.exists(), "swept a file while another process held the folder"
-    waiting = subprocess.Popen(CMD + ["--wait", "derive-ranges"], cwd=tmp_path,
-                               env=_env(tmp_path), stderr=subprocess.PIPE, text=True)
+    waiting = subprocess.Popen(CLI_CMD + ["--wait", "derive-ranges"], cwd=tmp_path,
+                               env=subprocess_env(tmp_path), stderr=subprocess.PIPE, text=True)
     assert "is busy: waiting for pid" in waiting.stderr.readline()
     assert not (tmp_path / "data/processed/user_model.json").exists()
     holder.communicate("done\n")
@@ -159,18 +143,18 @@ def test_unparsable_lock_is_reported_and_the_stages_rerun(project, lock):
 
 
 @pytest.mark.slow
-def test_after_a_truncated_lock_the_rerun_gives_the_same_bytes(project, race):
+def test_after_a_truncated_lock_the_rerun_gives_the_same_bytes(project, quick_race):
     LOCK.write_bytes(LOCK.read_bytes()[:100])
     assert runner.run(settings.load(quick=True), until="ingest").ran == ["synth", "ingest"]
     for rel in ("data/raw", "data/processed/wearable.h5", "data/processed/camera.h5"):
-        assert _files(project, rel) == _files(race[0] / "p", rel)
+        assert _files(project, rel) == _files(quick_race[0] / "p", rel)
     assert set(json.loads(LOCK.read_text())) == {"synth", "ingest"}
 
 
 @pytest.mark.slow
-def test_sigkill_mid_synth_then_rerun_sweeps_and_matches(tmp_path, race):
-    env = _env(tmp_path)
-    proc = subprocess.Popen(CMD + ["run", "--quick", "--until", "synth"], cwd=tmp_path, env=env,
+def test_sigkill_mid_synth_then_rerun_sweeps_and_matches(tmp_path, quick_race):
+    env = subprocess_env(tmp_path)
+    proc = subprocess.Popen(CLI_CMD + ["run", "--quick", "--until", "synth"], cwd=tmp_path, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while not list((tmp_path / "data/raw").glob(".synth-*/wearable/P02")):
@@ -180,10 +164,10 @@ def test_sigkill_mid_synth_then_rerun_sweeps_and_matches(tmp_path, race):
     proc.wait()
     assert list((tmp_path / "data/raw").glob(".synth-*")), "killed after synth's scratch was gone"
     assert not (tmp_path / "data/raw/manifest.csv").exists()
-    subprocess.run(CMD + ["run", "--quick", "--until", "synth"], cwd=tmp_path, env=env, check=True,
+    subprocess.run(CLI_CMD + ["run", "--quick", "--until", "synth"], cwd=tmp_path, env=env, check=True,
                    capture_output=True, timeout=600)
     assert not list((tmp_path / "data/raw").glob(".synth-*"))
-    assert _files(tmp_path, "data/raw") == _files(race[0] / "p", "data/raw")
+    assert _files(tmp_path, "data/raw") == _files(quick_race[0] / "p", "data/raw")
 
 
 @pytest.mark.slow

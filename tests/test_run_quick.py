@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
 
 import pytest
 from approach_rl import ACTIVITIES, runner, settings
 from approach_rl.cli.main import app
 from typer.testing import CliRunner
+
+# the first run is conftest's quick_race, shared with test_reliability_folder (one quick run
+# fewer in the suite); it is built once only if both modules run on one xdist worker
+pytestmark = pytest.mark.xdist_group("quick_project")
 
 cli = CliRunner()
 ALL = [s.name for s in runner.STAGES]
@@ -19,9 +24,13 @@ def _actions(res: runner.RunResult) -> dict[str, str]:
 
 
 @pytest.mark.slow
-def test_run_quick_end_to_end_then_cached_then_only_dependents(in_tmp, capsys):
-    first = runner.run(settings.load(quick=True))
-    assert first.ran == ALL
+def test_run_quick_end_to_end_then_cached_then_only_dependents(quick_race, tmp_path, monkeypatch):
+    root, done = quick_race
+    out = next(out for rc, out, _ in done if rc == 0)
+    assert "headline (ours vs the paper)" in out
+    in_tmp = tmp_path / "p"
+    subprocess.run(["cp", "-a", str(root / "p"), str(in_tmp)], check=True)
+    monkeypatch.chdir(in_tmp)
     tables = in_tmp / "reports" / "tables"
     for name in ("table3", "table4", "fig4", "proxemics", "end_reasons"):
         assert (tables / f"{name}.csv").exists() and (tables / f"{name}.json").exists()
@@ -31,8 +40,6 @@ def test_run_quick_end_to_end_then_cached_then_only_dependents(in_tmp, capsys):
     assert t4 == ["last_step", "Random", "0", "1", "2", "3", "Lookup", "P2", "P2 sampled", "Bayes", "Oracle"]
     head = json.loads((tables / "headline.json").read_text())
     assert head["episodes"] == settings.QUICK["evaluate"]["episodes"]
-    assert first.headline == head
-    assert "headline (ours vs the paper)" in capsys.readouterr().out
     md = (in_tmp / "reports" / "report.md").read_text()
     assert "## Table 3" in md and "ar/confusion" in md and "policy/p1_curves.png" in md
 
