@@ -28,8 +28,10 @@ demo: venv
 quick: venv
 	$(BIN)/approach-rl run --quick
 
+# One BLAS/OpenMP thread per worker: two workers on 2 cores with two threads each spin against
+# each other (measured on 2026-12-21: 143 s wall and 268 s CPU, against 159 s and 297 s).
 test: venv
-	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 bench: venv
 	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done
