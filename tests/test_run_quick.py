@@ -54,8 +54,9 @@ def test_run_quick_end_to_end_then_cached_then_only_dependents(quick_race, tmp_p
     assert third.ran == ["evaluate"]
     assert _actions(third)["train-policy p2"] == "up to date"
 
+    # a P2-only [sim] option: P1 and everything before it stay up to date (status is what
+    # run consults, so this does not pay for re-training both P2 to see it)
     (in_tmp / "approach-rl.toml").write_text(
         '[evaluate]\nconfidence_level = 0.9\n[sim]\nr2_form = "literal"\n')
-    fourth = runner.run(settings.load(quick=True))
-    assert {"train-policy p2", "evaluate"} <= set(fourth.ran)
-    assert not set(fourth.ran) & {"synth", "ingest", "train-ar", "derive-ranges"}
+    stale = {s.stage.name for s in runner.status(settings.load(quick=True)) if not s.up_to_date}
+    assert stale == {"train-policy p2", "train-policy p2-other", "evaluate"}
