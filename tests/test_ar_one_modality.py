@@ -130,7 +130,7 @@ def test_wearable_only_demo_runs_end_to_end(in_tmp):
 
 def test_camera_only_demo_ingests_and_trains(in_tmp):
     (in_tmp / "approach-rl.toml").write_text(
-        "[synth]\ncamera_clip_fraction = 0.25\n"
+        "[synth]\ncamera_clip_fraction = 0.15\n"
         '[ar]\nfolds = 3\nepochs_max = 2\npatience_epochs = 1\nsplit_kinds = ["grouped"]\n'
         "units = [8, 6]\nbatch_size = 128\ncamera_steps = 10\n")
     # short camera clips (as run --quick has): every clip yields windows

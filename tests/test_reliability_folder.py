@@ -55,6 +55,15 @@ def project(quick_race, tmp_path, monkeypatch):
     return tmp_path / "p"
 
 
+@pytest.fixture(scope="module")
+def status_copy(quick_race, tmp_path_factory):
+    """One copy for the tests that only corrupt the lock and read ``status`` (which writes
+    nothing): each puts the lock back, so six cases cost one copy, not six."""
+    dest = tmp_path_factory.mktemp("status") / "p"
+    subprocess.run(["cp", "-a", str(quick_race[0] / "p"), str(dest)], check=True)
+    return dest
+
+
 def _holder(folder: Path) -> subprocess.Popen:
     """A process holding ``folder`` until a line arrives on its stdin."""
     proc = subprocess.Popen([sys.executable, "-c", HOLD], cwd=folder, stdin=subprocess.PIPE,
@@ -126,13 +135,17 @@ def test_busy_folder_refuses_in_one_line_or_waits(tmp_path, monkeypatch):
     "truncated",
     None,  # deleted
 ])
-def test_unparsable_lock_is_reported_and_the_stages_rerun(project, lock):
+def test_unparsable_lock_is_reported_and_the_stages_rerun(status_copy, quick_race, monkeypatch, lock):
+    monkeypatch.chdir(status_copy)
     text = LOCK.read_bytes()
-    if lock is None:
-        LOCK.unlink()
-    else:
-        LOCK.write_bytes(text[: len(text) // 2] if lock == "truncated" else lock)
-    res = cli.invoke(app, ["status", "--quick"])
+    try:
+        if lock is None:
+            LOCK.unlink()
+        else:
+            LOCK.write_bytes(text[: len(text) // 2] if lock == "truncated" else lock)
+        res = cli.invoke(app, ["status", "--quick"])
+    finally:
+        LOCK.write_bytes(text)
     assert res.exit_code == 0 and "Traceback" not in res.output, res.output
     warnings = [line for line in res.output.splitlines() if line.startswith("warning:")]
     if lock is not None:
@@ -140,6 +153,8 @@ def test_unparsable_lock_is_reported_and_the_stages_rerun(project, lock):
         assert "every stage re-runs" in warnings[0]
     assert "your own data" not in res.output  # the demo is still taken for the demo
     assert "would run: synth, ingest, train-ar, derive-ranges" in " ".join(res.output.split())
+    # status wrote nothing, so the next case starts from the finished project again
+    assert _files(status_copy, "data/processed") == _files(quick_race[0] / "p", "data/processed")
 
 
 @pytest.mark.slow
