@@ -13,8 +13,13 @@ from approach_rl.ar.features import window_features
 from approach_rl.ar.model import Recognizer, load_recognizer
 from approach_rl.ar.trees import TreeNet, fit_trees, from_sklearn
 
-sklearn = pytest.importorskip("sklearn")
-from sklearn.ensemble import HistGradientBoostingClassifier  # noqa: E402
+
+@pytest.fixture
+def gbc():
+    """scikit-learn's classifier, for the tests that fit trees (they skip without the gb
+    extra). Imported here, not at the top: it is 2.5 s of every xdist worker's collection, and
+    the feature tests need no scikit-learn."""
+    return pytest.importorskip("sklearn.ensemble").HistGradientBoostingClassifier
 
 
 def _numpy_features(X: np.ndarray) -> np.ndarray:
@@ -46,13 +51,13 @@ def test_camera_features_per_coordinate():
 
 
 @pytest.mark.parametrize("classes", [(0, 1, 2, 3, 4, 5), (1, 3, 4), (2, 5)])
-def test_trees_predict_what_scikit_learn_predicts(classes):
+def test_trees_predict_what_scikit_learn_predicts(gbc, classes):
     rng = np.random.default_rng(1)
     F = rng.normal(size=(300, 12))
     y = rng.choice(classes, 300)
     F[:, 0] += y  # some signal
     F[::7, 3] = np.nan  # missing values take scikit-learn's learned side
-    clf = HistGradientBoostingClassifier(max_iter=15, random_state=0).fit(F, y)
+    clf = gbc(max_iter=15, random_state=0).fit(F, y)
     net = from_sklearn(clf, 6, accelerometer=False)
     p = torch.softmax(net.logits_of(torch.as_tensor(F)).double(), 1).numpy()
     np.testing.assert_allclose(p[:, list(classes)], clf.predict_proba(F), atol=1e-6)
@@ -60,6 +65,7 @@ def test_trees_predict_what_scikit_learn_predicts(classes):
     assert not absent or p[:, absent].max() < 1e-10
 
 
+@pytest.mark.usefixtures("gbc")
 def test_a_tree_model_file_round_trips_as_weights(tmp_path):
     rng = np.random.default_rng(2)
     X = rng.normal(size=(60, 1024, 3)).astype(np.float32)
@@ -86,6 +92,7 @@ def test_gb_without_scikit_learn_says_how_to_install_it(monkeypatch):
         tiny_config(model="gb")
 
 
+@pytest.mark.usefixtures("gbc")
 def test_a_tree_file_pointing_outside_its_arrays_is_refused_in_one_line(tmp_path):
     from approach_rl import errors
 
