@@ -3,6 +3,8 @@ same prediction cache and model-file contract as the LSTM, and one seed gives on
 
 from __future__ import annotations
 
+import csv
+
 import h5py
 import numpy as np
 import pytest
@@ -135,3 +137,19 @@ def test_the_step_summary_reads_wearable_windows_only():
                  modality="camera", **kw).net
     assert (wearable.summary, wearable.lstm1.input_size, wearable.output) == (True, 36, "mean")
     assert (camera.summary, camera.lstm1.input_size, camera.output) == (False, 360, "mean")
+
+
+def test_without_early_stopping_every_fit_trains_epochs_max_on_its_whole_fold(tmp_path):
+    paths = _paths(tmp_path)
+    write_windows(paths.processed / "wearable.h5", "wearable", participants=3, per_class=2)
+    cfg = Settings(ar=tiny_config(modalities=("wearable",), epochs_max=3, early_stopping=False))
+    assert runner.run_stage(ar.STAGE, cfg, paths=paths).action == "ran"
+    with open(paths.reports / "ar" / "folds.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * cfg.ar.folds  # grouped and random, every fold 3 epochs, none chosen
+    assert all((r["best_epoch"], r["epochs_trained"]) == ("3", "3") for r in rows)
+    assert ar.load_recognizer(paths.ar_model("wearable")).info["epochs"] == 3
+    report = (paths.reports / "ar" / "report.md").read_text()
+    assert "wearable, grouped folds: trained for 3 epochs each (`early_stopping = false`)" in report
+    with pytest.raises(ValueError, match="early_stopping: the trees keep scikit-learn's own stopping rule"):
+        tiny_config(model="gb", early_stopping=False)

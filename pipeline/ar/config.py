@@ -100,6 +100,12 @@ class ArConfig:
     random (stratified over windows, the paper's; overlapping windows leak across its folds)."""
     cache_split: Literal["grouped", "random"] = "grouped"
     """Which split kind's out-of-fold probabilities fill data/processed/ar_predictions.h5."""
+    early_stopping: bool = True
+    """Stop each fold's fit on a validation hold-out (``patience_epochs``), as the paper did.
+    False: every fold and the final fit train exactly ``epochs_max`` epochs on the whole
+    training fold. On a small real cohort the grouped hold-out is one or two people, whose
+    noise stops the LSTM after a few epochs: on DSADS (8 people), 80 epochs without it gave
+    66.6% against 52.0% over three seeds (docs/activity_recognition.md)."""
     validation_fraction: Annotated[float, In("(0, 1)")] = 0.15
     """Share of each training fold held out for early stopping: whole participants for the
     grouped split, stratified windows for the random split."""
@@ -156,6 +162,9 @@ class ArConfig:
         if self.grid and self.model != "lstm":
             raise ValueError(f"grid: the units grid searches the LSTM's units; with model = {self.model!r} "
                              "every pair would train the same net: set model = \"lstm\" or grid = false")
+        if not self.early_stopping and self.model == "gb":
+            raise ValueError("early_stopping: the trees keep scikit-learn's own stopping rule; "
+                             "set early_stopping = true with model = \"gb\"")
         if self.model == "gb" and importlib.util.find_spec("sklearn") is None:
             raise ValueError("model: 'gb' trains with scikit-learn, an optional extra: pip install 'approach-rl[gb]'")
         if self.grid and self.grid_executor == "ray" and importlib.util.find_spec("ray") is None:

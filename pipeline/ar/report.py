@@ -141,8 +141,10 @@ def _markdown(results: dict[str, dict[str, CvResult]], paper: dict[str, dict[str
     for m, by_kind in results.items():
         for k, r in by_kind.items():
             if not r.metrics["early_stopping"]:
-                lines.append(f"- {m}, {k} folds: trained for {r.metrics['best_epochs'][0]} epochs each (the grouped "
-                             "folds' median best epoch), without early stopping.")
+                why = ("`early_stopping = false`" if not config["early_stopping"]
+                       else "the grouped folds' median best epoch")
+                lines.append(f"- {m}, {k} folds: trained for {r.metrics['best_epochs'][0]} epochs each ({why}), "
+                             "without early stopping.")
     lines += [f"- {m}: not trained ({why}); the simulation uses its stand-in recognizer for that "
               "distance band." for m, why in skipped.items()]
     lines.append("")

@@ -71,6 +71,8 @@ def _kinds_in_order(cfg: ArConfig) -> list[str]:
 
 
 def _fixed_epochs(cfg: ArConfig, kind: str, done: dict[str, CvResult]) -> int | None:
+    if not cfg.early_stopping:
+        return cfg.epochs_max
     if kind == "random" and cfg.random_epochs == "from_grouped" and "grouped" in done:
         return done["grouped"].median_best_epoch
     return None
