@@ -13,8 +13,9 @@ per split kind the mean +- std over folds of:
   for the grouped folds' median best epoch, the default ``random_epochs``).
 
 Options are named ``[ar]`` overrides (OPTIONS below); ``--set key=value`` adds to all of them.
-``--fixed-epochs N`` trains the grouped folds for N epochs without early stopping (how far the
-LSTM gets when a one-person validation hold-out does not stop it: docs/activity_recognition.md).
+``--set early_stopping=false --set epochs_max=N`` trains every fold for N epochs without early
+stopping (how far the LSTM gets when a one-person validation hold-out does not stop it:
+docs/activity_recognition.md).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from approach_rl.ar.config import ArConfig
 from approach_rl.ar.cv import assign_folds, cross_validate
 from approach_rl.ar.data import as_sequence, load_windows, reading
 from approach_rl.ar.features import window_features
+from approach_rl.ar.run import fold_epochs
 from approach_rl.ar.train import deterministic
 from approach_rl.config import load_toml
 
@@ -97,9 +99,6 @@ def main() -> None:
     ap.add_argument("--kinds", default="grouped,random")
     ap.add_argument("--set", action="append", default=[], help="[ar] key=value (JSON value) for every option")
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--fixed-epochs", type=int, default=0,
-                    help="train every grouped fold for exactly this many epochs on its whole training "
-                         "fold (no validation hold-out, no early stopping); 0: train-ar's early stopping")
     ap.add_argument("--json", type=Path, help="also write the rows here")
     args = ap.parse_args()
     common = {k: json.loads(v) if v[:1] in "[{0123456789-tf\"" else v
@@ -126,12 +125,8 @@ def main() -> None:
         t0, row, done = time.perf_counter(), {"option": name}, {}
         with deterministic(torch.device("cpu"), args.threads):
             for kind in sorted(kinds, key=lambda k: k != "grouped"):
-                if kind == "grouped":
-                    fixed = args.fixed_epochs or None
-                else:
-                    fixed = (done["grouped"].median_best_epoch
-                             if "grouped" in done and cfg.random_epochs == "from_grouped" else None)
-                r = done[kind] = cross_validate(w, seqs, cfg, kind, device=torch.device("cpu"), fixed_epochs=fixed)
+                r = done[kind] = cross_validate(w, seqs, cfg, kind, device=torch.device("cpu"),
+                                                fixed_epochs=fold_epochs(cfg, kind, done))
                 row[kind] = (r.metrics["accuracy_mean"], r.metrics["accuracy_std"])
                 row[f"{kind}_epochs"] = r.metrics["best_epochs"]
         row["wall_s"] = time.perf_counter() - t0

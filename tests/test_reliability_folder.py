@@ -18,7 +18,7 @@ import pytest
 import tomli_w
 from approach_rl import runner, settings
 from approach_rl.cli.main import app
-from conftest import CLI_CMD, subprocess_env
+from conftest import CLI_CMD, copy_project, subprocess_env
 from typer.testing import CliRunner
 
 # conftest's quick_race is built once only if every test using it runs on one xdist worker
@@ -48,10 +48,8 @@ for i in range(100):
 
 @pytest.fixture
 def project(quick_race, tmp_path, monkeypatch):
-    """A copy of the finished project, as the current directory (``cp -a``: its 8,700 files
-    copy in a third of shutil.copytree's time)."""
-    subprocess.run(["cp", "-a", str(quick_race[0] / "p"), str(tmp_path / "p")], check=True)
-    monkeypatch.chdir(tmp_path / "p")
+    """A copy of the finished project, as the current directory."""
+    monkeypatch.chdir(copy_project(quick_race[0] / "p", tmp_path / "p"))
     return tmp_path / "p"
 
 
@@ -59,9 +57,7 @@ def project(quick_race, tmp_path, monkeypatch):
 def status_copy(quick_race, tmp_path_factory):
     """One copy for the tests that only corrupt the lock and read ``status`` (which writes
     nothing): each puts the lock back, so six cases cost one copy, not six."""
-    dest = tmp_path_factory.mktemp("status") / "p"
-    subprocess.run(["cp", "-a", str(quick_race[0] / "p"), str(dest)], check=True)
-    return dest
+    return copy_project(quick_race[0] / "p", tmp_path_factory.mktemp("status") / "p")
 
 
 def _holder(folder: Path) -> subprocess.Popen:

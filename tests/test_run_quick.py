@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
 
 import pytest
 from approach_rl import ACTIVITIES, runner, settings
 from approach_rl.cli.main import app
+from conftest import copy_project
 from typer.testing import CliRunner
 
 # the first run is conftest's quick_race, shared with test_reliability_folder (one quick run
@@ -28,8 +28,7 @@ def test_run_quick_end_to_end_then_cached_then_only_dependents(quick_race, tmp_p
     root, done = quick_race
     out = next(out for rc, out, _ in done if rc == 0)
     assert "headline (ours vs the paper)" in out
-    in_tmp = tmp_path / "p"
-    subprocess.run(["cp", "-a", str(root / "p"), str(in_tmp)], check=True)
+    in_tmp = copy_project(root / "p", tmp_path / "p")
     monkeypatch.chdir(in_tmp)
     tables = in_tmp / "reports" / "tables"
     for name in ("table3", "table4", "fig4", "proxemics", "end_reasons"):

@@ -70,7 +70,9 @@ def _kinds_in_order(cfg: ArConfig) -> list[str]:
     return sorted(cfg.split_kinds, key=lambda k: k != "grouped")
 
 
-def _fixed_epochs(cfg: ArConfig, kind: str, done: dict[str, CvResult]) -> int | None:
+def fold_epochs(cfg: ArConfig, kind: str, done: dict[str, CvResult]) -> int | None:
+    """The fixed epoch count of ``kind``'s folds given the split kinds ``done`` before it, or
+    None for early stopping (bench/bench_ar_real.py uses it too, so both train alike)."""
     if not cfg.early_stopping:
         return cfg.epochs_max
     if kind == "random" and cfg.random_epochs == "from_grouped" and "grouped" in done:
@@ -157,7 +159,7 @@ def execute(settings: Settings, paths: Paths) -> ArResult:
             seqs = as_sequence(w.X, steps, features)
             results[m] = {}
             for kind in _kinds_in_order(cfg):
-                fixed = _fixed_epochs(cfg, kind, results[m])
+                fixed = fold_epochs(cfg, kind, results[m])
                 bar.start(f"{m} {kind}", cfg.folds * (fixed or cfg.epochs_max))
                 results[m][kind] = cross_validate(w, seqs, cfg, kind, device=device, fixed_epochs=fixed, progress=bar)
                 _warn_lacking(results[m][kind], w, paths)
