@@ -335,8 +335,7 @@ def folder_lock(paths: Paths) -> Iterator[None]:
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            f.seek(0)
-            who = f.read().strip() or "another approach-rl command"
+            who = _holder(f)
             if not WAIT:
                 raise FolderBusy(f"{paths.processed} is busy: {who} is using it; run again when "
                                  "it ends, or wait for it with `approach-rl --wait ...`") from None
@@ -351,6 +350,18 @@ def folder_lock(paths: Paths) -> Iterator[None]:
             yield
         finally:
             del _held[name]
+
+
+def _holder(f) -> str:
+    """The holder's line ("pid N (command)"). It writes it just after taking the lock, so a
+    command started at the same moment can find the file still empty: wait up to 0.5 s for the
+    line rather than name nobody."""
+    for _ in range(50):
+        f.seek(0)
+        if who := f.read().strip():
+            return who
+        time.sleep(0.01)
+    return "another approach-rl command"
 
 
 _SYNTH_SCRATCH = re.compile(r"\.synth-[a-z0-9_]{8}")  # synth's mkdtemp in the raw folder

@@ -35,6 +35,17 @@ with stages.folder_lock(Paths()):
     print("held", flush=True)
     sys.stdin.readline()
 """
+LATE_LINE = """
+import fcntl, sys, time
+from pathlib import Path
+f = open(Path("data/processed/.approach-rl.lock"), "a+")
+fcntl.flock(f, fcntl.LOCK_EX)
+print("locked", flush=True)  # the holder's line is not written yet: a run starting now meets it empty
+time.sleep(0.2)
+f.write("pid 4242 (approach-rl run)\\n")
+f.flush()
+sys.stdin.readline()
+"""
 CONCURRENT_RECORDS = """
 import sys
 from approach_rl import runner, stages
@@ -120,6 +131,18 @@ def test_busy_folder_refuses_in_one_line_or_waits(tmp_path, monkeypatch):
     assert waiting.wait(timeout=120) == 0 and holder.returncode == 0
     assert (tmp_path / "data/processed/user_model.json").exists()
     assert not leftover.exists()  # swept once the holder was gone
+
+
+def test_busy_names_a_holder_that_writes_its_line_just_after_locking(tmp_path, monkeypatch):
+    (tmp_path / "data/processed").mkdir(parents=True)
+    holder = subprocess.Popen([sys.executable, "-c", LATE_LINE], cwd=tmp_path, stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "locked"
+    monkeypatch.chdir(tmp_path)
+    busy = cli.invoke(app, ["derive-ranges"])
+    holder.communicate("done\n")
+    assert busy.exit_code == 75, busy.output
+    assert busy.stderr.startswith("error: data/processed is busy: pid 4242 (approach-rl run) is using it")
 
 
 @pytest.mark.slow
