@@ -215,11 +215,20 @@ def test_shared_observation_rows_give_the_loss_of_the_tiled_batch():
     cfg = P2Config(episodes_per_update=64, samples_per_state=4)
     collect = P2Collector(WORLD, cfg, "scripted")
     net = PolicyNet(4)
-    batch, _ = collect(1, net, lambda p: np.arange(len(p)) % 4)
+    batch, _ = collect(1, net, lambda p: np.random.default_rng(0).integers(0, 4, len(p)))
+    assert np.abs(batch.weights).max() > 0.1  # samples of a state differ: the policy-gradient term counts
     tiled = Batch(obs=batch.obs[batch.obs_index], actions=batch.actions, weights=batch.weights)
-    shared, h_shared = loss(net, batch, 0.3)
-    full, h_full = loss(net, tiled, 0.3)
-    assert float(shared.detach()) == pytest.approx(float(full.detach()), rel=1e-6) and h_shared == pytest.approx(h_full, rel=1e-6)
+    batch.logits = None  # the collector's graph serves one backward; each loss runs its own
+    grads = []
+    for b in (batch, tiled):
+        net.zero_grad()
+        total, h = loss(net, b, 0.3)
+        total.backward()
+        grads.append((float(total.detach()), h, [p.grad.clone() for p in net.parameters()]))
+    (shared, h_shared, g_shared), (full, h_full, g_full) = grads
+    assert shared == pytest.approx(full, rel=1e-6) and h_shared == pytest.approx(h_full, rel=1e-6)
+    for a, b in zip(g_shared, g_full, strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-7)
 
 
 def train(which, *, paths, navigator=None, force=False, **overrides):

@@ -93,15 +93,24 @@ def entropy_coef_at(cfg: PolicyConfig, update: int, n_updates: int) -> float:
 
 def loss(net: PolicyNet, batch: Batch, entropy_coef: float) -> tuple[torch.Tensor, float]:
     """Eq. 4 negated for gradient descent, minus the entropy bonus; and the mean entropy."""
-    obs = torch.as_tensor(batch.obs, dtype=torch.float32)
-    act = torch.as_tensor(batch.actions, dtype=torch.int64)
-    w = torch.as_tensor(batch.weights, dtype=torch.float32)
-    logp_all = torch.log_softmax(net(obs) if batch.logits is None else batch.logits, dim=-1)
-    if batch.obs_index is not None:
-        logp_all = logp_all[torch.as_tensor(batch.obs_index, dtype=torch.int64)]
-    logp = logp_all.gather(1, act[:, None]).squeeze(1)
-    entropy = -(logp_all.exp() * logp_all).sum(dim=1).mean()
-    return -(logp * w).mean() - entropy_coef * entropy, float(entropy.detach())
+    logits = net(torch.as_tensor(batch.obs, dtype=torch.float32)) if batch.logits is None else batch.logits
+    logp_all = torch.log_softmax(logits, dim=-1)
+    if batch.obs_index is None:
+        act = torch.as_tensor(batch.actions, dtype=torch.int64)
+        w = torch.as_tensor(batch.weights, dtype=torch.float32)
+        logp = logp_all.gather(1, act[:, None]).squeeze(1)
+        entropy = -(logp_all.exp() * logp_all).sum(dim=1).mean()
+        return -(logp * w).mean() - entropy_coef * entropy, float(entropy.detach())
+    # Rows sharing an observation row are summed per (row, action) first: the same loss as
+    # expanding logp_all to every row, without the (rows x actions) gather and its backward
+    # (about 15% of a P2 update)
+    n_obs, n_act = logp_all.shape
+    cell = np.asarray(batch.obs_index, dtype=np.int64) * n_act + np.asarray(batch.actions, dtype=np.int64)
+    weight = np.bincount(cell, weights=batch.weights, minlength=n_obs * n_act).reshape(n_obs, n_act)
+    share = np.bincount(batch.obs_index, minlength=n_obs) / len(cell)
+    entropy = -((logp_all.exp() * logp_all).sum(dim=1) * torch.as_tensor(share, dtype=torch.float32)).sum()
+    pg = (logp_all * torch.as_tensor(weight, dtype=torch.float32)).sum() / len(cell)
+    return -pg - entropy_coef * entropy, float(entropy.detach())
 
 
 def update(net: PolicyNet, opt: Adam, batch: Batch, *, lr: float,
