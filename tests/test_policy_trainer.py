@@ -24,7 +24,7 @@ from approach_rl.policy.reinforce import (
     lr_at,
     update,
 )
-from approach_rl.policy.trainer import train_loop
+from approach_rl.policy.trainer import _stop, train_loop
 from approach_rl.sim import core
 from approach_rl.sim.last_step import apply_last_step
 from approach_rl.sim.navigator import resolve_navigator
@@ -108,11 +108,28 @@ def test_a_non_finite_loss_stops_training_with_an_error():
         update(net, Adam(net.parameters(), lr=1e-2), batch, lr=1e-2, entropy_coef=0.0)
 
 
-def test_p1_batch_is_every_step_of_every_episode_once():
-    collect, net = P1Collector(WORLD, TINY), PolicyNet(3)
+@pytest.mark.parametrize("returns", ["none", "normalize"])
+def test_p1_batch_is_every_step_of_every_episode_once(returns):
+    cfg = dataclasses.replace(TINY, gamma=0.9, returns=returns)
+    collect, net = P1Collector(WORLD, cfg), PolicyNet(3)
     batch, stats = collect(0, net, lambda p: p.argmax(1))
-    ep = play(WORLD, collect.keys(0), lambda obs: net.probs(obs).argmax(1))
+    ep = play(WORLD, collect.keys(0), lambda obs: net.probs(obs).argmax(1), trace=True)
     assert len(batch.obs) == ep.steps.sum() and stats["mean_length"] == ep.steps.mean()
+    np.testing.assert_array_equal(batch.obs, ep.obs[ep.alive])
+    np.testing.assert_array_equal(batch.actions, ep.actions[ep.alive])
+    # each step's weight is its own discounted return (gamma 0.9), centred as configured,
+    # written out by hand over each episode's rewards
+    g = []
+    for i in range(ep.rewards.shape[1]):
+        r = ep.rewards[ep.alive[:, i], i]
+        g.append([sum(r[u] * 0.9 ** (u - t) for u in range(t, len(r))) for t in range(len(r))])
+    by_time = np.full(ep.rewards.shape, np.nan)
+    for i, gi in enumerate(g):
+        by_time[ep.alive[:, i], i] = gi
+    expect = by_time[ep.alive]
+    if returns == "normalize":
+        expect = (expect - expect.mean()) / (expect.std() + 1e-8)
+    assert batch.weights == pytest.approx(expect, rel=1e-9, abs=1e-9)
 
 
 def test_short_training_beats_uniform_random_by_a_clear_margin():
@@ -168,6 +185,20 @@ def test_resume_refuses_a_checkpoint_of_another_config(tmp_path):
                    fingerprint="b", resume=True)
 
 
+def test_stopping_rule_compares_the_last_window_with_the_one_before():
+    cfg = dataclasses.replace(TINY, stop_window_updates=2, stop_tolerance=0.01, stop_min_episodes=0)
+
+    def curve(rates):
+        return [{"success_rate": r, "episodes": 256 * (i + 1)} for i, r in enumerate(rates)]
+
+    assert not _stop(curve([0.1, 0.2, 0.5, 0.6]), cfg)  # still rising
+    assert not _stop(curve([0.6, 0.5, 0.2, 0.1]), cfg)  # falling
+    assert _stop(curve([0.1, 0.1, 0.5, 0.5, 0.501, 0.5]), cfg)  # the last two windows agree
+    assert not _stop(curve([0.5, 0.5, 0.5]), cfg)  # fewer than two windows yet
+    late = dataclasses.replace(cfg, stop_min_episodes=256 * 7)
+    assert not _stop(curve([0.5] * 6), late) and _stop(curve([0.5] * 7), late)
+
+
 def test_stopping_rule_ends_training_once_success_is_flat():
     cfg = dataclasses.replace(TINY, episodes=256 * 40, stop_window_updates=2, stop_tolerance=0.5,
                               stop_min_episodes=256 * 5)
@@ -184,17 +215,23 @@ def test_leave_one_out_baseline_on_a_hand_made_batch():
         leave_one_out(r[:1])
 
 
-def test_k_samples_share_the_hand_overs_and_their_random_draws():
-    cfg = P2Config(episodes_per_update=64, samples_per_state=4, returns="none")
+@pytest.mark.parametrize("returns", ["none", "normalize"])
+def test_k_samples_share_the_hand_overs_and_their_random_draws(returns):
+    cfg = P2Config(episodes_per_update=64, samples_per_state=4, returns=returns)
     collect = P2Collector(WORLD, cfg, "scripted")
-    batch, _ = collect(3, PolicyNet(4), lambda p: np.arange(len(p)) % 4)
+    # % 3 over 4 x 64 rows: the samples of one state take different last steps
+    batch, _ = collect(3, PolicyNet(4), lambda p: np.arange(len(p)) % 3)
     rows = batch.obs[batch.obs_index]  # the K samples of a state share its observation row
     assert batch.obs.shape == (64, 12) and rows.shape == (256, 12)
     assert (rows[:64] == rows[64:128]).all()
     states = collect.states(3)
     r = np.stack([apply_last_step(states, batch.actions[k * 64:(k + 1) * 64], world=WORLD)["reward"]
                   for k in range(4)])
-    assert batch.weights == pytest.approx(leave_one_out(r).reshape(-1))
+    expect = leave_one_out(r).reshape(-1)
+    if returns == "normalize":
+        expect = expect / (r.std() + 1e-8)
+    assert np.abs(expect).max() > 0.1  # rewards that differ, so the weights are not all 0
+    assert batch.weights == pytest.approx(expect)
 
 
 def test_the_pool_built_in_one_batch_is_each_update_built_alone():
