@@ -10,6 +10,8 @@ from approach_rl.cli.main import app
 from approach_rl.evaluate import rollout
 from approach_rl.evaluate.config import EvaluateConfig
 from approach_rl.paths import Paths
+from approach_rl.sim import oracle
+from approach_rl.sim import rollout as sim_rollout
 from typer.testing import CliRunner
 
 runner = CliRunner()
@@ -62,7 +64,18 @@ def test_each_slot_plays_one_episode_and_batches_do_not_matter(tmp_path, world):
     assert (a.loc[ok, "ls_p2_action"] == 1).all() and a.loc[~ok, "ls_p2_action"].isna().all()
     # common random numbers: the "1" baseline and a P2 that always picks 1 agree exactly
     assert np.allclose(a.loc[ok, "ls_a1_reward"], a.loc[ok, "ls_p2_reward"])
-    assert (a.loc[ok, "ls_oracle_reward"] >= a.loc[ok, "ls_a3_reward"] - 1.0).all()
+    # the Oracle and Bayes columns hold those rules' choices on the episodes' hand-overs
+    cfg = EvaluateConfig(episodes=300, batch_episodes=300)
+    ep = sim_rollout.play(w.sim, sim_rollout.seed_keys(sim_rollout.eval_reset_seed(cfg.seed), 300),
+                          Scripted().act)
+    states = ep.final.take(np.flatnonzero(ep.success))
+    assert list(a.loc[ok, "ls_oracle_action"]) == list(oracle.oracle_actions(states, world=w.sim))
+    assert list(a.loc[ok, "ls_bayes_action"]) == list(oracle.bayes_actions(states, world=w.sim))
+    constants = [a.loc[ok, f"ls_a{j}_reward"].mean() for j in range(4)]
+    assert a.loc[ok, "ls_oracle_reward"].mean() > max(constants) + 0.01
+    for j in range(4):  # common random numbers: a method's reward is its step's constant column
+        chose = ok & (a["ls_oracle_action"] == j)
+        assert np.allclose(a.loc[chose, "ls_oracle_reward"], a.loc[chose, f"ls_a{j}_reward"])
     assert a["p1_actions"].str.len().equals(a["p1_steps"])
     zones = a[["steps_intimate", "steps_personal", "steps_social", "steps_public"]].sum(axis=1)
     assert (zones == a["p1_steps"] + ok.astype(int)).all()
