@@ -9,6 +9,7 @@ from approach_rl import ACTIVITIES
 from approach_rl.cli.main import app
 from approach_rl.evaluate import rollout
 from approach_rl.evaluate.config import EvaluateConfig
+from approach_rl.evaluate.schema import ZONES_M
 from approach_rl.paths import Paths
 from approach_rl.sim import oracle
 from approach_rl.sim import rollout as sim_rollout
@@ -77,6 +78,15 @@ def test_each_slot_plays_one_episode_and_batches_do_not_matter(tmp_path, world):
         chose = ok & (a["ls_oracle_action"] == j)
         assert np.allclose(a.loc[chose, "ls_oracle_reward"], a.loc[chose, f"ls_a{j}_reward"])
     assert a["p1_actions"].str.len().equals(a["p1_steps"])
+    # the proxemic zones, binned by hand: where the robot stood after each of P1's steps and
+    # after P2's last step, in Hall's zones [lo, hi)
+    for i in range(40):
+        stood = list(ep.distances[: ep.steps[i], i])
+        if ok[i]:
+            stood.append(a.loc[i, "ls_p2_distance_m"])
+        for z, (lo, hi) in ZONES_M.items():
+            assert a.loc[i, f"steps_{z}"] == sum(lo <= d < hi for d in stood), (i, z)
+    assert a["steps_social"].sum() > 0 and a["steps_public"].sum() > 0
     zones = a[["steps_intimate", "steps_personal", "steps_social", "steps_public"]].sum(axis=1)
     assert (zones == a["p1_steps"] + ok.astype(int)).all()
     assert set(a["activity"]) <= set(ACTIVITIES)

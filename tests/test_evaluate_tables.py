@@ -82,6 +82,23 @@ def test_table3_definitions_by_hand():
     assert t["p1p2_success_distance_m"] == pytest.approx(final[ok].mean())
     moved = df[ls("P2", "action")].to_numpy(float)[ok] > 0
     assert t["impact_pct"] == pytest.approx(100 * moved.mean())
+    pc = (df["activity"] == "PC").to_numpy()
+    row = tables.table3(df).set_index("activity").loc["PC"]
+    assert row["episodes"] == pc.sum() and row["p1p2_success_rate_pct"] == pytest.approx(100 * ok[pc].mean())
+    assert row["p1p2_success_distance_m"] == pytest.approx(final[ok & pc].mean())
+    h = tables.headline(df)
+    assert h["p2_closer_m"] == pytest.approx((df["p1_distance_m"].to_numpy() - final)[ok].mean())
+    assert h["p2_closer_m"] > 0  # the fake P2 steps 0.3 m where it can
+    t4 = tables.table4(df).set_index("last_step")
+    # Table 4's success rate is over every episode (a failed P1 counts), as the paper's: its
+    # "0" row is P1's success rate; the per-hand-over rate is its own column
+    handed = df["p1_success"].to_numpy(bool)
+    assert t4.loc["0", "success_rate_pct"] == pytest.approx(100 * handed.mean())
+    three = df[ls("3", "success")].to_numpy(bool)
+    assert t4.loc["3", "success_rate_pct"] == pytest.approx(100 * (handed & three).mean())
+    assert t4.loc["3", "last_step_success_rate_pct"] == pytest.approx(100 * three[handed].mean())
+    assert t4.loc["0", "last_step_success_rate_pct"] == pytest.approx(100.0)
+    assert t4.loc["3", "last_step_success_rate_pct"] < 100.0
 
 
 def test_table4_rows_in_paper_order(episodes):
@@ -151,13 +168,28 @@ def test_headline_shares_measure_p2_against_the_strongest_baselines(episodes):
 def test_lookup_takes_the_best_constant_step_per_predicted_activity(episodes):
     from approach_rl.evaluate.rollout import _with_lookup
 
-    df = _with_lookup(episodes.drop(columns=[c for c in episodes if c.startswith("ls_lookup_")]), 4)
+    df = episodes.drop(columns=[c for c in episodes if c.startswith("ls_lookup_")]).copy()
+    # in the fake table step 0 is best everywhere; make step 2 best where Iron is predicted and
+    # step 1 where Phone is, so the lookup has to tell the activities apart
+    for act, step in (("Iron", "2"), ("Phone", "1")):
+        df.loc[df["handover_predicted"] == act, ls(step, "reward")] = 1.0  # above any r2
+    df = _with_lookup(df, 4)
     handed = df["p1_success"].to_numpy(bool)
     for act, g in df[handed].groupby("handover_predicted"):
         means = [g[ls(str(j), "reward")].mean() for j in range(4)]
         chosen = g[ls("Lookup", "action")].unique()
         assert list(chosen) == [int(np.argmax(means))], act
         assert g[ls("Lookup", "reward")].mean() == pytest.approx(max(means))
+    by_act = df[handed].groupby("handover_predicted")[ls("Lookup", "action")].first()
+    assert by_act["Iron"] == 2 and by_act["Phone"] == 1 and by_act["PC"] == 0
     assert df.loc[~handed, ls("Lookup", "action")].isna().all()
     r = tables.table4(df).set_index("last_step")["mean_reward"]
-    assert r["Lookup"] >= max(r[j] for j in "0123")
+    assert r["Lookup"] > max(r[j] for j in "0123")
+
+
+def test_the_best_constant_step_is_the_one_with_the_highest_mean_reward(episodes):
+    df = episodes.copy()
+    handed = df["p1_success"].to_numpy(bool)
+    df.loc[handed, ls("2", "reward")] = 1.0  # step 2 now beats step 0, the fake table's best
+    t4 = tables.table4(df).set_index("last_step")
+    assert tables.best_constant(t4) == "2" and tables.headline(df)["best_constant_last_step"] == "2"
