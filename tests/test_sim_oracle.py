@@ -86,3 +86,32 @@ def test_bayes_rule_weighs_activities_that_share_a_vector():
     bayes = expected[rows, oracle.bayes_actions(states, world=world)].mean()
     best_constant = expected.mean(axis=0).max()
     assert best_constant <= bayes + 1e-12 and bayes < expected.max(axis=1).mean()
+
+
+def test_bayes_likelihood_is_a_vectors_share_of_its_pool():
+    """One vector shared by every activity's pool, once each, in pools of 2 to 7 vectors: for a
+    hand-over showing it, P(activity) is proportional to 1 / (that pool's size), among the
+    activities whose stopping range holds the distance."""
+    k = len(core.ACTIVITIES)
+    shared = np.full(k, 1.0 / k, np.float32)
+    rows, y = [], []
+    for a in range(k):
+        rows.append(shared)
+        y.append(a)
+        for j in range(a + 1):  # vectors of this pool alone
+            v = np.full(k, (0.5 - 0.01 * j) / (k - 1), np.float32)
+            v[a] = 0.5 + 0.01 * j
+            rows.append(v)
+            y.append(a)
+    X, y = np.stack(rows), np.asarray(y)
+    pools = PredictionPools.from_arrays({"camera": (X, y), "wearable": (X, y)}, source="shared")
+    world = core.World.build(predictions=pools)
+    states = _states(world, 3000)
+    post = oracle.activity_posterior(states, world=world)
+    showing = (states.obs[:, 6:] == shared).all(axis=1)
+    assert 100 < showing.sum() < 3000
+    d = states.distance[showing, None]
+    size = np.arange(2, k + 2)
+    weight = ((d >= world.stop_lo) & (d <= world.stop_hi)) / size
+    assert np.allclose(post[showing], weight / weight.sum(axis=1, keepdims=True))
+    assert (post[~showing].max(axis=1) == 1).all()  # a pool's own vector names it
