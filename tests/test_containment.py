@@ -80,11 +80,12 @@ def test_a_recording_outside_the_raw_folder_is_refused(project, in_tmp, recordin
     assert ingest_row.reason.startswith("would fail: ") and "inside the raw folder" in ingest_row.reason
 
 
-def test_a_symlinked_frame_file_in_a_camera_folder_is_refused(project, in_tmp):
-    (project / "cam").mkdir()
+@pytest.mark.parametrize("sub", ["", "sub", "a/b"], ids=["top", "one down", "two down"])
+def test_a_symlinked_frame_file_in_a_camera_folder_is_refused(project, in_tmp, sub):
+    (project / "cam" / sub).mkdir(parents=True)
     secret = in_tmp / "elsewhere" / "secret.json"
     secret.write_text('{"people": []}')
-    os.symlink(secret, project / "cam" / "x_000000000000_keypoints.json")
+    os.symlink(secret, project / "cam" / sub / "x_000000000000_keypoints.json")
     (project / "manifest.csv").write_text(HEAD + "cam,camera,P1,TV,,,10\n")
     _one_line(runner.invoke(app, ["ingest"]), "x_000000000000_keypoints.json", "inside the raw folder")
 
@@ -97,6 +98,14 @@ def test_allow_outside_raw_permits_it(project, in_tmp, how):
     assert result.exit_code == 0, result.output
     with h5py.File(in_tmp / "data" / "processed" / "wearable.h5") as f:
         assert len(f["X"]) > 0
+
+
+def test_a_symlinked_folder_inside_a_camera_folder_is_checked_too(project, in_tmp):
+    (project / "cam").mkdir()
+    (in_tmp / "elsewhere" / "frames").mkdir(parents=True)
+    os.symlink(in_tmp / "elsewhere" / "frames", project / "cam" / "frames")
+    (project / "manifest.csv").write_text(HEAD + "cam,camera,P1,TV,,,10\n")
+    _one_line(runner.invoke(app, ["ingest"]), "frames", "inside the raw folder")
 
 
 def test_a_symlink_that_stays_inside_is_fine(project):

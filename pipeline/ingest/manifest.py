@@ -163,12 +163,26 @@ def _options(where: str, modality: str, opts: dict[str, str]) -> tuple[str, str,
 
 
 def _contained(where: str, target: Path, root: Path) -> None:
-    links = [Path(e.path) for e in os.scandir(target) if e.is_symlink()] if target.is_dir() else []
-    for p in (target, *links):
+    """Refuse a recording that is, or holds at any depth, a link leading out of ``root``: the
+    readers search camera folders recursively, so a link one folder down would be read too."""
+    def check(p: Path) -> None:
         if not p.resolve().is_relative_to(root):
             raise InputError(
                 f"{where}: expected a recording inside the raw folder {root}, got {p} -> {p.resolve()} "
                 "(pass --allow-outside-raw, or set [ingest] allow_outside_raw = true, to read it)")
+
+    check(target)
+    folders, seen = [target] if target.is_dir() else [], set()
+    while folders:  # links are followed only once checked, and each real folder walked once
+        folder = folders.pop()
+        if folder.resolve() in seen:
+            continue
+        seen.add(folder.resolve())
+        for e in os.scandir(folder):
+            if e.is_symlink():
+                check(Path(e.path))
+            if e.is_dir():
+                folders.append(Path(e.path))
 
 
 def _check_consistency(path: Path, segments: list[Segment]) -> None:
