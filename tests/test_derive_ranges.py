@@ -87,6 +87,18 @@ def test_cli_writes_then_skips(in_tmp):
     _csv(in_tmp / "data/raw/disengagement.csv", _full_rows())
     third = runner.invoke(app, ["derive-ranges"])
     assert third.exit_code == 0 and "ranges from" in third.output
+    model = in_tmp / "data/processed/user_model.json"
+    assert json.loads(model.read_text())["source"] == "data/raw/disengagement.csv"
+    # a dropped input re-runs the stage too: without the CSV the paper's ranges come back
+    (in_tmp / "data/raw/disengagement.csv").unlink()
+    fourth = runner.invoke(app, ["derive-ranges"])
+    assert fourth.exit_code == 0 and "up to date" not in fourth.output
+    assert json.loads(model.read_text())["source"] == "paper"
+    # so does the stage's own setting: a [sim.user_model] edit
+    (in_tmp / "approach-rl.toml").write_text("[sim.user_model.PC]\nfar = [0.1, 0.3]\n")
+    fifth = runner.invoke(app, ["derive-ranges"])
+    assert fifth.exit_code == 0 and "up to date" not in fifth.output, fifth.output
+    assert runner.invoke(app, ["derive-ranges"]).output.count("up to date") == 1
 
 
 def test_cli_error_is_one_line(in_tmp):

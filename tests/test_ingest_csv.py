@@ -63,6 +63,16 @@ def test_formats_match_e4(tmp_path, rate):
         assert acc.rate_hz == pytest.approx(rate, rel=1e-6)
 
 
+@pytest.mark.parametrize("unit, rate", [("s", None), ("", 64.0)])
+def test_downsampling_averages_away_motion_faster_than_32_hz(tmp_path, unit, rate):
+    """As for the E4 (test_ingest_e4): a 32 Hz vibration sampled at 64 Hz averages to 0."""
+    x = np.where(np.arange(1280) % 2 == 0, 0.625, -0.625)
+    rows = [f"{i / 64:.6f},{v},0,1" if unit else f"{v},0,1" for i, v in enumerate(x)]
+    acc = accel_csv.read_csv(_write_csv(tmp_path / "a.csv", "time,x,y,z" if unit else "x,y,z", rows),
+                             unit, rate, "g")
+    np.testing.assert_allclose(acc.xyz_g[1:-1, 0], 0.0, atol=1e-6)
+
+
 def test_irregular_times_resampled(tmp_path):
     rng = np.random.default_rng(0)
     t = np.cumsum(rng.uniform(0.015, 0.025, 2000))  # a phone's jittery ~50 Hz

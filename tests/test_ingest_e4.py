@@ -44,6 +44,16 @@ def test_resampled_to_32_hz(tmp_path, rate, n_out):
     np.testing.assert_allclose(acc.xyz_g[:, 2], 1.0)
 
 
+def test_downsampling_averages_away_motion_faster_than_32_hz(tmp_path):
+    """64 Hz counts alternating +40 / -40 (a 32 Hz vibration): averaged in pairs before the 32 Hz
+    grid picks every other sample, which alone would read a constant 40 / 64 g."""
+    x = np.where(np.arange(1280) % 2 == 0, 40, -40)
+    _acc(tmp_path, "1.000000, 1.000000, 1.000000\n64.000000, 64.000000, 64.000000\n"
+         + "".join(f"{v},0,64\n" for v in x))
+    acc = e4.read_acc(tmp_path / "ACC.csv")
+    np.testing.assert_allclose(acc.xyz_g[1:-1, 0], 0.0, atol=1e-6)
+
+
 @pytest.mark.parametrize(
     "text, match",
     [

@@ -11,6 +11,7 @@ from approach_rl import ACTIVITIES, ingest
 from approach_rl import runner as pipeline
 from approach_rl.cli.main import app
 from approach_rl.errors import InputError
+from approach_rl.ingest.config import IngestConfig
 from approach_rl.paths import Paths
 from approach_rl.settings import Settings
 from typer.testing import CliRunner
@@ -78,6 +79,43 @@ def test_windows_shapes_and_attributes(raw):
         np.testing.assert_allclose(frame[1], 0.0, atol=1e-6)  # neck-centred
 
 
+def test_a_camera_segment_that_starts_later_is_cut_from_its_own_frames(raw):
+    # the same clip twice: whole (windows every 5 frames), and from 1.5 s on
+    shutil.copytree(raw / "cam P1", raw / "cam P4")
+    m = raw / "manifest.csv"
+    m.write_text(m.read_text() + "cam P4,camera,P4,TV,1.5,,10\n")
+    cfg = Settings(ingest=IngestConfig(camera_stride_frames=5))
+    res = pipeline.run_stage(ingest.STAGE, cfg, paths=_paths(raw)).result
+    with h5py.File(res.camera) as f:
+        part, start, X = f["participant"].asstr()[:], f["start_s"][:], f["X"][:]
+    late = part == "P4"
+    np.testing.assert_allclose(start[late], [1.5, 2.0])  # frames 15 on: windows at 15 and 20
+    for t, x in zip(start[late], X[late], strict=True):
+        whole = (part == "P1") & np.isclose(start, t)
+        assert whole.sum() == 1
+        np.testing.assert_allclose(x, X[whole][0], atol=1e-6)
+
+
+def test_a_window_with_too_many_missing_joints_is_dropped(raw):
+    """docs/data.md, step 6: a person seen with only the nose, neck, shoulders and hips (12 of
+    the 18 COCO joints missing) in every frame is a person, but not a window."""
+    shutil.copytree(raw / "cam P1", raw / "cam P5")
+    for f in (raw / "cam P5").iterdir():
+        doc = json.loads(f.read_text())
+        for person in doc["people"]:
+            k = person["pose_keypoints_2d"]
+            for j in (3, 4, 6, 7, 10, 11, 13, 14, 15, 16, 17, 18):  # BODY_25 arms, legs, face
+                k[3 * j : 3 * j + 3] = [0.0, 0.0, 0.0]
+        f.write_text(json.dumps(doc))
+    m = raw / "manifest.csv"
+    m.write_text(m.read_text() + "cam P5,camera,P5,TV,,,10\n")
+    res = _run(_paths(raw))
+    assert res.windows["camera"] == 5  # as without P5
+    assert res.dropped["camera"]["too many missing joints (windows)"] == 2
+    with h5py.File(res.camera) as f:
+        assert "P5" not in set(f["participant"].asstr()[:])
+
+
 def test_cached_rerun_and_force(raw, in_tmp):
     shutil.move(str(raw.parent), in_tmp / "data")
     first = runner.invoke(app, ["ingest"])
@@ -85,8 +123,14 @@ def test_cached_rerun_and_force(raw, in_tmp):
     assert "wearable: 5 windows" in first.output and "too many frames without a person" in first.output
     again = runner.invoke(app, ["ingest"])
     assert again.exit_code == 0 and "ingest: up to date (nothing changed)" in again.output
+    # a setting of the stage's own is part of its cache key: no --force needed
+    stride = runner.invoke(app, ["ingest", "--camera-stride", "10"])
+    assert stride.exit_code == 0 and "camera: 8 windows" in stride.output, stride.output
     forced = runner.invoke(app, ["ingest", "--force", "--camera-stride", "10"])
     assert forced.exit_code == 0 and "camera: 8 windows" in forced.output
+    # a permission that changes no window keeps the windows up to date
+    allowed = runner.invoke(app, ["ingest", "--camera-stride", "10", "--allow-outside-raw"])
+    assert "ingest: up to date (nothing changed)" in allowed.output, allowed.output
 
 
 def test_bad_input_stops_without_partial_artifacts(raw):

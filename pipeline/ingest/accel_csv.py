@@ -13,7 +13,7 @@ import numpy as np
 from approach_rl.errors import InputError
 
 from .config import WEARABLE_RATE_HZ
-from .e4 import Accelerometer, resample
+from .e4 import Accelerometer, box_filter, resample
 
 TIME_NAMES = ("time", "timestamp", "t")
 AXIS_NAMES = {"x": ("x", "ax", "acc_x"), "y": ("y", "ay", "acc_y"), "z": ("z", "az", "acc_z")}
@@ -107,10 +107,6 @@ def _check_times(path: Path, t: np.ndarray, lines: np.ndarray) -> None:
 def _resample_times(xyz: np.ndarray, t: np.ndarray, rate: float) -> np.ndarray:
     """Irregular timestamps onto the 32 Hz grid by linear interpolation, after the same box filter
     as ``e4.resample`` when the mean rate is higher (evenly spaced times then give E4's result)."""
-    width = int(round(rate / WEARABLE_RATE_HZ))
-    if width > 1:
-        kernel = np.ones(width) / width
-        padded = np.pad(xyz, ((width // 2, width - 1 - width // 2), (0, 0)), mode="edge")
-        xyz = np.stack([np.convolve(padded[:, k], kernel, mode="valid") for k in range(3)], axis=1)
+    xyz = box_filter(xyz, rate, WEARABLE_RATE_HZ)
     t_out = np.arange(int(np.floor(t[-1] * WEARABLE_RATE_HZ + 1e-6)) + 1) / WEARABLE_RATE_HZ
     return np.stack([np.interp(t_out, t, xyz[:, k]) for k in range(3)], axis=1)

@@ -100,17 +100,23 @@ def _find_bad_row(path: Path) -> None:
     raise InputError(f"{path}: expected rows of 3 numbers x,y,z, got an unparseable file")
 
 
+def box_filter(x: np.ndarray, rate_hz: float, target_hz: float) -> np.ndarray:
+    """Before downsampling ``x`` (samples, axes) from ``rate_hz`` to ``target_hz``: the mean of
+    each sample's ``rate_hz / target_hz`` neighbours, so fast motion does not alias."""
+    width = int(round(rate_hz / target_hz))
+    if width <= 1:
+        return x
+    kernel = np.ones(width) / width
+    padded = np.pad(x, ((width // 2, width - 1 - width // 2), (0, 0)), mode="edge")
+    return np.stack([np.convolve(padded[:, k], kernel, mode="valid") for k in range(x.shape[1])], axis=1)
+
+
 def resample(x: np.ndarray, rate_hz: float, target_hz: float) -> np.ndarray:
-    """Linear resampling; a box filter first when downsampling, so fast motion does not alias."""
+    """Linear resampling, after :func:`box_filter` when downsampling."""
     n = x.shape[0]
     if n == 0:
         return x
-    if rate_hz > target_hz:
-        width = int(round(rate_hz / target_hz))
-        if width > 1:
-            kernel = np.ones(width) / width
-            padded = np.pad(x, ((width // 2, width - 1 - width // 2), (0, 0)), mode="edge")
-            x = np.stack([np.convolve(padded[:, k], kernel, mode="valid") for k in range(x.shape[1])], axis=1)
+    x = box_filter(x, rate_hz, target_hz)
     t_in = np.arange(n) / rate_hz
     n_out = int(np.floor((n - 1) / rate_hz * target_hz)) + 1
     t_out = np.arange(n_out) / target_hz
