@@ -12,9 +12,11 @@ import time
 from pathlib import Path
 
 import pytest
+from _fake_episodes import fake_episodes
 from approach_rl import executors, runner, settings
 from approach_rl.cli.main import app
 from approach_rl.errors import ApproachRLError, ConfigError
+from approach_rl.evaluate import tables
 from approach_rl.sweep import grid, summary
 from approach_rl.sweep.run import prepare, resolve, run_sweep
 from approach_rl.sweep.variant import CONFIG, RESULT, run_variant, variant_paths
@@ -222,21 +224,32 @@ def test_local_workers_run_variants_in_processes(root, first):
 
 
 def test_summary_rows_and_intervals(tmp_path):
+    # evaluate's own headline.json keys (a summary key evaluate does not write would read None),
+    # each with a value of its own, so a column read from the wrong key shows
+    real = tables.headline(fake_episodes(60))
+    assert set(summary.HEADLINE) <= set(real)
     vs = grid.variants({"sim.r2_form": ["literal", "product"]}, seeds=2)
     planned = [(v, tmp_path / v.id, None) for v in vs]
     for i, (_v, vdir, _) in enumerate(planned):
         t = vdir / "reports" / "tables"
         t.mkdir(parents=True)
-        head = dict.fromkeys(summary.HEADLINE, float(i))
+        head = {k: 100.0 * j + i for j, k in enumerate(real)}
         (t / "headline.json").write_text(json.dumps(head))
         (t / "table4.csv").write_text("last_step,mean_distance_m,mean_disengagement,success_rate_pct\n"
                                       f"0,9,9,9\nP2,{1 + i},{0.5 + i / 10},{90 + i}\n")
     results = {v.id: {"error": None} for v in vs}
     per_seed, agg = summary.rows(planned, results, ["sim.r2_form"], tmp_path / "out")
+    keys = list(real)
+    for i, r in enumerate(per_seed):
+        for k in summary.HEADLINE:
+            assert r[k] == 100.0 * keys.index(k) + i, k
     assert [r["p2_mean_distance_m"] for r in per_seed] == [1, 2, 3, 4]
-    assert [(r["sim.r2_form"], r["seed"], r["p1_success_rate_pct"]) for r in agg] == [("literal", 2, 0.5),
-                                                                                       ("product", 2, 2.5)]
-    assert agg[0]["p1_success_rate_pct_lo"] < 0.5 < agg[0]["p1_success_rate_pct_hi"]
+    assert [r["p2_mean_disengagement"] for r in per_seed] == pytest.approx([0.5, 0.6, 0.7, 0.8])
+    assert [r["p2_success_rate_pct"] for r in per_seed] == [90, 91, 92, 93]
+    base = 100.0 * keys.index("p1_success_rate_pct")
+    assert [(r["sim.r2_form"], r["seed"], r["p1_success_rate_pct"]) for r in agg] == [
+        ("literal", 2, base + 0.5), ("product", 2, base + 2.5)]
+    assert agg[0]["p1_success_rate_pct_lo"] < base + 0.5 < agg[0]["p1_success_rate_pct_hi"]
     files = summary.write("s", planned, results, ["sim.r2_form"], tmp_path / "reports")
     assert {f.name for f in files} >= {"summary.csv", "summary.json", "summary.md", "tradeoff.png", "effects.png"}
     assert "[report](" in (tmp_path / "reports" / "s" / "summary.md").read_text()
