@@ -144,16 +144,16 @@ def _run(cfg: Settings, paths: Paths, force: bool, until: str | None) -> RunResu
         why_not = stage.left_out(paths)
         if why_not:
             outcomes.append(StageOutcome(stage.name, "skipped", why_not))
-            continue
-        console.rule(f"[bold]{stage.name}")
-        t0 = time.perf_counter()
-        try:
-            outcomes.append(run_stage(stage, cfg, paths=paths, force=force))
-        except ApproachRLError as exc:
-            outcomes.append(StageOutcome(stage.name, "failed", str(exc), time.perf_counter() - t0))
-            _summary(outcomes, None, time.perf_counter() - t_start, paths)
-            raise
-        if stage.name == until:
+        else:
+            console.rule(f"[bold]{stage.name}")
+            t0 = time.perf_counter()
+            try:
+                outcomes.append(run_stage(stage, cfg, paths=paths, force=force))
+            except ApproachRLError as exc:
+                outcomes.append(StageOutcome(stage.name, "failed", str(exc), time.perf_counter() - t0))
+                _summary(outcomes, None, time.perf_counter() - t_start, paths)
+                raise
+        if stage.name == until:  # a stage left out still ends the run it is the last of
             break
     # up to date or just written alike: the headline is the file evaluate keeps it in
     head = headline_json(paths)

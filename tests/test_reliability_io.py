@@ -139,6 +139,23 @@ def test_next_command_sweeps_only_our_leftovers(in_tmp):
     assert [r for r in NOT_OURS if not (in_tmp / r).exists()] == []
 
 
+@pytest.mark.parametrize("rel", ["data/raw/wearable/mine/ACC.csv", "data/raw/camera/c1/f_000000000000_keypoints.json",
+                                 "data/raw/disengagement.csv"])
+def test_recordings_without_a_manifest_yet_are_the_users_and_kept(in_tmp, rel):
+    """A user copying recordings in before writing manifest.csv: synth must not replace them."""
+    mine = in_tmp / rel
+    mine.parent.mkdir(parents=True)
+    mine.write_text("my recording")
+    top = Paths().raw / pathlib.Path(rel).relative_to("data/raw").parts[0]
+    assert synth.STAGE.left_out(Paths()) == f"{top} holds your own data"
+    res = cli.invoke(app, ["synth", "--participants", "1", "--minutes", "0.6"])
+    one_line_error(res, f"{top}: expected a folder written by `approach-rl synth`")
+    assert mine.read_text() == "my recording" and not (in_tmp / "data/raw/manifest.csv").exists()
+    run = cli.invoke(app, ["run", "--quick", "--until", "synth"])
+    assert run.exit_code == 0 and "ingest" not in run.output, run.output  # --until ends it there
+    assert "your own" in run.output and mine.read_text() == "my recording"
+
+
 def test_a_manifest_copied_over_the_demo_is_the_users_and_kept(in_tmp):
     assert cli.invoke(app, ["synth", "--participants", "1", "--minutes", "0.6"]).exit_code == 0
     manifest = in_tmp / "data/raw/manifest.csv"

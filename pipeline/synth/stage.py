@@ -48,18 +48,29 @@ def spec(cfg: Settings, paths: Paths) -> stages.StageSpec:
 
 
 def users_data(paths: Paths) -> str | None:
-    """Why ``approach-rl run`` leaves synth out: data/raw holds a manifest synth did not write
-    (synth's own data it regenerates when ``[synth]`` changes).
+    """Why ``approach-rl run`` leaves synth out: data/raw holds data synth did not write
+    (synth's own data it regenerates when ``[synth]`` changes)."""
+    theirs = _users_file(paths)
+    return None if theirs is None else f"{theirs} holds your own data"
+
+
+def _users_file(paths: Paths) -> Path | None:
+    """A manifest synth did not write, or, without a manifest, recordings synth would replace
+    (``wearable/``, ``camera/``, ``disengagement.csv``) and no synth marker.
 
     The marker records the manifest's hash, so an unreadable or missing lock file does not
     make the demo look like the user's data; the lock's record still counts for old markers.
+    synth writes the marker before it replaces anything, so a run killed half-way (no
+    manifest yet) is still its own.
     """
-    if not paths.manifest.exists():
-        return None
     marker = paths.raw / MARKER
+    if not paths.manifest.exists():
+        if marker.exists():
+            return None
+        return next((p for p in (*(paths.raw / d for d in SUBDIRS), paths.disengagement_csv) if p.exists()), None)
     if marker.exists() and stages.file_hash(paths.manifest) in marker.read_text("utf-8", "replace"):
         return None
-    return None if stages.wrote("synth", paths.manifest, paths) else f"{paths.manifest} holds your own data"
+    return None if stages.wrote("synth", paths.manifest, paths) else paths.manifest
 
 
 def participant_ids(n: int) -> list[str]:
@@ -70,15 +81,17 @@ def execute(settings: Settings, paths: Paths) -> SynthResult:
     """Write the demo dataset into ``paths.raw`` (never over a raw folder synth did not write)."""
     cfg = settings.synth
     out = paths.raw
-    if users_data(paths):
+    if (theirs := _users_file(paths)) is not None:
         raise InputError(
-            f"{paths.manifest}: expected a folder written by `approach-rl synth`, got a user's "
-            f"manifest; synth never overwrites it: pick another --out"
+            f"{theirs}: expected a folder written by `approach-rl synth`, got the user's own "
+            f"data; synth never overwrites it: pick another --out"
         )
     out.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".synth-", dir=out))
     try:
         rows, frames = _generate(cfg, tmp)
+        # before anything is replaced: whatever this run leaves, finished or not, is synth's
+        atomic.write_text(out / MARKER, "written by approach-rl synth; safe to delete\n")
         for d in SUBDIRS:
             if (out / d).exists():
                 shutil.rmtree(out / d)
