@@ -262,6 +262,19 @@ def test_ray_missing_says_how_to_install(monkeypatch):
         executors.Ray(run_variant, None, 1)
 
 
+@pytest.mark.parametrize("name", ["../../outside", "/tmp/x", "a/b", "_store", ".hidden", ""])
+def test_a_sweep_name_is_one_folder_name(tmp_path, name):
+    vs = grid.variants({"sim.r2_form": ["literal"]}, seeds=1)
+    with pytest.raises(ConfigError, match="sweep name: expected letters"):
+        run_sweep(name, vs, executors.Inline(run_variant), root=tmp_path / "runs", quick=True, until="synth")
+    assert not (tmp_path / "runs").exists() and not (tmp_path / "outside").exists()
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f'[sweep]\nname = "{name}"\nuntil = "synth"\n[grid]\n"sim.r2_form" = ["literal"]\n')
+    res = CliRunner().invoke(app, ["sweep", str(spec), "--storage", str(tmp_path / "runs"), "--quick"])
+    assert res.exit_code != 0 and "sweep name: expected letters" in res.output, res.output
+    assert not (tmp_path / "runs").exists()
+
+
 def test_prepare_checks_every_variant_first(tmp_path):
     vs = grid.variants({"sim.r2_form": ["literal", "nonsense"]}, seeds=1)
     with pytest.raises(ConfigError, match="r2_form"):

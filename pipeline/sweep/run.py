@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,13 +13,16 @@ from typing import Any
 
 from approach_rl import atomic, config, executors, ingest, runner, settings, stages, synth
 from approach_rl.console import info, progress, warn
-from approach_rl.errors import ApproachRLError
+from approach_rl.errors import ApproachRLError, ConfigError
 from approach_rl.paths import Paths
 
 from . import summary
 from .grid import SEED_KEYS, Variant, tables
 from .store import Store
 from .variant import CONFIG, LOG, variant_paths
+
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+"""What a sweep may be called: one folder name, never a path."""
 
 STORE = "_store"
 FOLDER_HASHES = "folder-hashes.json"
@@ -109,6 +113,11 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
     names = [s.name for s in runner.STAGES]
     if until is not None and until not in names:
         raise ApproachRLError(f"--until: expected one of {', '.join(names)}, got {until!r}")
+    # the name is a folder under runs/ and reports/sweeps/: a spec from someone else must not
+    # name a way out of them
+    if not NAME.fullmatch(name):
+        raise ConfigError(f"sweep name: expected letters, digits, '.', '_' and '-', starting with a letter "
+                          f"or digit (it names a folder under {root}), got {name!r}")
     planned = prepare(name, variants, root, config_file, quick)
     raws: dict[str, tuple[Path, dict | None]] = {}
     store = Path(os.path.abspath(root / STORE))
