@@ -15,10 +15,11 @@ import pytest
 from _fake_episodes import fake_episodes
 from approach_rl import executors, runner, settings
 from approach_rl.cli.main import app
-from approach_rl.errors import ApproachRLError, ConfigError
+from approach_rl.errors import ApproachRLError, ConfigError, InputError
 from approach_rl.evaluate import tables
 from approach_rl.sweep import grid, summary
 from approach_rl.sweep.run import prepare, resolve, run_sweep
+from approach_rl.sweep.store import Store
 from approach_rl.sweep.variant import CONFIG, RESULT, run_variant, variant_paths
 from typer.testing import CliRunner
 
@@ -273,6 +274,28 @@ def test_a_sweep_name_is_one_folder_name(tmp_path, name):
     res = CliRunner().invoke(app, ["sweep", str(spec), "--storage", str(tmp_path / "runs"), "--quick"])
     assert res.exit_code != 0 and "sweep name: expected letters" in res.output, res.output
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("name", ["../../../outside/planted.txt", "/tmp/planted.txt"])
+def test_a_store_entry_naming_a_file_outside_the_variant_is_refused(tmp_path, name):
+    """A store on a shared file system is someone else's data: its entry's names must not make
+    a sweep link a file over one outside the variant folder."""
+    src = tmp_path / "v1"
+    (src / "models").mkdir(parents=True)
+    (src / "models" / "p1.pt").write_text("weights")
+    store = Store(tmp_path / "store")
+    store.root.mkdir()
+    store.publish("k", src, [str(src / "models" / "p1.pt")], {"outputs": {}})
+    entry = store.entry("k") / "entry.json"
+    doc = json.loads(entry.read_text())
+    doc["files"][name] = doc["files"]["models/p1.pt"]
+    entry.write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="expected file names inside the variant folder"):
+        store.link_into("k", tmp_path / "v2" / "deep" / "er")
+    assert not (tmp_path / "outside").exists() and not (tmp_path / "v2").exists()
+    entry.write_text("{not json")
+    with pytest.raises(InputError, match="expected a store entry written by approach-rl sweep"):
+        store.link_into("k", tmp_path / "v2")
 
 
 def test_prepare_checks_every_variant_first(tmp_path):

@@ -27,6 +27,7 @@ from typing import Any
 
 from approach_rl import atomic, stages
 from approach_rl.config import config_hash
+from approach_rl.errors import InputError
 from approach_rl.paths import Paths
 
 LOCK_FILES = {"approach-rl.lock.json", ".approach-rl.lock"}
@@ -122,8 +123,19 @@ class Store:
     def link_into(self, key: str, root: Path) -> dict[str, Any]:
         """Hard-link entry ``key``'s files into variant ``root``; its lock record, with the
         variant's own file names."""
-        entry = json.loads((self.entry(key) / "entry.json").read_text(encoding="utf-8"))
-        for rel, digest in entry["files"].items():
+        path = self.entry(key) / "entry.json"
+        try:
+            entry = json.loads(path.read_text(encoding="utf-8"))
+            files = dict(entry["files"])
+        except (ValueError, KeyError, TypeError):
+            raise InputError(f"{path}: expected a store entry written by approach-rl sweep; delete "
+                             f"{self.entry(key)} and run the sweep again") from None
+        # a store may be shared (a cluster's file system): its names must not lead out of the
+        # variant folder, where the links would replace other files
+        if bad := next((r for r in files if os.path.isabs(r) or ".." in Path(r).parts), None):
+            raise InputError(f"{path}: expected file names inside the variant folder, got {bad!r}; "
+                             f"delete {self.entry(key)} and run the sweep again")
+        for rel, digest in files.items():
             dst = root / rel
             _link(self.entry(key) / "files" / rel, dst)
             stages.remember_hash(dst, digest)
