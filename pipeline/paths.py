@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from approach_rl.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -63,3 +66,28 @@ class Paths:
     def policy_seeds(self, which: str) -> Path:
         """The summary of a ``train-policy --seeds K`` run: its seeds, mean and interval."""
         return self.reports / "policy" / f"{which}_seeds.json"
+
+
+def contained(where: str, target: Path, root: Path, what: str = "a recording") -> None:
+    """Refuse ``target`` if it, or a link anywhere below it, resolves outside ``root`` (the
+    resolved raw folder): a manifest or project from someone else must not make a stage read
+    files elsewhere on the machine. The camera readers search folders recursively, so every
+    level is checked; links are followed only once checked, each real folder walked once."""
+    def check(p: Path) -> None:
+        if not p.resolve().is_relative_to(root):
+            raise InputError(
+                f"{where}: expected {what} inside the raw folder {root}, got {p} -> {p.resolve()} "
+                "(pass --allow-outside-raw to ingest or run, or set [ingest] allow_outside_raw = true, to read it)")
+
+    check(target)
+    folders, seen = [target] if target.is_dir() else [], set()
+    while folders:
+        folder = folders.pop()
+        if folder.resolve() in seen:
+            continue
+        seen.add(folder.resolve())
+        for e in os.scandir(folder):
+            if e.is_symlink():
+                check(Path(e.path))
+            if e.is_dir():
+                folders.append(Path(e.path))

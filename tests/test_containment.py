@@ -196,3 +196,14 @@ def test_a_garbage_windows_file_is_one_line(in_tmp, modality):
     for m in ("wearable", "camera"):
         (paths.processed / f"{m}.h5").write_bytes(b"\x89HDF garbage" if m == modality else b"")
     _one_line(runner.invoke(app, ["train-ar"]), "not an HDF5 file written by approach-rl ingest")
+
+
+@pytest.mark.parametrize("name, command", [("manifest.csv", "ingest"), ("disengagement.csv", "derive-ranges")])
+def test_a_symlinked_manifest_or_score_file_is_refused(project, in_tmp, name, command):
+    secret = in_tmp / "elsewhere" / "secret.txt"
+    secret.write_text("SECRET_TOKEN=hunter2\n")
+    (project / name).unlink(missing_ok=True)
+    os.symlink(secret, project / name)
+    res = runner.invoke(app, [command])
+    _one_line(res, f"{name}: expected the", "inside the raw folder", "--allow-outside-raw")
+    assert "hunter2" not in res.output

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import csv
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 from approach_rl.errors import InputError, MissingArtifactError, finite_number
+from approach_rl.paths import contained
 
 COLUMNS = ("recording", "modality", "participant", "activity", "start_s", "end_s", "fps")
 MODALITIES = ("wearable", "camera")
@@ -57,6 +57,8 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         raise MissingArtifactError(
             f"{path} not found: write one (docs/data.md) or run `approach-rl synth` first"
         )
+    if not allow_outside_raw:
+        contained(str(path), path, Path(raw_root).resolve(), "the manifest")
     text = path.read_text(encoding="utf-8-sig")
     rows = list(csv.reader(text.splitlines()))
     if not rows or not any(c.strip() for c in rows[0]):
@@ -79,7 +81,7 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         opts = dict(zip(extra, row[len(COLUMNS):], strict=True))
         seg = _row(path, lineno, row[: len(COLUMNS)], opts, raw_root, lookup, activities, default_fps)
         if not allow_outside_raw:
-            _contained(seg.where(path), Path(raw_root) / seg.recording, Path(raw_root).resolve())
+            contained(seg.where(path), Path(raw_root) / seg.recording, Path(raw_root).resolve())
         segments.append(seg)
     if not segments:
         raise InputError(f"{path}:2: expected at least one segment row, got none")
@@ -160,29 +162,6 @@ def _options(where: str, modality: str, opts: dict[str, str]) -> tuple[str, str,
         raise InputError(f"{where}: expected exactly one of time_unit (the file has a time column) or rate_hz "
                          "(it has none) for format csv")
     return fmt, time_unit, rate_hz, accel_unit
-
-
-def _contained(where: str, target: Path, root: Path) -> None:
-    """Refuse a recording that is, or holds at any depth, a link leading out of ``root``: the
-    readers search camera folders recursively, so a link one folder down would be read too."""
-    def check(p: Path) -> None:
-        if not p.resolve().is_relative_to(root):
-            raise InputError(
-                f"{where}: expected a recording inside the raw folder {root}, got {p} -> {p.resolve()} "
-                "(pass --allow-outside-raw, or set [ingest] allow_outside_raw = true, to read it)")
-
-    check(target)
-    folders, seen = [target] if target.is_dir() else [], set()
-    while folders:  # links are followed only once checked, and each real folder walked once
-        folder = folders.pop()
-        if folder.resolve() in seen:
-            continue
-        seen.add(folder.resolve())
-        for e in os.scandir(folder):
-            if e.is_symlink():
-                check(Path(e.path))
-            if e.is_dir():
-                folders.append(Path(e.path))
 
 
 def _check_consistency(path: Path, segments: list[Segment]) -> None:

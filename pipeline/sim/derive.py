@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 from approach_rl import ACTIVITIES, config, stages
 from approach_rl.console import info
 from approach_rl.errors import InputError, finite_number
-from approach_rl.paths import Paths
+from approach_rl.paths import Paths, contained
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.user_model import UserModel
 
@@ -50,6 +50,8 @@ def execute(settings: Settings, paths: Paths) -> UserModel:
     paper = UserModel.paper()
     csv_path = paths.disengagement_csv
     if csv_path.exists():
+        if not settings.ingest.allow_outside_raw:
+            contained(str(csv_path), csv_path, paths.raw.resolve(), "the disengagement scores")
         ranges = read_ranges(csv_path, cfg)
         acts = {a: replace(paper.activities[a], near=ranges[a]["near"], far=ranges[a]["far"]) for a in ACTIVITIES}
         model = replace(paper, activities=acts, source=str(csv_path))
