@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import re
 import secrets
+import stat
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -41,6 +43,23 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
         raise io_error(exc, target) from None
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def open_append(path: str | os.PathLike[str]):
+    """Open ``path`` (created if missing) to read and append: a lock or a log. A symbolic link
+    there is refused in one line, never followed: a project or a sweep store from someone else
+    could point one at a file of the user's, which a lock would truncate."""
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW, 0o666)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ApproachRLError(f"{path}: expected a file approach-rl writes, got a symbolic link; "
+                                  "delete the link and run again") from None
+        raise io_error(exc, path) from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise ApproachRLError(f"{path}: expected a file approach-rl writes, got something else; delete it and run again")
+    return os.fdopen(fd, "a+", encoding="utf-8")
 
 
 def io_error(exc: OSError, target: str | os.PathLike[str] | None = None) -> ApproachRLError:

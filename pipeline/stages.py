@@ -328,9 +328,9 @@ def folder_lock(paths: Paths) -> Iterator[None]:
         return
     try:
         paths.processed.mkdir(parents=True, exist_ok=True)
-        f = open(name, "a+", encoding="utf-8")
     except OSError as exc:
         raise atomic.io_error(exc, name) from None
+    f = atomic.open_append(name)
     with f:
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)

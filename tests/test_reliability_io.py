@@ -165,3 +165,16 @@ def test_a_manifest_copied_over_the_demo_is_the_users_and_kept(in_tmp):
     res = cli.invoke(app, ["synth", "--participants", "1", "--minutes", "0.6", "--force"])
     one_line_error(res, "manifest.csv: expected a folder written by `approach-rl synth`")
     assert manifest.read_text().splitlines() == mine
+
+
+def test_a_symlink_at_the_lock_is_refused_not_followed(in_tmp):
+    """A project from someone else with its folder lock linked to a file of the user's: taking
+    the lock would truncate that file."""
+    victim = in_tmp / "victim.txt"
+    victim.write_text("my notes\n")
+    processed = in_tmp / "data" / "processed"
+    processed.mkdir(parents=True)
+    os.symlink(victim, processed / ".approach-rl.lock")
+    res = cli.invoke(app, ["derive-ranges"])
+    one_line_error(res, ".approach-rl.lock: expected a file approach-rl writes, got a symbolic link")
+    assert victim.read_text() == "my notes\n"

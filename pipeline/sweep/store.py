@@ -101,7 +101,7 @@ class Store:
         when the holder dies, even by SIGKILL)."""
         locks = self.root / ".locks"
         locks.mkdir(parents=True, exist_ok=True)
-        with open(locks / f"{key}.lock", "a+") as f:
+        with atomic.open_append(locks / f"{key}.lock") as f:
             fcntl.flock(f, fcntl.LOCK_EX)
             yield
 

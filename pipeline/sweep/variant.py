@@ -44,7 +44,7 @@ def run_variant(vdir: str, raw: str, store_root: str, until: str | None, synth_r
         import torch  # here, not at import: the parent of a pool need not load it
 
         torch.set_num_threads(threads)
-    with (open(vdir_p / LOG, "a", encoding="utf-8") as log, _console_to(log),
+    with (atomic.open_append(vdir_p / LOG) as log, _console_to(log),
           stages.pinned(shared_hashes or {})):
         try:
             _stages(vdir_p, Path(raw), Store(Path(store_root)), until, synth_record, out)
