@@ -69,6 +69,13 @@ def load(config_file: str | Path | None = None, *, quick: bool = False,
     ``quick`` <- ``tables`` (``ingest={"camera_stride_frames": 10}``; ``None`` values, flags
     not given, are left out)."""
     file_doc = config.load_toml(config_file)
+    address = file_doc.get("ar", {}).get("grid_address") if isinstance(file_doc.get("ar"), Mapping) else None
+    if address not in (None, "", "auto"):
+        # this process unpickles what the cluster's tasks return: a config file (perhaps someone
+        # else's) must not choose a remote one
+        raise ConfigError(f"{config_file or config.DEFAULT_CONFIG_FILE}: [ar] grid_address: expected \"\" or "
+                          f"\"auto\" in a config file, got {address!r}; name a remote Ray cluster on the "
+                          "command line: approach-rl train-ar --grid --executor ray --address HOST:PORT")
     flags = _merge({}, tables)
     layers = [("command line", flags), ("run --quick", QUICK if quick else {}),
               (str(config_file or config.DEFAULT_CONFIG_FILE), file_doc)]

@@ -54,6 +54,8 @@ BAD_TOML = [
     ("[sim]\nlast_steps_m = [0.0, 0.6, 0.3]", "[sim]: last_steps_m must increase without repeats"),
     ("[sim]\nlast_steps_m = [-0.3, 0.0]", "[sim] last_steps_m[0] = -0.3: expected a number in [0, inf)"),
     ("[ar]\nwearable_steps = 33", "[ar] wearable_steps: expected a divisor of 1024"),
+    # a config file (perhaps someone else's) does not choose a remote cluster this process trusts
+    ("[ar]\ngrid_address = \"203.0.113.5:6379\"", "[ar] grid_address: expected \"\" or \"auto\" in a config file"),
 ]
 
 
@@ -124,3 +126,9 @@ def test_a_non_finite_weight_stops_training():
     with pytest.raises(ApproachRLError, match="a weight is not finite after the update"):
         # SGD, whose step is not normalised: lr 1e30 overflows where Adam's step stays ~lr
         update(net, torch.optim.SGD(net.parameters(), lr=1e30), batch, lr=1e30, entropy_coef=0.0)
+
+
+def test_a_remote_cluster_may_be_named_on_the_command_line(in_tmp):
+    (in_tmp / "approach-rl.toml").write_text('[ar]\ngrid_address = "auto"\n')
+    assert settings.load().ar.grid_address == "auto"
+    assert settings.load(ar={"grid_address": "203.0.113.5:6379"}).ar.grid_address == "203.0.113.5:6379"
