@@ -15,8 +15,9 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-console = Console()
-err_console = Console(stderr=True)
+# no emoji codes: "manifest.csv:100: expected ..." must not print as "manifest.csv💯 expected"
+console = Console(emoji=False)
+err_console = Console(stderr=True, emoji=False)
 
 _verbosity = 0  # -1 quiet, 0 normal, >=1 verbose
 

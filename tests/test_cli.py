@@ -57,3 +57,16 @@ def test_error_keeps_table_name_and_exits_nonzero(in_tmp):
     assert result.exit_code != 0
     assert "[sim] fov_deg = -1.0: expected a number in (0, 360]" in result.output
     assert "Traceback" not in result.output
+
+
+def test_an_error_on_line_100_prints_the_line_number(in_tmp):
+    """rich reads ":100:" as an emoji code; the error must keep "manifest.csv:100:"."""
+    raw = in_tmp / "data" / "raw"
+    raw.mkdir(parents=True)
+    (raw / "e4").mkdir()
+    (raw / "e4" / "ACC.csv").write_text("1.0, 1.0, 1.0\n32.0, 32.0, 32.0\n" + "1,2,64\n" * 3200)
+    rows = "".join(f"e4,wearable,P1,PC,{i},{i + 0.5},\n" for i in range(98))
+    (raw / "manifest.csv").write_text("recording,modality,participant,activity,start_s,end_s,fps\n" + rows
+                                      + "x,wearable,P1,Yoga,0,1,\n")
+    result = runner.invoke(app, ["ingest"])
+    assert result.exit_code != 0 and "manifest.csv:100: expected" in result.output, result.output
