@@ -28,7 +28,7 @@ from typing import Annotated, Any, TypeVar
 
 import tomli_w
 from approach_rl import atomic
-from approach_rl.errors import ApproachRLError, ConfigError
+from approach_rl.errors import ApproachRLError, ConfigError, utf8
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -173,7 +173,8 @@ def load_toml(path: str | Path | None) -> dict[str, Any]:
     if not path.exists():
         raise ConfigError(f"{path}: config file not found (write one with `approach-rl config`)")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        with utf8(path, ConfigError):
+            return tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from None
 

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 class ApproachRLError(Exception):
@@ -44,3 +51,30 @@ def finite_number(where: str, name: str, text: str) -> float:
 def missing(path: object, command: str) -> MissingArtifactError:
     """The standard message for an artifact an earlier stage should have written."""
     return MissingArtifactError(f"{path} not found: run `approach-rl {command}` first")
+
+
+@contextlib.contextmanager
+def utf8(path: str | Path, error: type[ApproachRLError] = InputError) -> Iterator[None]:
+    """Read ``path`` as text inside this block: a byte that is not UTF-8 (a CSV saved by Excel
+    in Windows-1252, a UTF-16 export) becomes one line naming the file and its line."""
+    try:
+        yield
+    except UnicodeDecodeError:
+        data = Path(path).read_bytes()
+        try:
+            data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            line = data[: exc.start].count(b"\n") + 1
+            hint = ' (Excel: "CSV UTF-8")' if str(path).lower().endswith(".csv") else ""
+            raise error(f"{path}:{line}: expected UTF-8 text, got the byte 0x{data[exc.start]:02x}; "
+                        f"save the file as UTF-8{hint}") from None
+        raise  # not this file's bytes
+
+
+def reads_text(fn: Callable[..., T]) -> Callable[..., T]:
+    """:func:`utf8` around a reader whose first argument is the file it reads."""
+    @functools.wraps(fn)
+    def wrapper(path, *args, **kwargs):
+        with utf8(path):
+            return fn(path, *args, **kwargs)
+    return wrapper

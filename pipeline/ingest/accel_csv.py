@@ -10,7 +10,7 @@ import csv
 from pathlib import Path
 
 import numpy as np
-from approach_rl.errors import InputError
+from approach_rl.errors import InputError, reads_text
 
 from .config import WEARABLE_RATE_HZ
 from .e4 import Accelerometer, box_filter, resample
@@ -25,6 +25,7 @@ MAX_GAP_S = 1.0
 connection) would become invented windows of straight lines, so it stops with its line."""
 
 
+@reads_text
 def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str) -> Accelerometer:
     """Read one CSV; ``time_unit`` when it has a time column, else ``rate_hz`` (see manifest._options)."""
     path = Path(path)

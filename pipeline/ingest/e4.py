@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from approach_rl.errors import InputError
+from approach_rl.errors import InputError, reads_text
 
 from .config import WEARABLE_RATE_HZ
 
@@ -28,6 +28,7 @@ def acc_file(recording: Path) -> Path:
     return recording / "ACC.csv" if recording.is_dir() else recording
 
 
+@reads_text
 def read_acc(path: Path) -> Accelerometer:
     """Read and validate one ``ACC.csv``, resampled to 32 Hz."""
     path = Path(path)

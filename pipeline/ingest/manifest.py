@@ -6,7 +6,7 @@ import csv
 from dataclasses import dataclass
 from pathlib import Path
 
-from approach_rl.errors import InputError, MissingArtifactError, finite_number
+from approach_rl.errors import InputError, MissingArtifactError, finite_number, reads_text
 from approach_rl.paths import contained
 
 COLUMNS = ("recording", "modality", "participant", "activity", "start_s", "end_s", "fps")
@@ -45,6 +45,7 @@ class Segment:
         return f"{manifest}:{self.line}"
 
 
+@reads_text
 def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: float,
          allow_outside_raw: bool = False) -> list[Segment]:
     """Parse and validate the manifest: every problem stops with ``file:line: expected ...``.

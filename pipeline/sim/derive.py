@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 from approach_rl import ACTIVITIES, config, stages
 from approach_rl.console import info
-from approach_rl.errors import InputError, finite_number
+from approach_rl.errors import InputError, finite_number, reads_text
 from approach_rl.paths import Paths, contained
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.user_model import UserModel
@@ -68,11 +68,12 @@ def execute(settings: Settings, paths: Paths) -> UserModel:
 STAGE = stages.Stage("derive-ranges", spec, execute)
 
 
+@reads_text
 def read_ranges(path: Path, cfg: SimConfig) -> dict[str, dict[str, tuple[float, float]]]:
     """Per activity, the (min, max) scaled disengagement of the near and far recordings."""
     split = 0.5 * (cfg.near_recording_m + cfg.far_recording_m)
     groups: dict[tuple[str, str], list[float]] = {(a, g): [] for a in ACTIVITIES for g in ("near", "far")}
-    with open(path, newline="", encoding="utf-8") as f:
+    with open(path, newline="", encoding="utf-8-sig") as f:  # -sig: Excel's BOM
         reader = csv.reader(f)
         header = next(reader, None)
         if header is None or tuple(h.strip() for h in header) != HEADER:
