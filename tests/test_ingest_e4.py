@@ -66,6 +66,11 @@ def test_downsampling_averages_away_motion_faster_than_32_hz(tmp_path):
         (HEADER + "1,2,3\n4,x,6\n", r"ACC.csv:4: expected 3 numbers x,y,z, got '4,x,6'"),
         (HEADER + "1,2,3\n4,5\n7,8,9\n", r"ACC.csv:4: expected 3 values x,y,z, got 2"),
         (HEADER + "1,2,3\n4,5,6\n7,8,9,10\n", r"ACC.csv:5: expected 3 values x,y,z, got 4"),
+        # a fourth value on every row: pandas would shift the axes into the row index
+        (HEADER + "1,2,3,0\n4,5,6,0\n", r"ACC.csv:3: expected 3 values x,y,z, got 4"),
+        (HEADER + "1,2,3\nnan,5,6\n", r"ACC.csv:4: expected 3 finite numbers x,y,z"),
+        (HEADER + "1,2,3\n4,inf,6\n", r"ACC.csv:4: expected 3 finite numbers x,y,z"),
+        (HEADER + "1,2,3\n4,5,1e300\n", r"ACC.csv:4: expected 3 finite numbers x,y,z"),
     ],
 )
 def test_bad_acc_files(tmp_path, text, match):

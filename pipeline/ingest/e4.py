@@ -71,15 +71,21 @@ def _data_rows(path: Path) -> np.ndarray:
     import pandas as pd  # here, not at the top: a 0.25 s import that only reading a recording needs, not every command
 
     try:
-        df = pd.read_csv(path, header=None, skiprows=2, names=["x", "y", "z"], dtype=np.float64,
-                         skipinitialspace=True, engine="c")
+        # no column names: with names, pandas would take a fourth column for the row index and
+        # shift the axes by one
+        df = pd.read_csv(path, header=None, skiprows=2, dtype=np.float64, skipinitialspace=True, engine="c")
     except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
         df = None
-    if df is None or df.isna().to_numpy().any():
+    if df is None or df.shape[1] != 3 or not _usable(df.to_numpy()).all():
         _find_bad_row(path)
     if len(df) == 0:
         raise InputError(f"{path}:3: expected accelerometer rows x,y,z after the header, got none")
     return df.to_numpy()
+
+
+def _usable(counts: np.ndarray) -> np.ndarray:
+    """Finite, and finite still in g as float32 (1e300 counts would be inf in the windows)."""
+    return np.isfinite(counts) & (np.abs(counts) / COUNTS_PER_G <= np.finfo(np.float32).max)
 
 
 def _find_bad_row(path: Path) -> None:
@@ -93,11 +99,13 @@ def _find_bad_row(path: Path) -> None:
         if len(fields) != 3:
             raise InputError(f"{path}:{lineno}: expected 3 values x,y,z, got {len(fields)}: {line!r}")
         try:
-            [float(c) for c in fields]
+            values = [float(c) for c in fields]
         except ValueError:
             raise InputError(f"{path}:{lineno}: expected 3 numbers x,y,z, got {line!r}") from None
         if not all(fields):
             raise InputError(f"{path}:{lineno}: expected 3 numbers x,y,z, got {line!r}")
+        if not _usable(np.array(values)).all():
+            raise InputError(f"{path}:{lineno}: expected 3 finite numbers x,y,z (counts of 1/64 g), got {line!r}")
     raise InputError(f"{path}: expected rows of 3 numbers x,y,z, got an unparseable file")
 
 
