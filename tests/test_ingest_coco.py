@@ -265,3 +265,21 @@ def test_one_recording_keeps_its_camera_format(tmp_path):
     (tmp_path / "manifest.csv").write_text(f"{MAN},format\ncam,camera,P1,PC,0,10,,coco17\ncam,camera,P1,TV,10,,,\n")
     with pytest.raises(InputError, match=r"manifest.csv:3: expected recording 'cam' to keep the format"):
         manifest.read(tmp_path / "manifest.csv", tmp_path, ACTIVITIES, 30.0)
+
+
+def test_keypoints_too_large_or_frames_numbered_by_timestamp_are_one_line(tmp_path):
+    from approach_rl.ingest import openpose
+    person = [100.0, 200.0, 0.9] * 25
+    clip = tmp_path / "clip"
+    clip.mkdir()
+    for k in range(3):
+        (clip / f"{1680686620000 + 100 * k}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": person}]}))
+    with pytest.raises(InputError, match=r"clip: expected frame numbers that count frames, got 3 files numbered 1680686620000"):
+        openpose.read_recording(clip)
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for value in ("1e300", "Infinity", "NaN"):
+        (bad / "x_000000000000_keypoints.json").write_text(
+            '{"people": [{"pose_keypoints_2d": [' + ", ".join(["1.0"] * 74 + [value]) + "]}]}")
+        with pytest.raises(InputError, match=r"person 0: pose_keypoints_2d: expected finite keypoint numbers"):
+            openpose.read_recording(bad)

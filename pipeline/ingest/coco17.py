@@ -15,7 +15,7 @@ import numpy as np
 from approach_rl.console import warn
 from approach_rl.errors import InputError
 
-from .pose import NECK
+from .pose import NECK, check_keypoints, frame_count
 
 COCO17_JOINTS = 17
 L_SHOULDER, R_SHOULDER = 5, 6
@@ -51,7 +51,7 @@ def read_recording(path: Path, on_bad: str = "error") -> tuple[list[list[np.ndar
         return _read_folder(path, on_bad)
     doc = _load(path)
     numbered = _clip(path, doc)
-    return _by_number(numbered), 1, 0
+    return _by_number(str(path), numbered), 1, 0
 
 
 def frame_files(folder: Path) -> list[tuple[int, Path]]:
@@ -89,17 +89,17 @@ def _read_folder(folder: Path, on_bad: str) -> tuple[list[list[np.ndarray]], int
             doc = doc["instance_info"]
         numbered.append((n, _people(f"{p}:", doc)))
     # a skipped first or last file still counts: time 0 and the length do not move
-    return _by_number(numbered, files[0][0], files[-1][0]), len(files), skipped
+    return _by_number(str(folder), numbered, files[0][0], files[-1][0]), len(files), skipped
 
 
-def _by_number(numbered: list[tuple[int, list[np.ndarray]]], first: int | None = None,
+def _by_number(where: str, numbered: list[tuple[int, list[np.ndarray]]], first: int | None = None,
                last: int | None = None) -> list[list[np.ndarray]]:
     """Frame i is number ``first + i``: exports count from 0 or from 1 (extracted images, MMPose's
     demo), and either way the first frame is the recording's time 0."""
     numbers = [n for n, _ in numbered]
     first = min(numbers) if first is None else first
     last = max(numbers) if last is None else last
-    frames: list[list[np.ndarray]] = [[] for _ in range(last - first + 1)]
+    frames: list[list[np.ndarray]] = [[] for _ in range(frame_count(where, [*numbers, last], first))]
     for n, people in numbered:
         frames[n - first] = people
     return frames
@@ -211,7 +211,7 @@ def _numbers(where: str, name: str, value, ndim: int, count: int = COCO17_JOINTS
         raise InputError(f"{where} expected {count} {what} in {name}, got {len(a)}")
     if not np.isfinite(a).all():
         raise InputError(f"{where} expected finite numbers in {name}, got {a[~np.isfinite(a)][0]}")
-    return a.astype(np.float64)
+    return check_keypoints(f"{where} {name}:", a.astype(np.float64))
 
 
 def _kind(value) -> str:

@@ -11,6 +11,7 @@ from approach_rl.console import warn
 from approach_rl.errors import InputError
 
 from .config import COCO_JOINTS
+from .pose import check_keypoints, frame_count
 
 BODY25_TO_COCO18 = np.array([0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18])
 """COCO-18 joint i is BODY_25 joint BODY25_TO_COCO18[i] (BODY_25 adds MidHip=8 and six foot points)."""
@@ -67,6 +68,7 @@ def read_frame(path: Path, on_bad: str = "error") -> list[np.ndarray] | None:
             arr = np.asarray(kp, dtype=np.float64)
         except (TypeError, ValueError):
             raise InputError(f"{path}: person {i}: expected numbers in pose_keypoints_2d") from None
+        check_keypoints(f"{path}: person {i}: pose_keypoints_2d:", arr)
         if arr.size == 75:
             arr = arr.reshape(25, 3)[BODY25_TO_COCO18]
         elif arr.size == 3 * COCO_JOINTS:
@@ -86,7 +88,7 @@ def read_recording(folder: Path, on_bad: str = "error") -> tuple[list[list[np.nd
     files = frame_files(folder)
     if not files:
         raise InputError(f"{folder}: expected OpenPose frame files *_keypoints.json, got none")
-    n_frames = files[-1][0] + 1
+    n_frames = frame_count(str(folder), [n for n, _ in files], 0)
     frames: list[list[np.ndarray]] = [[] for _ in range(n_frames)]
     skipped = 0
     for n, p in files:

@@ -7,8 +7,33 @@ normalise each frame for position (neck) and scale (torso length), fill short ga
 from __future__ import annotations
 
 import numpy as np
+from approach_rl.errors import InputError
 
 NECK, R_SHOULDER, L_SHOULDER, R_HIP, L_HIP = 1, 2, 5, 8, 11
+
+MAX_COORDINATE = 1e6
+"""No camera image is a million pixels wide: a keypoint value beyond this (or not finite) is
+refused, since once normalised it would overflow the windows' float32."""
+
+
+def check_keypoints(where: str, values: np.ndarray) -> np.ndarray:
+    """``values`` (keypoints with their confidences) if all finite and within MAX_COORDINATE."""
+    bad = ~np.isfinite(values) | (np.abs(values) > MAX_COORDINATE)
+    if bad.any():
+        raise InputError(f"{where} expected finite keypoint numbers of at most {MAX_COORDINATE:g} "
+                         f"in size, got {values[bad][0]:g}")
+    return values
+
+
+def frame_count(where: str, numbers: list[int], first: int) -> int:
+    """How many frames there are from number ``first`` (time 0) to the largest of ``numbers``;
+    refused when the numbers are not frame counts (timestamps as names would mean billions of
+    empty frames)."""
+    span = max(numbers) - first + 1
+    if span > 10 * len(numbers) + 1000:
+        raise InputError(f"{where}: expected frame numbers that count frames, got {len(numbers)} files numbered "
+                         f"{min(numbers)} to {max(numbers)} (timestamps?); number the files 0, 1, 2, ... in order")
+    return span
 
 
 def to_isotropic(frames: list[list[np.ndarray]], aspect: float) -> list[list[np.ndarray]]:
