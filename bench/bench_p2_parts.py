@@ -28,7 +28,7 @@ def main() -> None:
     cfg, paths = settings.load(), Paths()
     world = load_world(paths, sim_cfg=cfg.sim)
     pcfg = cfg.policy.get("p2")
-    navigator = training._navigator("p2", cfg.policy.navigator, paths)
+    navigator = training._navigator("p2", cfg.policy.navigator, paths, cfg.sim)
     collect = training._collector("p2", pcfg, world, navigator)
     for k in range(pcfg.handover_pool_updates):
         collect.states(k)

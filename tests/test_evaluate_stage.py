@@ -105,7 +105,7 @@ def _fake_models(paths: Paths, monkeypatch) -> None:
     for which, k in (("p1", 3), ("p2", 4)):
         net.save_policy(net.PolicyNet(k, 12), paths.policy_model(which), {"which": which})
     monkeypatch.setattr(net, "load_policy",
-                        lambda p: Scripted() if "p1" in str(p) else Always(2))
+                        lambda p, actions=None: Scripted() if "p1" in str(p) else Always(2))
 
 
 def test_evaluate_cli_writes_tables_and_caches(in_tmp, world, monkeypatch):

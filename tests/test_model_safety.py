@@ -72,3 +72,25 @@ def test_crafted_recognizer_runs_no_code(tmp_path):
     with pytest.raises(errors.InputError, match="ar_wearable.pt"):
         load_recognizer(tmp_path / "ar_wearable.pt")
     assert not marker.exists()
+
+
+def test_a_policy_for_other_outputs_or_with_damaged_weights_is_one_line(tmp_path):
+    from approach_rl.errors import InputError
+    from approach_rl.policy.net import PolicyNet, action_names, load_policy, save_policy
+    from approach_rl.sim.config import SimConfig
+
+    four = action_names("p2", SimConfig())
+    path = save_policy(PolicyNet(4), tmp_path / "p2.pt", {"which": "p2", "actions": list(four)})
+    assert load_policy(path, four).n_actions == 4
+    three = action_names("p2", SimConfig(last_steps_m=(0.0, 0.3, 0.6)))
+    with pytest.raises(InputError, match=r"p2.pt: expected a policy for last_step_0.0m, last_step_0.3m, "
+                                         r"last_step_0.6m, got one for .*last_step_0.9m.*train-policy p2"):
+        load_policy(path, three)
+    p1 = save_policy(PolicyNet(3), tmp_path / "p1.pt", {"which": "p1", "actions": ["FWD", "L", "R"]})
+    with pytest.raises(InputError, match="got one for FWD, L, R"):
+        load_policy(p1, four)
+    blob = torch.load(path, weights_only=True)
+    blob["n_actions"] = 3  # weights of four outputs under a header of three
+    torch.save(blob, tmp_path / "bad.pt")
+    with pytest.raises(InputError, match=r"bad.pt: expected weights for 3 outputs, got weights of another shape"):
+        load_policy(tmp_path / "bad.pt")

@@ -33,9 +33,10 @@ def execute(settings: Settings, paths: Paths) -> Report:
     info(f"evaluate: {cfg.episodes:,} test episodes (seed {cfg.seed})"
          + (f" for each of {len(pairs)} policy seeds" if len(pairs) > 1 else ""))
     runs = []
+    p1_actions, p2_actions = (net.action_names(w, world.sim_config) for w in ("p1", "p2"))
     for seed, p1_path, p2_path in pairs:
-        one = rollout.play(cfg, world=world, p1=net.load_policy(p1_path),
-                           p2=net.load_policy(p2_path))
+        one = rollout.play(cfg, world=world, p1=net.load_policy(p1_path, p1_actions),
+                           p2=net.load_policy(p2_path, p2_actions))
         one.episodes["seed"] = seed
         runs.append(one)
     # every seed plays the same test episodes, so the spread over seeds is training variance
@@ -47,13 +48,13 @@ def execute(settings: Settings, paths: Paths) -> Report:
                                          user_model=world.user_model,
                                          target=figures_dir(paths) / "trajectories.png")
     ranges = {a: tuple(m.stopping_range_m) for a, m in world.user_model.activities.items()}
-    p1 = net.load_policy(pairs[0][1])
+    p1 = net.load_policy(pairs[0][1], p1_actions)
     # the other reading of Eq. 6: the main P1, P2 trained under the other r2_form, same episodes
     other = load_world(paths, sim_cfg=policy.other_reading(settings.sim), quiet=True)
     readings = {world.sim_config.r2_form: runs[0].episodes,
                 other.sim_config.r2_form: rollout.play(
                     cfg, world=other, p1=p1,
-                    p2=net.load_policy(paths.policy_model(policy.OTHER_P2))).episodes}
+                    p2=net.load_policy(paths.policy_model(policy.OTHER_P2), p2_actions)).episodes}
     rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj,
                        ranges_m=ranges, p1_training=p1.meta.get("test", {}).get("training"),
                        readings=readings,

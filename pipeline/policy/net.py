@@ -133,10 +133,13 @@ def save_policy(net: PolicyNet, path: Path, meta: dict[str, Any]) -> Path:
     return Path(path)
 
 
-def load_policy(path: str | Path) -> PolicyNet:
+def load_policy(path: str | Path, actions: tuple[str, ...] | None = None) -> PolicyNet:
     """A trained policy from ``models/p1.pt`` or ``models/p2.pt``, in eval mode.
 
     ``net.meta`` holds everything else the file stores (config, actions, test metrics).
+    ``actions`` (``action_names(which, sim_cfg)``): refuse a policy trained for other outputs,
+    such as a P2 of four last steps after ``[sim] last_steps_m`` changed, or a P1 file copied
+    over ``p2.pt``.
     """
     path = Path(path)
     if not path.exists():
@@ -145,7 +148,18 @@ def load_policy(path: str | Path) -> PolicyNet:
     blob = atomic.read_torch(path, "a policy saved by `approach-rl train-policy`")
     if not isinstance(blob, dict) or blob.get("format") != "approach-rl-policy/1":
         raise errors.InputError(f"{path}: expected a policy saved by train-policy, got another file")
+    which = path.stem.removesuffix("_other") if path.stem.startswith("p2") else "p1"
+    recorded = blob.get("actions")  # files written by hand may name none: then count them
+    if actions is not None and (list(recorded) != list(actions) if recorded is not None
+                                else blob["n_actions"] != len(actions)):
+        got = ", ".join(map(str, recorded)) if recorded is not None else f"{blob['n_actions']} outputs"
+        raise errors.InputError(f"{path}: expected a policy for {', '.join(actions)}, got one for {got}: "
+                                f"the settings changed since it was trained; run approach-rl train-policy {which}")
     net = PolicyNet(blob["n_actions"], blob["obs_size"], blob.get("log_proba_floor", 0.0))
-    net.load_state_dict(blob["state_dict"])
+    try:
+        net.load_state_dict(blob["state_dict"])
+    except (RuntimeError, KeyError, TypeError):
+        raise errors.InputError(f"{path}: expected weights for {blob['n_actions']} outputs, got weights of "
+                                f"another shape; the file is damaged: run approach-rl train-policy {which}") from None
     net.meta = {k: v for k, v in blob.items() if k != "state_dict"}
     return net.eval()

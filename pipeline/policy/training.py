@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from approach_rl.settings import Settings
 
 
-def _navigator(which: str, nav: str, paths: Paths) -> Any:
+def _navigator(which: str, nav: str, paths: Paths, sim_cfg: Any) -> Any:
     if which != "p2":
         return None
     if nav == "scripted":
@@ -32,7 +32,7 @@ def _navigator(which: str, nav: str, paths: Paths) -> Any:
     p1 = paths.policy_model("p1")
     if not p1.exists():
         raise errors.missing(p1, "train-policy p1")
-    return load_policy(p1).act
+    return load_policy(p1, action_names("p1", sim_cfg)).act
 
 
 def _collector(which: str, pcfg: PolicyConfig, world: World, navigator: Any) -> Any:
@@ -78,7 +78,7 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
     world = load_world(paths, sim_cfg=settings.sim)
     st = spec(settings, paths, which=which, seeds=seeds, stem=stem)
     stem = stem or which
-    handover = _navigator(which, nav, paths)
+    handover = _navigator(which, nav, paths, settings.sim)
     # the world's files too: a checkpoint trained on another user model, prediction cache or
     # P1 must not be resumed as if it were this run
     fingerprint = config.config_hash({**st.config, "inputs": {
