@@ -62,8 +62,16 @@ def test_grid_product_ids_and_values():
     a = grid.Variant({"sim.r2_form": "literal", "sim.p2_failure_reward": 0}, 1)
     b = grid.Variant({"sim.p2_failure_reward": 0, "sim.r2_form": "literal"}, 1)
     assert a.id == b.id and a.id.startswith("p2_failure_reward-0_r2_form-literal_s1-")
-    with pytest.raises(ConfigError):
-        grid.parse_sets(["r2_form=literal"])
+    for bad in ("r2_form=literal", "ingest.max_gap_s=,", ".max_gap_s=1", "sim.=1", "sim.r2_form"):
+        with pytest.raises(ConfigError, match="expected TABLE.KEY=V1,V2"):
+            grid.parse_sets([bad])
+
+
+def test_a_bad_value_in_one_variant_leaves_no_variant_folder(tmp_path):
+    vs = grid.variants(grid.parse_sets(["sim.p2_failure_reward=-1,abc"]), seeds=1)
+    with pytest.raises(ConfigError, match="p2_failure_reward"):
+        prepare("s", vs, tmp_path, None, quick=True)
+    assert not (tmp_path / "s").exists()
 
 
 def test_cases_go_together_times_the_grid(tmp_path):

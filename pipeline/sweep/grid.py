@@ -97,9 +97,12 @@ def parse_sets(sets: list[str]) -> dict[str, list[Any]]:
     for s in sets:
         key, eq, values = s.partition("=")
         key = key.strip()
-        if not eq or not key or "." not in key or not values.strip():
-            raise ConfigError(f"--set {s!r}: expected TABLE.KEY=V1,V2,... (e.g. sim.r2_form=literal,product)")
-        grid[key] = [parse_value(v) for v in split_top(values)]
+        parts = split_top(values) if eq else []
+        table, _, field = key.rpartition(".")
+        if not eq or not table or not field or not parts or not all(p.strip() for p in parts):
+            raise ConfigError(f"--set {s!r}: expected TABLE.KEY=V1,V2,... with no empty value "
+                              "(e.g. sim.r2_form=literal,product)")
+        grid[key] = [parse_value(v) for v in parts]
     return grid
 
 

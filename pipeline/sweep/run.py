@@ -72,9 +72,9 @@ def prepare(name: str, variants: list[Variant], root: Path, config_file: Path | 
             quick: bool) -> list[tuple[Variant, Path, settings.Settings]]:
     """Every variant's folder with its resolved config (checked before anything runs: a bad
     value is one error up front, not N failed variants)."""
+    resolved = [(v, resolve(v, config_file, quick)) for v in variants]  # all before any folder
     out = []
-    for v in variants:
-        cfg = resolve(v, config_file, quick)
+    for v, cfg in resolved:
         vdir = Path(os.path.abspath(root / name / v.id))
         vdir.mkdir(parents=True, exist_ok=True)
         text = config.template(cfg)
