@@ -113,7 +113,8 @@ def test_stage_windows_equal_e4_and_old_manifest(tmp_path):
         ("time,x,y,z", ["0,1,2,3", "0.1,1,oops,3"], ("s", None, "g"), r"a.csv:3: expected numbers .*'0.1,1,oops,3'"),
         ("time,x,y,z", ["0,1,2,3", "", "0.1,1,2"], ("s", None, "g"), r"a.csv:4: expected 4 fields .*got 3"),
         ("time,x,y,z", ["0,1,2,3", "0.1,1,2,3", "0.1,1,2,3"], ("s", None, "g"), r"a.csv:4: expected increasing time"),
-        ("time,x,y,z", ["0,1,2,3", "", "5,1,2,3"], ("s", None, "g"), r"a.csv:4: expected samples at most 1 s apart"),
+        ("time,x,y,z", [f"{i / 10},1,2,3" for i in range(100)] + ["", "15,1,2,3"], ("s", None, "g"),
+         r"a.csv:103: expected samples at most 1 s apart"),
         ("time,x,y,z", [], ("s", None, "g"), r"a.csv:2: expected accelerometer rows after the header, got none"),
         ("", [], ("s", None, "g"), r"a.csv:1: expected a header row"),
         ("x,y,z", ["1,2,nan"], ("", 32.0, "g"), r"a.csv:2: expected finite numbers"),
@@ -158,3 +159,13 @@ def test_one_recording_keeps_its_options(tmp_path):
         f"{MAN},format,rate_hz,accel_unit\nw.csv,wearable,P1,PC,0,10,,csv,50,g\nw.csv,wearable,P1,TV,10,,,csv,25,g\n")
     with pytest.raises(InputError, match=r"manifest.csv:3: expected recording 'w.csv' to keep the format"):
         manifest.read(tmp_path / "manifest.csv", tmp_path, ACTIVITIES, 30.0)
+
+
+@pytest.mark.parametrize("unit", ["ns", "s"])
+def test_a_time_column_in_another_unit_says_so(tmp_path, unit):
+    rows = [f"{1_600_000_000_000 + 20 * i},0,0,1" for i in range(200)]  # milliseconds, 50 Hz
+    path = _write_csv(tmp_path / "a.csv", "time,x,y,z", rows)
+    with pytest.raises(InputError, match=rf"a.csv: expected a time column in {unit} giving 1-10,000 samples "
+                                         r"a second, got .* Hz: is the manifest's time_unit"):
+        accel_csv.read_csv(path, unit, None, "g")
+    assert accel_csv.read_csv(path, "ms", None, "g").rate_hz == pytest.approx(50.0)

@@ -20,6 +20,9 @@ AXIS_NAMES = {"x": ("x", "ax", "acc_x"), "y": ("y", "ay", "acc_y"), "z": ("z", "
 SECONDS_PER = {"s": 1.0, "ms": 1e-3, "ns": 1e-9}
 STANDARD_GRAVITY = 9.80665
 """m/s^2 per g (the SI definition; Android and Apple export m/s^2 with it)."""
+RATE_RANGE_HZ = (1.0, 10_000.0)
+"""Accelerometers sample at a few to a few thousand Hz: a mean rate outside this range means
+the time column was read in the wrong unit (milliseconds as nanoseconds is 10^6 too fast)."""
 MAX_GAP_S = 1.0
 """Longest gap between timestamps that is bridged by interpolation: a longer one (watch off, lost
 connection) would become invented windows of straight lines, so it stops with its line."""
@@ -45,8 +48,12 @@ def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str)
     if tcol is None:
         return Accelerometer(0.0, float(rate_hz), resample(xyz, rate_hz, WEARABLE_RATE_HZ).astype(np.float32))
     t = data[:, 0] * SECONDS_PER[time_unit]
+    rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else WEARABLE_RATE_HZ
+    if not RATE_RANGE_HZ[0] <= rate <= RATE_RANGE_HZ[1]:  # before the gaps: a unit explains them
+        raise InputError(f"{path}: expected a time column in {time_unit} giving {RATE_RANGE_HZ[0]:g}-"
+                         f"{RATE_RANGE_HZ[1]:,.0f} samples a second, got {rate:.3g} Hz: is the manifest's "
+                         "time_unit (s, ms or ns) the file's?")
     _check_times(path, t, lines)
-    rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 else WEARABLE_RATE_HZ
     return Accelerometer(float(t[0]), float(rate), _resample_times(xyz, t - t[0], rate).astype(np.float32))
 
 
