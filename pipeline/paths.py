@@ -74,19 +74,25 @@ def contained(where: str, target: Path, root: Path, what: str = "a recording") -
     files elsewhere on the machine. The camera readers search folders recursively, so every
     level is checked; links are followed only once checked, each real folder walked once."""
     def check(p: Path) -> None:
-        if not p.resolve().is_relative_to(root):
+        real = Path(os.path.realpath(p))  # never raises, not even on a loop of links
+        if not real.is_relative_to(root):
             raise InputError(
-                f"{where}: expected {what} inside the raw folder {root}, got {p} -> {p.resolve()} "
+                f"{where}: expected {what} inside the raw folder {root}, got {p} -> {real} "
                 "(pass --allow-outside-raw to ingest or run, or set [ingest] allow_outside_raw = true, to read it)")
 
     check(target)
     folders, seen = [target] if target.is_dir() else [], set()
     while folders:
         folder = folders.pop()
-        if folder.resolve() in seen:
+        try:
+            st = folder.stat()
+            entries = list(os.scandir(folder))
+        except OSError:  # a loop of links or a folder that vanished: the readers say what it is
             continue
-        seen.add(folder.resolve())
-        for e in os.scandir(folder):
+        if (st.st_dev, st.st_ino) in seen:
+            continue
+        seen.add((st.st_dev, st.st_ino))
+        for e in entries:
             if e.is_symlink():
                 check(Path(e.path))
             if e.is_dir():

@@ -75,7 +75,8 @@ def load(config_file: str | Path | None = None, *, quick: bool = False,
         # else's) must not choose a remote one
         raise ConfigError(f"{config_file or config.DEFAULT_CONFIG_FILE}: [ar] grid_address: expected \"\" or "
                           f"\"auto\" in a config file, got {address!r}; name a remote Ray cluster on the "
-                          "command line: approach-rl train-ar --grid --executor ray --address HOST:PORT")
+                          "command line (train-ar --address HOST:PORT), or with grid_address = \"auto\" in "
+                          "the environment (RAY_ADDRESS=HOST:PORT, which Ray reads first)")
     flags = _merge({}, tables)
     layers = [("command line", flags), ("run --quick", QUICK if quick else {}),
               (str(config_file or config.DEFAULT_CONFIG_FILE), file_doc)]

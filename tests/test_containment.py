@@ -207,3 +207,10 @@ def test_a_symlinked_manifest_or_score_file_is_refused(project, in_tmp, name, co
     res = runner.invoke(app, [command])
     _one_line(res, f"{name}: expected the", "inside the raw folder", "--allow-outside-raw")
     assert "hunter2" not in res.output
+
+
+def test_a_loop_of_links_in_a_camera_folder_is_one_line(project):
+    (project / "cam" / "sub").mkdir(parents=True)
+    os.symlink("loop", project / "cam" / "sub" / "loop")
+    (project / "manifest.csv").write_text(HEAD + "cam,camera,P1,TV,,,10\n")
+    _one_line(runner.invoke(app, ["ingest"]), "loop")

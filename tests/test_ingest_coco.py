@@ -274,8 +274,14 @@ def test_keypoints_too_large_or_frames_numbered_by_timestamp_are_one_line(tmp_pa
     clip.mkdir()
     for k in range(3):
         (clip / f"{1680686620000 + 100 * k}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": person}]}))
-    with pytest.raises(InputError, match=r"clip: expected frame numbers that count frames, got 3 files numbered 1680686620000"):
+    with pytest.raises(InputError, match=r"clip: expected frame numbers that count frames .* got frame 1,680,686,620,200"):
         openpose.read_recording(clip)
+    late = tmp_path / "late"  # a clip exported from frame 36,000 on: frames before it are empty
+    late.mkdir()
+    for k in range(3):
+        (late / f"v_{36000 + k:012d}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": person}]}))
+    frames, files, _ = openpose.read_recording(late)
+    assert len(frames) == 36003 and files == 3 and frames[36000] and not frames[0]
     bad = tmp_path / "bad"
     bad.mkdir()
     for value in ("1e300", "Infinity", "NaN"):

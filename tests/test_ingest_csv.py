@@ -169,3 +169,13 @@ def test_a_time_column_in_another_unit_says_so(tmp_path, unit):
                                          r"a second, got .* Hz: is the manifest's time_unit"):
         accel_csv.read_csv(path, unit, None, "g")
     assert accel_csv.read_csv(path, "ms", None, "g").rate_hz == pytest.approx(50.0)
+
+
+def test_one_bad_timestamp_is_named_by_its_line_and_huge_values_are_refused(tmp_path):
+    rows = [f"{i / 50:.3f},0,0,1" for i in range(3000)] + ["100000.0,0,0,1"]
+    path = _write_csv(tmp_path / "a.csv", "time,x,y,z", rows)
+    with pytest.raises(InputError, match=r"a.csv:3002: expected samples at most 1 s apart"):
+        accel_csv.read_csv(path, "s", None, "g")
+    path = _write_csv(tmp_path / "b.csv", "x,y,z", ["0,0,1", "1e300,0,1"])
+    with pytest.raises(InputError, match=r"b.csv:3: expected x, y, z that fit a float32"):
+        accel_csv.read_csv(path, "", 32.0, "g")

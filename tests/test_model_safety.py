@@ -89,6 +89,10 @@ def test_a_policy_for_other_outputs_or_with_damaged_weights_is_one_line(tmp_path
     p1 = save_policy(PolicyNet(3), tmp_path / "p1.pt", {"which": "p1", "actions": ["FWD", "L", "R"]})
     with pytest.raises(InputError, match="got one for FWD, L, R"):
         load_policy(p1, four)
+    for name, command in (("p2_other.pt", "train-policy p2-other"), ("p2_seed2.pt", "train-policy p2 --seeds 3")):
+        (tmp_path / name).write_bytes(p1.read_bytes())
+        with pytest.raises(InputError, match=f"run approach-rl {command}$"):
+            load_policy(tmp_path / name, four)
     blob = torch.load(path, weights_only=True)
     blob["n_actions"] = 3  # weights of four outputs under a header of three
     torch.save(blob, tmp_path / "bad.pt")

@@ -45,15 +45,20 @@ def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str)
     use = ([tcol] if tcol is not None else []) + cols
     data, lines = _rows(path, sep, len(names), use)
     xyz = data[:, -3:] / (STANDARD_GRAVITY if accel_unit == "m/s^2" else 1.0)
+    if (huge := ~(np.abs(xyz) <= np.finfo(np.float32).max).all(axis=1)).any():  # inf in the windows
+        i = int(np.argmax(huge))
+        raise InputError(f"{path}:{lines[i]}: expected x, y, z that fit a float32, got {xyz[i].tolist()} g")
     if tcol is None:
         return Accelerometer(0.0, float(rate_hz), resample(xyz, rate_hz, WEARABLE_RATE_HZ).astype(np.float32))
     t = data[:, 0] * SECONDS_PER[time_unit]
-    rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else WEARABLE_RATE_HZ
-    if not RATE_RANGE_HZ[0] <= rate <= RATE_RANGE_HZ[1]:  # before the gaps: a unit explains them
+    # the median step, not the mean: one bad timestamp is _check_times' to name by its line
+    typical = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    if typical > 0 and not RATE_RANGE_HZ[0] <= 1.0 / typical <= RATE_RANGE_HZ[1]:
         raise InputError(f"{path}: expected a time column in {time_unit} giving {RATE_RANGE_HZ[0]:g}-"
-                         f"{RATE_RANGE_HZ[1]:,.0f} samples a second, got {rate:.3g} Hz: is the manifest's "
-                         "time_unit (s, ms or ns) the file's?")
+                         f"{RATE_RANGE_HZ[1]:,.0f} samples a second, got {1.0 / typical:.3g} Hz: is the "
+                         "manifest's time_unit (s, ms or ns) the file's?")
     _check_times(path, t, lines)
+    rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 else WEARABLE_RATE_HZ
     return Accelerometer(float(t[0]), float(rate), _resample_times(xyz, t - t[0], rate).astype(np.float32))
 
 

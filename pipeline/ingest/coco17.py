@@ -99,7 +99,7 @@ def _by_number(where: str, numbered: list[tuple[int, list[np.ndarray]]], first: 
     numbers = [n for n, _ in numbered]
     first = min(numbers) if first is None else first
     last = max(numbers) if last is None else last
-    frames: list[list[np.ndarray]] = [[] for _ in range(frame_count(where, [*numbers, last], first))]
+    frames: list[list[np.ndarray]] = [[] for _ in range(frame_count(where, last, first))]
     for n, people in numbered:
         frames[n - first] = people
     return frames

@@ -73,6 +73,7 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         )
     lookup = {a.lower(): i for i, a in enumerate(activities)}
     segments: list[Segment] = []
+    checked: set[str] = set()
     for lineno, row in enumerate(rows[1:], start=2):
         if not any(c.strip() for c in row):
             continue
@@ -81,8 +82,9 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         row = [c.strip() for c in row]
         opts = dict(zip(extra, row[len(COLUMNS):], strict=True))
         seg = _row(path, lineno, row[: len(COLUMNS)], opts, raw_root, lookup, activities, default_fps)
-        if not allow_outside_raw:
+        if not allow_outside_raw and seg.recording not in checked:  # a recording's rows share it
             contained(seg.where(path), Path(raw_root) / seg.recording, Path(raw_root).resolve())
+            checked.add(seg.recording)
         segments.append(seg)
     if not segments:
         raise InputError(f"{path}:2: expected at least one segment row, got none")

@@ -88,7 +88,7 @@ def read_recording(folder: Path, on_bad: str = "error") -> tuple[list[list[np.nd
     files = frame_files(folder)
     if not files:
         raise InputError(f"{folder}: expected OpenPose frame files *_keypoints.json, got none")
-    n_frames = frame_count(str(folder), [n for n, _ in files], 0)
+    n_frames = frame_count(str(folder), files[-1][0])
     frames: list[list[np.ndarray]] = [[] for _ in range(n_frames)]
     skipped = 0
     for n, p in files:

@@ -25,14 +25,18 @@ def check_keypoints(where: str, values: np.ndarray) -> np.ndarray:
     return values
 
 
-def frame_count(where: str, numbers: list[int], first: int) -> int:
-    """How many frames there are from number ``first`` (time 0) to the largest of ``numbers``;
-    refused when the numbers are not frame counts (timestamps as names would mean billions of
-    empty frames)."""
-    span = max(numbers) - first + 1
-    if span > 10 * len(numbers) + 1000:
-        raise InputError(f"{where}: expected frame numbers that count frames, got {len(numbers)} files numbered "
-                         f"{min(numbers)} to {max(numbers)} (timestamps?); number the files 0, 1, 2, ... in order")
+MAX_FRAMES = 3_600_000
+"""100 hours at 10 fps (the frame lists alone would take some 200 MB): frame numbers beyond
+it are not frame counts but timestamps, or a typo."""
+
+
+def frame_count(where: str, last: int, first: int = 0) -> int:
+    """How many frames there are from number ``first`` (time 0) to ``last``; refused past
+    MAX_FRAMES, where file names that are timestamps would mean billions of empty frames."""
+    span = last - first + 1
+    if span > MAX_FRAMES:
+        raise InputError(f"{where}: expected frame numbers that count frames (at most {MAX_FRAMES:,} from "
+                         f"the first), got frame {last:,} (timestamps?); number the frames 0, 1, 2, ... in order")
     return span
 
 

@@ -148,7 +148,10 @@ def load_policy(path: str | Path, actions: tuple[str, ...] | None = None) -> Pol
     blob = atomic.read_torch(path, "a policy saved by `approach-rl train-policy`")
     if not isinstance(blob, dict) or blob.get("format") != "approach-rl-policy/1":
         raise errors.InputError(f"{path}: expected a policy saved by train-policy, got another file")
-    which = path.stem.removesuffix("_other") if path.stem.startswith("p2") else "p1"
+    # the command that writes this file: p2_other.pt is p2-other's, p2_seed3.pt a --seeds run's
+    stem, _, seed = path.stem.partition("_seed")
+    which = {"p2_other": "p2-other"}.get(stem, stem if stem in ("p1", "p2") else "p1")
+    which += f" --seeds {int(seed) + 1}" if seed.isdigit() else ""
     recorded = blob.get("actions")  # files written by hand may name none: then count them
     if actions is not None and (list(recorded) != list(actions) if recorded is not None
                                 else blob["n_actions"] != len(actions)):
