@@ -332,3 +332,14 @@ def test_ray_executor_on_a_local_instance(root, first):
         return {name: sorted(e["outputs"].values()) for name, e in lock.items()}
 
     assert all(outputs("on-ray", v) == outputs("first", v) for v in vs)
+
+
+def test_a_link_planted_at_a_variants_log_fails_that_variant_only(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("mine\n")
+    vdir = tmp_path / "v"
+    vdir.mkdir()
+    os.symlink(victim, vdir / "sweep.log")
+    out = run_variant(str(vdir), str(tmp_path / "raw"), str(tmp_path / "store"), "synth", None)
+    assert "expected a file approach-rl writes, got a symbolic link" in out["error"]
+    assert victim.read_text() == "mine\n"

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from approach_rl import atomic, console, runner, settings, stages
+from approach_rl.errors import ApproachRLError
 from approach_rl.paths import Paths
 
 from .store import Store, changed, snapshot, stage_key
@@ -44,13 +45,18 @@ def run_variant(vdir: str, raw: str, store_root: str, until: str | None, synth_r
         import torch  # here, not at import: the parent of a pool need not load it
 
         torch.set_num_threads(threads)
-    with (atomic.open_append(vdir_p / LOG) as log, _console_to(log),
-          stages.pinned(shared_hashes or {})):
-        try:
-            _stages(vdir_p, Path(raw), Store(Path(store_root)), until, synth_record, out)
-        except Exception as exc:  # noqa: BLE001 - any failure is this variant's, reported
-            log.write(traceback.format_exc())
-            out["error"] = f"{type(exc).__name__}: {exc}"
+    try:
+        log_file = atomic.open_append(vdir_p / LOG)
+    except ApproachRLError as exc:  # a link planted at the log: this variant's failure, said so
+        out["error"] = f"{type(exc).__name__}: {exc}"
+        log_file = None
+    if log_file is not None:
+        with log_file as log, _console_to(log), stages.pinned(shared_hashes or {}):
+            try:
+                _stages(vdir_p, Path(raw), Store(Path(store_root)), until, synth_record, out)
+            except Exception as exc:  # noqa: BLE001 - any failure is this variant's, reported
+                log.write(traceback.format_exc())
+                out["error"] = f"{type(exc).__name__}: {exc}"
     out["seconds"] = time.perf_counter() - t0
     # start, config, hashing, linking: what the sweep adds to the stages' own work
     out["overhead_seconds"] = out["seconds"] - out["stage_seconds"] - out["wait_seconds"]
