@@ -100,6 +100,9 @@ TINY_P2 = ('[policy]\nnavigator = "scripted"\n'
 def _fake_models(paths: Paths, monkeypatch) -> None:
     """Policy files that exist (for the stage's inputs); loading them gives scripted actors."""
     import approach_rl.policy.net as net
+    # imported before the patch: a module first imported under it (evaluate trains p2-other)
+    # would bind the fake with `from ... import load_policy` for the rest of the session
+    import approach_rl.policy.training  # noqa: F401
 
     paths.models.mkdir(parents=True, exist_ok=True)
     for which, k in (("p1", 3), ("p2", 4)):
@@ -149,6 +152,9 @@ def test_extra_policy_seeds_are_tested_and_get_intervals(in_tmp, world, monkeypa
     import json
 
     import approach_rl.policy.net as net
+    # imported before the patch: a module first imported under it (evaluate trains p2-other)
+    # would bind the fake with `from ... import load_policy` for the rest of the session
+    import approach_rl.policy.training  # noqa: F401
     from approach_rl import stages
     from approach_rl.evaluate.seeds import policy_pairs
 
