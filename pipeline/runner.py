@@ -178,10 +178,12 @@ def _summary(outcomes: list[StageOutcome], headline: dict[str, Any] | None, seco
         for col in ("", "ours", "paper"):
             h.add_column(col, justify="left" if not col else "right")
         n = lambda key, d: number(headline.get(key), d, blank="n/a")  # noqa: E731
-        h.add_row("P1 success rate (%)", percent(headline.get("p1_success_rate_pct")),
-                  n("paper_p1_success_rate_pct", 2))
-        h.add_row("P1+P2 success rate (%)", percent(headline.get("p1p2_success_rate_pct")),
-                  n("paper_p1p2_success_rate_pct", 2))
+        # the paper's test-set figures (its Table 4); Table 3's 82.11 / 82.46 are in the report
+        h.add_row("P1 success rate, test (%)", percent(headline.get("p1_success_rate_pct")),
+                  n("paper_p1_test_success_rate_pct", 2))
+        h.add_row("  scripted navigator, same episodes (%)", percent(headline.get("scripted_p1_success_rate_pct")), "")
+        h.add_row("P1+P2 success rate, test (%)", percent(headline.get("p1p2_success_rate_pct")),
+                  n("paper_p1p2_test_success_rate_pct", 2))
         h.add_row("P2 closer on success (m)", n("p2_closer_m", 2), n("paper_p2_closer_m", 2))
         h.add_row("Impact (%)", percent(headline.get("impact_pct")), n("paper_impact_pct", 2))
         h.add_row("P2 share, best constant step to oracle", n("p2_share_best_constant_to_oracle", 3), "")

@@ -143,6 +143,10 @@ def test_fig4_proxemics_and_end_reasons(episodes):
 def test_headline(episodes):
     h = tables.headline(episodes)
     assert h["paper_p1_success_rate_pct"] == 82.11
+    # the paper's test-set figures (Table 4, "0" and P2) beside its Table 3 / training ones
+    assert h["paper_p1_test_success_rate_pct"] == 84.19 and h["paper_p1p2_test_success_rate_pct"] == 77.41
+    assert h["scripted_p1_success_rate_pct"] is None
+    assert tables.headline(episodes, scripted_success=0.5)["scripted_p1_success_rate_pct"] == 50.0
     assert h["oracle_mean_reward"] >= h["random_mean_reward"]
     assert 0 <= h["handovers"] <= h["episodes"] == len(episodes)
 

@@ -17,6 +17,8 @@ from approach_rl.evaluate.stage import figures_dir, report_md
 from approach_rl.paths import Paths
 from approach_rl.policy import net
 from approach_rl.policy.world import load_world
+from approach_rl.sim import rollout as sim_rollout
+from approach_rl.sim.navigator import resolve_navigator
 
 if TYPE_CHECKING:
     from approach_rl.settings import Settings
@@ -55,11 +57,17 @@ def execute(settings: Settings, paths: Paths) -> Report:
                 other.sim_config.r2_form: rollout.play(
                     cfg, world=other, p1=p1,
                     p2=net.load_policy(paths.policy_model(policy.OTHER_P2), p2_actions)).episodes}
+    # P1's simple baseline on the same test episodes: the scripted navigator
+    scripted = sim_rollout.play(world.sim, sim_rollout.seed_keys(sim_rollout.eval_reset_seed(cfg.seed), cfg.episodes),
+                                resolve_navigator("scripted", world.sim.cfg)).success.mean()
     rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj,
                        ranges_m=ranges, p1_training=p1.meta.get("test", {}).get("training"),
+                       scripted_success=float(scripted),
                        readings=readings,
                        recognizers=world.sim.pools.bands(world.sim_config.wearable_above_m))
     h = rep.headline
-    info(f"evaluate: P1 success {percent(h['p1_success_rate_pct'])}% (paper 82.11), P1+P2 "
-         f"{percent(h['p1p2_success_rate_pct'])}% (paper 82.46); report in {report_md(paths)}")
+    info(f"evaluate: P1 success {percent(h['p1_success_rate_pct'])}% (paper, test: "
+         f"{h['paper_p1_test_success_rate_pct']}; scripted navigator {percent(h['scripted_p1_success_rate_pct'])}%), "
+         f"P1+P2 {percent(h['p1p2_success_rate_pct'])}% (paper, test: {h['paper_p1p2_test_success_rate_pct']}); "
+         f"report in {report_md(paths)}")
     return rep

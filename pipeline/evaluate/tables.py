@@ -296,10 +296,18 @@ def end_reasons(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
 
 
 def headline(df: pd.DataFrame, level: float = 0.95,
-             p1_training: dict[str, Any] | None = None) -> dict[str, Any]:
+             p1_training: dict[str, Any] | None = None,
+             scripted_success: float | None = None) -> dict[str, Any]:
     """The few numbers `approach-rl run` prints beside the paper's. P2's shares measure it
     against the strongest simple baselines and the ceiling of its inputs (docs/evaluation.md);
-    ``p1_training``: P1's training record (its model's ``meta["test"]["training"]``)."""
+    ``p1_training``: P1's training record (its model's ``meta["test"]["training"]``);
+    ``scripted_success``: the scripted navigator's success on the same test episodes, P1's
+    simple baseline.
+
+    The paper gives P1's success twice: 82.11% in Table 3, which its text calls the count
+    over the 180,000 training episodes, and 84.19% as Table 4's "0" row (always stepping 0 m
+    after P1) on its 9,000 test episodes; P1+P2 likewise 82.46% (Table 3) and 77.41% (Table 4,
+    P2). Both are kept, the test-set figure beside our test rate."""
     t3 = table3(df, level).set_index("activity").loc["All"]
     t4 = table4(df, level).set_index("last_step")
     r = t4["mean_reward"]
@@ -313,10 +321,13 @@ def headline(df: pd.DataFrame, level: float = 0.95,
         "episodes": len(df),
         "p1_success_rate_pct": float(t3["p1_success_rate_pct"]),
         "paper_p1_success_rate_pct": ref["table3"]["rows"]["All"]["p1_success_rate_pct"],
+        "paper_p1_test_success_rate_pct": ref["table4"]["rows"]["0"]["success_rate_pct"],
+        "scripted_p1_success_rate_pct": None if scripted_success is None else 100.0 * scripted_success,
         "p1_training_success_rate_pct": None if train is None else 100.0 * train,
         "paper_p1_training_success_rate_pct": ref["text"]["p1_final_training_success_rate_pct"],
         "p1p2_success_rate_pct": float(t3["p1p2_success_rate_pct"]),
         "paper_p1p2_success_rate_pct": ref["table3"]["rows"]["All"]["p1p2_success_rate_pct"],
+        "paper_p1p2_test_success_rate_pct": ref["table4"]["rows"]["P2"]["success_rate_pct"],
         "p1_success_distance_m": float(t3["p1_success_distance_m"]),
         "p1p2_success_distance_m": float(t3["p1p2_success_distance_m"]),
         "p2_closer_m": closer,
