@@ -6,6 +6,7 @@ from typing import Annotated
 
 import typer
 from approach_rl import evaluate, policy, runner, settings
+from approach_rl.errors import MissingArtifactError
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
     ConfigOpt,
@@ -54,6 +55,13 @@ def command(
     cfg = settings.load(config, evaluate={"episodes": episodes, "seed": seed,
                                           "confidence_level": confidence_level})
     paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
+    # before training the other reading's P2 (seconds to minutes) for a run that cannot finish
+    for which in ("p1", "p2"):
+        if not paths.policy_model(which).exists():
+            raise MissingArtifactError(
+                f"{paths.policy_model(which)} not found: evaluate needs a trained P1 and P2; run "
+                f"`approach-rl run` for every stage, `approach-rl train-policy {which}` for this one, or "
+                "`approach-rl status` to see what is missing")
     # the report shows P2 under both readings of Eq. 6: the other one is trained (once, cached)
     runner.run_stage(policy.other_reading_stage(), cfg, paths=paths)
     runner.run_stage(evaluate.STAGE, cfg, paths=paths, force=force)

@@ -24,8 +24,8 @@ _D = Paths()
 
 COMMAND_KWARGS = {
     "epilog": (
-        "Writes models/<which>.pt, reports/policy/<which>_test.json and training curves "
-        "(<which>_curves.csv/png). Settings: [policy.p1] / [policy.p2] in approach-rl.toml "
+        "Writes models/WHICH.pt, reports/policy/WHICH_test.json and training curves "
+        "(WHICH_curves.csv/png). Settings: [policy.p1] / [policy.p2] in approach-rl.toml "
         "(docs/policy.md)."
     )
 }
@@ -70,6 +70,8 @@ def command(
     Example: `approach-rl train-policy p1`, then `approach-rl train-policy p2`
     (or `approach-rl train-policy p2 --navigator scripted`).
     """
+    if which not in ("p1", "p2", "p2-other"):
+        raise ConfigError(f"train-policy: expected p1, p2 or p2-other, got {which!r}")
     other = which == "p2-other"
     if other and (seeds != 1 or resume):
         raise ConfigError("train-policy p2-other: --seeds and --resume apply to p1 and p2 only")

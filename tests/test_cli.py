@@ -70,3 +70,9 @@ def test_an_error_on_line_100_prints_the_line_number(in_tmp):
                                       + "x,wearable,P1,Yoga,0,1,\n")
     result = runner.invoke(app, ["ingest"])
     assert result.exit_code != 0 and "manifest.csv:100: expected" in result.output, result.output
+
+
+def test_train_policy_names_every_policy_it_knows():
+    result = runner.invoke(app, ["train-policy", "p3"])
+    assert result.exit_code == 2 and "expected p1, p2 or p2-other, got 'p3'" in result.output
+    assert "<which>" not in runner.invoke(app, ["train-policy", "--help"]).output

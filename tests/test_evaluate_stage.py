@@ -145,7 +145,9 @@ def test_missing_policy_names_the_command(in_tmp, world):
     world(Paths())
     result = runner.invoke(app, ["evaluate", "--episodes", "10"])
     assert result.exit_code == 3
-    assert "models/p1.pt not found: run `approach-rl train-policy p1` first" in result.output
+    assert "models/p1.pt not found: evaluate needs a trained P1 and P2; run `approach-rl run`" in result.output
+    assert "train-policy p2-other" not in result.output  # nothing was trained for a run that cannot finish
+    assert not Paths().policy_model("p2_other").exists()
 
 
 def test_extra_policy_seeds_are_tested_and_get_intervals(in_tmp, world, monkeypatch):
