@@ -260,7 +260,8 @@ def status(name: str, spec: StageSpec, paths: Paths) -> StageStatus:
     if entry is None:
         return StageStatus(False, "never run")
     if entry.get("config_hash") != config_hash(spec.config):
-        return StageStatus(False, "config changed")
+        what = config_changes(entry.get("config"), spec.config)
+        return StageStatus(False, f"config changed: {what}" if what else "config changed")
     for out in spec.outputs:
         if not Path(out).exists():
             return StageStatus(False, f"output {out} missing")
@@ -275,6 +276,36 @@ def status(name: str, spec: StageSpec, paths: Paths) -> StageStatus:
         if recorded.get(key(inp)) != file_hash(inp):
             return StageStatus(False, f"input {inp} changed")
     return StageStatus(True, "nothing changed")
+
+
+def config_changes(old: Any, new: Any, most: int = 3) -> str:
+    """What differs between a stage's recorded config and its config now, as ``key old -> new``
+    (``key added (v)``, ``key removed``), the first ``most`` of them, so that status says which
+    setting re-runs a stage; "" when the record holds no config to compare."""
+    if not isinstance(old, dict):
+        return ""
+
+    def flat(d: Any, prefix: str = "") -> dict[str, Any]:
+        if not isinstance(d, dict):
+            return {prefix: d}
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            out |= flat(v, f"{prefix}.{k}" if prefix else str(k))
+        return out
+
+    def show(v: Any) -> str:
+        text = json.dumps(v, default=str)
+        return text if len(text) <= 40 else text[:37] + "..."
+
+    a, b = flat(old), flat(json.loads(json.dumps(new, default=str)))  # as the lock stores it
+    changes = [f"{k} added ({show(b[k])})" if k not in a else f"{k} removed" if k not in b
+               else f"{k} {show(a[k])} -> {show(b[k])}"
+               for k in sorted(a.keys() | b.keys()) if a.get(k, _MISSING) != b.get(k, _MISSING)]
+    more = f" and {len(changes) - most} more" if len(changes) > most else ""
+    return ", ".join(changes[:most]) + more
+
+
+_MISSING = object()
 
 
 def wrote(name: str, path: Path, paths: Paths) -> bool:

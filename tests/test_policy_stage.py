@@ -149,10 +149,12 @@ def test_p2_only_sim_option_leaves_p1_up_to_date_and_p2_stale(paper_project, tmp
     toml.write_text('[sim]\nr2_form = "literal"\np2_failure_reward = -2.0\n'
                     "last_steps_m = [0.0, 0.3, 0.6, 0.9, 1.2]\nnavigator_max_attempts = 100\n")
     assert state("p1", toml).up_to_date
-    assert state("p2", toml) == stages.StageStatus(False, "config changed")
+    p2 = state("p2", toml)
+    assert not p2.up_to_date and p2.reason.startswith("config changed: sim.last_steps_m [0.0, 0.3, 0.6, 0.9] -> ") and p2.reason.endswith(" and 1 more")
     # an option the approach does read still re-trains P1
     toml.write_text("[sim.actions]\nFWD = [0.5, 0.0]\nL = [0.0, 30.0]\nR = [0.0, -30.0]\n")
-    assert state("p1", toml) == stages.StageStatus(False, "config changed")
+    p1 = state("p1", toml)
+    assert not p1.up_to_date and "actions.FWD" in p1.reason and "[0.4, 0.0] -> [0.5, 0.0]" in p1.reason
 
 
 def test_resume_of_several_seeds_keeps_the_seeds_that_had_finished(paper_project, monkeypatch):

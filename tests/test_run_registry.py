@@ -63,7 +63,7 @@ def test_changed_value_reruns_only_dependents(toys, in_tmp):
     assert res.ran == ["toy_b"] and a.calls == [0] and b.calls == [1, 5]
     (in_tmp / "approach-rl.toml").write_text("[synth]\nseed = 2\n[evaluate]\nseed = 5\n")
     st = runner.status(settings.load())
-    assert st[0].reason == "config changed"
+    assert st[0].reason.startswith("config changed: ") and "value 0 -> 2" in st[0].reason, st[0].reason
     assert not st[1].up_to_date and st[1].reason == "will re-run if toy_a changes its outputs"
     assert runner.run(settings.load()).ran == ["toy_a", "toy_b"]
 

@@ -19,7 +19,9 @@ def test_skip_when_unchanged_and_rerun_on_change(tmp_path):
     assert stages.status("demo", spec, paths).reason == f"input {inp} changed"
     stages.record("demo", spec, paths)
     spec2 = stages.StageSpec({"k": 2}, inputs=[inp], outputs=[out])
-    assert stages.status("demo", spec2, paths).reason == "config changed"
+    assert stages.status("demo", spec2, paths).reason == "config changed: k 1 -> 2"
+    spec3 = stages.StageSpec({"k": 2, "t": {"new": [1, 2]}}, inputs=[inp], outputs=[out])
+    assert stages.status("demo", spec3, paths).reason == "config changed: k 1 -> 2, t.new added ([1, 2])"
     out.write_text("edited")
     assert not stages.wrote("demo", out, paths)
     assert stages.status("demo", spec, paths).reason == f"output {out} changed since it was written"
