@@ -6,7 +6,6 @@ from typing import Annotated
 
 import typer
 from approach_rl import evaluate, policy, runner, settings
-from approach_rl.errors import MissingArtifactError
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
     ConfigOpt,
@@ -19,6 +18,7 @@ from approach_rl.cli._common import (
     friendly_errors,
     make_paths,
 )
+from approach_rl.errors import MissingArtifactError
 
 COMMAND_KWARGS = {
     "epilog": "Writes reports/report.md (+ .html), reports/tables/*.csv|json, reports/figures/."

@@ -18,6 +18,7 @@ import hashlib
 import inspect
 import json
 import math
+import re
 import sys
 import textwrap
 import types
@@ -337,7 +338,7 @@ def _template_table(cfg: Any, where: str, lines: list[str]) -> None:
     doc = inspect.getdoc(cls)
     lines.append("")
     if doc and doc != inspect.getdoc(dataclasses.dataclass):
-        lines += _comment(doc.splitlines()[0])
+        lines += _comment(_plain_text(doc.split("\n\n")[0].replace("\n", " ")))  # the first paragraph, whole
     lines.append(f"[{where}]")
     nested, subtables = [], []
     for f in dataclasses.fields(cls):
@@ -347,8 +348,11 @@ def _template_table(cfg: Any, where: str, lines: list[str]) -> None:
         if dataclasses.is_dataclass(current):
             nested.append((f.name, current))
             continue
-        lines += _comment(docs.get(f.name, ""))
         plain = _plain(current)
+        if isinstance(plain, Mapping) and plain:  # a table of its own, after this table's keys
+            subtables.append((f.name, docs.get(f.name, ""), plain))
+            continue
+        lines += _comment(_plain_text(docs.get(f.name, "")))
         if plain is None:  # TOML has no null
             lines.append(f"# {f.name} =   (unset by default)")
         elif isinstance(plain, Mapping) and not plain:
@@ -356,14 +360,17 @@ def _template_table(cfg: Any, where: str, lines: list[str]) -> None:
             keys = f" with keys {', '.join(x.name for x in dataclasses.fields(inner))}" if inner else ""
             lines += _comment(f"(empty by default; one table per key, e.g. "
                               f"[{where}.{f.name}.<name>]{keys})")
-        elif isinstance(plain, Mapping):  # a table of its own, after this table's keys
-            subtables.append((f.name, docs.get(f.name, ""), plain))
         else:
             lines += tomli_w.dumps({f.name: plain}).rstrip().splitlines()
     for name, text, plain in subtables:
-        lines += ["", *_comment(text), f"[{where}.{name}]", *tomli_w.dumps(plain).rstrip().splitlines()]
+        lines += ["", *_comment(_plain_text(text)), f"[{where}.{name}]", *tomli_w.dumps(plain).rstrip().splitlines()]
     for name, current in nested:
         _template_table(current, f"{where}.{name}", lines)
+
+
+def _plain_text(doc: str) -> str:
+    """A docstring as a TOML comment reads it: Sphinx roles and double backticks dropped."""
+    return re.sub(r":\w+:`~?([^`]+)`", r"\1", doc).replace("``", "")
 
 
 def template(tables: Any) -> str:

@@ -100,6 +100,7 @@ TINY_P2 = ('[policy]\nnavigator = "scripted"\n'
 def _fake_models(paths: Paths, monkeypatch) -> None:
     """Policy files that exist (for the stage's inputs); loading them gives scripted actors."""
     import approach_rl.policy.net as net
+
     # imported before the patch: a module first imported under it (evaluate trains p2-other)
     # would bind the fake with `from ... import load_policy` for the rest of the session
     import approach_rl.policy.training  # noqa: F401
@@ -154,6 +155,7 @@ def test_extra_policy_seeds_are_tested_and_get_intervals(in_tmp, world, monkeypa
     import json
 
     import approach_rl.policy.net as net
+
     # imported before the patch: a module first imported under it (evaluate trains p2-other)
     # would bind the fake with `from ... import load_policy` for the rest of the session
     import approach_rl.policy.training  # noqa: F401

@@ -27,7 +27,7 @@ SPLIT_KINDS: tuple[str, ...] = ("grouped", "random")
 
 @dataclass(frozen=True)
 class ArConfig:
-    """Two LSTM activity recognizers (Sect. 3.3.1), cross-validated, and the prediction cache."""
+    """The activity recognizers (Sect. 3.3.1: two LSTMs; a CNN or boosted trees as options), cross-validated, and the prediction cache."""
 
     model: Literal["lstm", "cnn", "gb"] = "lstm"
     """Recognizer family: the paper's two stacked LSTMs, a 1D convolutional net (ar/cnn.py)
