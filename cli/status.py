@@ -17,6 +17,7 @@ from approach_rl.cli._common import (
     make_paths,
 )
 from approach_rl.console import console
+from rich.markup import escape
 from rich.table import Table
 
 COMMAND_KWARGS = {"epilog": "Runs nothing; `approach-rl run` then re-runs exactly the stages listed."}
@@ -40,10 +41,13 @@ def command(
     table = Table(title="approach-rl status", title_justify="left")
     for col in ("stage", "state", "why", "command"):
         table.add_column(col)
+    # the command that runs the stage under these settings: quick settings only `run --quick` has
+    with_config = f" -c {config}" if config else ""
     for r in rows:
         state = ("[dim]skipped[/]" if r.skipped else "[green]up to date[/]" if r.up_to_date
                  else "[yellow]would run[/]")
-        table.add_row(r.stage.name, state, r.reason, f"approach-rl {r.stage.name}")
+        cmd = f"approach-rl run --quick{with_config}" if quick else f"approach-rl {r.stage.name}{with_config}"
+        table.add_row(r.stage.name, state, escape(r.reason), escape(cmd))
     console.print(table)
     stale = [r.stage.name for r in rows if not r.up_to_date and not r.skipped]
     console.print(f"would run: {', '.join(stale)}" if stale else "everything is up to date")
