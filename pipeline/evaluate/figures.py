@@ -29,7 +29,10 @@ def plot_fig4(fig4: pd.DataFrame, target: Path) -> Path:
     for ax, title in zip(axes, ("Freq (%)", "Dist (m), mean +- sd", "Pred Prob (A)"), strict=True):
         ax.set_xticks(x, acts)
         ax.set_title(title)
-    axes[0].legend(title="last step", fontsize=8)
+    # below the panels: inside the first one it covered the tallest bars
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, title="P2's action (0 = stay; [sim] last_steps_m gives the sizes)",
+               fontsize=8, loc="lower center", ncol=len(labels), bbox_to_anchor=(0.5, -0.12))
     fig.suptitle("P2's last step per activity (successful episodes)")
     return plotting.save(fig, target)
 
@@ -104,7 +107,10 @@ def plot_trajectories(examples: list[dict], *, sim_cfg, user_model, target: Path
         facing = np.array([side[1], -side[0]]) / max(np.linalg.norm(side), 1e-9)
         ax.annotate("", centre + 0.5 * facing, centre, arrowprops={"arrowstyle": "->", "color": "r"})
         ax.set_aspect("equal")
+        ax.set_xlabel("x, ahead of the robot's start (m)", fontsize=8)
+        ax.set_ylabel("y, to its left (m)", fontsize=8)
         ax.set_title(f"{ex['activity']}: {ex['end_reason']}", fontsize=10)
     axes.flat[0].legend(fontsize=7, loc="best")
     fig.suptitle("Example test episodes (P1 then P2), robot starting at (0, 0) facing +x")
+    fig.tight_layout(rect=(0, 0, 1, 0.96))  # the axis labels must not run into the next row's titles
     return plotting.save(fig, target)

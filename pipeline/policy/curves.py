@@ -33,6 +33,8 @@ def write_png(curve: list[dict[str, float]], target: Path, title: str) -> Path:
     for ax, (key, label) in zip(axes, PANELS, strict=True):
         ax.plot(x, [r[key] for r in curve], lw=1.2)
         ax.set_xlabel("episodes")
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))  # 1e6, not 1000000 run together
+        ax.xaxis.get_major_locator().set_params(nbins=5)
         ax.set_title(label, fontsize=10)
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=11)
