@@ -46,6 +46,14 @@ DeviceOpt = Annotated[
 DEFAULT_PATHS = Paths()
 
 
+def default(table: str, cfg: object, key: str) -> str:
+    """A flag's help suffix naming the setting it overrides and that setting's default, read
+    from the config class itself, so help and defaults cannot disagree."""
+    value = getattr(cfg, key)
+    shown = ", ".join(map(str, value)) if isinstance(value, tuple) else str(value).lower() if isinstance(value, bool) else value
+    return f" Overrides [{table}] {key} (default {shown})."
+
+
 def make_paths(
     raw_dir: Path = DEFAULT_PATHS.raw,
     processed_dir: Path = DEFAULT_PATHS.processed,

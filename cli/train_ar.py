@@ -6,6 +6,7 @@ from typing import Annotated
 
 import typer
 from approach_rl import ar, runner, settings
+from approach_rl.ar.config import ArConfig
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
     ConfigOpt,
@@ -16,9 +17,12 @@ from approach_rl.cli._common import (
     RawDir,
     ReportsDir,
     SeedOpt,
+    default,
     friendly_errors,
     make_paths,
 )
+
+_AR = ArConfig()
 
 COMMAND_KWARGS = {
     "epilog": "Inputs: data/processed/{wearable,camera}.h5 (from `approach-rl ingest`). Outputs: "
@@ -29,14 +33,14 @@ COMMAND_KWARGS = {
 
 @friendly_errors
 def command(
-    epochs: Annotated[int | None, typer.Option("--epochs", help="Most epochs per fit (early stopping ends sooner).", show_default=False)] = None,
-    patience: Annotated[int | None, typer.Option("--patience", help="Early-stopping patience in epochs.", show_default=False)] = None,
-    folds: Annotated[int | None, typer.Option("--folds", help="Cross-validation folds.", show_default=False)] = None,
-    batch_size: Annotated[int | None, typer.Option("--batch-size", help="Windows per RMSprop step.", show_default=False)] = None,
-    wearable_steps: Annotated[int | None, typer.Option("--wearable-steps", help="Time steps the 1024 E4 samples are read as (a divisor of 1024).", show_default=False)] = None,
-    camera_steps: Annotated[int | None, typer.Option("--camera-steps", help="Time steps the 100 frames are read as (a divisor of 100).", show_default=False)] = None,
+    epochs: Annotated[int | None, typer.Option("--epochs", help="Most epochs per fit (early stopping ends sooner)." + default("ar", _AR, "epochs_max"), show_default=False)] = None,
+    patience: Annotated[int | None, typer.Option("--patience", help="Early-stopping patience in epochs." + default("ar", _AR, "patience_epochs"), show_default=False)] = None,
+    folds: Annotated[int | None, typer.Option("--folds", help="Cross-validation folds." + default("ar", _AR, "folds"), show_default=False)] = None,
+    batch_size: Annotated[int | None, typer.Option("--batch-size", help="Windows per RMSprop step." + default("ar", _AR, "batch_size"), show_default=False)] = None,
+    wearable_steps: Annotated[int | None, typer.Option("--wearable-steps", help="Time steps the 1024 E4 samples are read as (a divisor of 1024)." + default("ar", _AR, "wearable_steps"), show_default=False)] = None,
+    camera_steps: Annotated[int | None, typer.Option("--camera-steps", help="Time steps the 100 frames are read as (a divisor of 100)." + default("ar", _AR, "camera_steps"), show_default=False)] = None,
     grid: Annotated[bool | None, typer.Option("--grid/--no-grid", help="Also run the paper's units grid search (long).", show_default=False)] = None,
-    executor: Annotated[str | None, typer.Option("--executor", help="Where the grid's (pair, fold) fits run: local (worker processes), ray, or inline.", show_default=False)] = None,
+    executor: Annotated[str | None, typer.Option("--executor", help="Where the grid's (pair, fold) fits run: local (worker processes), ray, or inline." + default("ar", _AR, "grid_executor"), show_default=False)] = None,
     workers: Annotated[int | None, typer.Option("--workers", help="Local grid fits at once (default: one per core).", show_default=False)] = None,
     address: Annotated[str | None, typer.Option("--address", help="Ray: auto or HOST:PORT joins a cluster; none starts a local one.", show_default=False)] = None,
     seed: SeedOpt = None,

@@ -14,13 +14,16 @@ from approach_rl.cli._common import (
     RawDir,
     ReportsDir,
     SeedOpt,
+    default,
     friendly_errors,
     make_paths,
 )
 from approach_rl.errors import ConfigError
 from approach_rl.paths import Paths
+from approach_rl.policy.config import PoliciesConfig
 
 _D = Paths()
+_POLICY = PoliciesConfig()
 
 COMMAND_KWARGS = {
     "epilog": (
@@ -37,20 +40,20 @@ def command(
                                          "(P2 under the other r2_form, for the report).")],
     navigator: Annotated[
         str | None,
-        typer.Option("--navigator", help="Who hands over to P2: p1 (models/p1.pt) or scripted.",
+        typer.Option("--navigator", help="Who hands over to P2: p1 (models/p1.pt) or scripted." + default("policy", _POLICY, "navigator"),
                      show_default=False),
     ] = None,
     episodes: Annotated[
-        int | None, typer.Option("--episodes", help="Training episodes (default from config).",
+        int | None, typer.Option("--episodes", help="Training episodes: [policy.p1] or [policy.p2] episodes (P1 default " + str(_POLICY.p1.episodes) + ", P2 " + str(_POLICY.p2.episodes) + ").",
                                     show_default=False)
     ] = None,
     episodes_per_update: Annotated[
         int | None, typer.Option("--episodes-per-update",
-                                    help="Episodes per gradient step = vector env width.",
+                                    help="Episodes per gradient step = vector env width (P1 default " + str(_POLICY.p1.episodes_per_update) + ", P2 " + str(_POLICY.p2.episodes_per_update) + ").",
                                     show_default=False)
     ] = None,
     test_episodes: Annotated[
-        int | None, typer.Option("--test-episodes", help="Greedy test episodes.",
+        int | None, typer.Option("--test-episodes", help="Greedy test episodes (default " + str(_POLICY.p1.test_episodes) + ").",
                                     show_default=False)
     ] = None,
     seeds: Annotated[int, typer.Option("--seeds", help="Train K independent seeds; report mean "
