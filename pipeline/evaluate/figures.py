@@ -10,18 +10,19 @@ from approach_rl import plotting
 from approach_rl.evaluate.schema import ZONES_M
 
 
-def plot_fig4(fig4: pd.DataFrame, target: Path) -> Path:
-    """Like the paper's Fig. 4: per activity, one bar per P2 action, three panels."""
+def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | None = None) -> Path:
+    """Like the paper's Fig. 4: per activity, one bar per P2 action, three panels; ``steps_m``
+    (``[sim] last_steps_m``) names each action by its size in the legend."""
     data = fig4[fig4["activity"] != "All"]
     acts = list(dict.fromkeys(data["activity"]))
     fig, axes = plotting.subplots(1, 3, figsize=(13, 3.6))
-    steps_m = sorted(set(data["action"]))
-    width = 0.8 / max(1, len(steps_m))
+    actions = sorted(set(data["action"]))
+    width = 0.8 / max(1, len(actions))
     x = np.arange(len(acts))
-    for a in steps_m:
+    for a in actions:
         sub = data[data["action"] == a].set_index("activity").reindex(acts)
-        off = x + (a - (len(steps_m) - 1) / 2) * width
-        label = f"last step {a}"
+        off = x + (a - (len(actions) - 1) / 2) * width
+        label = f"{a}: {steps_m[a]:g} m" if steps_m is not None and a < len(steps_m) else f"last step {a}"
         axes[0].bar(off, sub["freq_pct"], width, label=label)
         axes[1].bar(off, sub["mean_distance_m"], width, yerr=sub["sd_distance_m"].fillna(0),
                     capsize=2)
@@ -31,7 +32,8 @@ def plot_fig4(fig4: pd.DataFrame, target: Path) -> Path:
         ax.set_title(title)
     # below the panels: inside the first one it covered the tallest bars
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, title="P2's action (0 = stay; [sim] last_steps_m gives the sizes)",
+    fig.legend(handles, labels, title="P2's last step" if steps_m is not None else
+               "P2's action (0 = stay; [sim] last_steps_m gives the sizes)",
                fontsize=8, loc="lower center", ncol=len(labels), bbox_to_anchor=(0.5, -0.12))
     fig.suptitle("P2's last step per activity (successful episodes)")
     return plotting.save(fig, target)

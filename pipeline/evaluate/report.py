@@ -73,6 +73,7 @@ def write_report(
     readings: dict[str, pd.DataFrame] | None = None,
     recognizers: str | None = None,
     scripted_success: float | None = None,
+    last_steps_m: tuple[float, ...] | None = None,
 ) -> Report:
     """All of reports/ that evaluate owns, from the per-episode table (``ranges_m``: each
     activity's stopping range, for Table 3's range column; ``readings``: ``r2_form`` -> the
@@ -92,7 +93,7 @@ def write_report(
 
     figs: dict[str, Path] = {}
     if "fig4" in cfg.figures:
-        figs["fig4"] = figures.plot_fig4(built["fig4"], figures_dir(paths) / "fig4.png")
+        figs["fig4"] = figures.plot_fig4(built["fig4"], figures_dir(paths) / "fig4.png", last_steps_m)
     if "proxemics" in cfg.figures:
         figs["proxemics"] = figures.plot_proxemics(
             built["proxemics"], built["end_reasons"], figures_dir(paths) / "proxemics.png"
@@ -107,7 +108,7 @@ def write_report(
         if "fig4" in cfg.figures:
             for form in readings:
                 figs[f"fig4_{form}"] = figures.plot_fig4(
-                    read[f"fig4_{form}"], figures_dir(paths) / f"fig4_{form}.png")
+                    read[f"fig4_{form}"], figures_dir(paths) / f"fig4_{form}.png", last_steps_m)
     files += list(figs.values())
 
     text = render(built, head, cfg=cfg, paths=paths, figs=figs, readings=read, recognizers=recognizers)

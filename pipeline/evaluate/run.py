@@ -62,7 +62,7 @@ def execute(settings: Settings, paths: Paths) -> Report:
                                 resolve_navigator("scripted", world.sim.cfg)).success.mean()
     rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj,
                        ranges_m=ranges, p1_training=p1.meta.get("test", {}).get("training"),
-                       scripted_success=float(scripted),
+                       scripted_success=float(scripted), last_steps_m=tuple(world.sim_config.last_steps_m),
                        readings=readings,
                        recognizers=world.sim.pools.bands(world.sim_config.wearable_above_m))
     h = rep.headline
