@@ -18,7 +18,7 @@ from approach_rl.cli._common import (
     friendly_errors,
     make_paths,
 )
-from approach_rl.errors import MissingArtifactError
+from approach_rl.evaluate import stage as evaluate_stage
 
 COMMAND_KWARGS = {
     "epilog": "Writes reports/report.md (+ .html), reports/tables/*.csv|json, reports/figures/."
@@ -56,12 +56,7 @@ def command(
                                           "confidence_level": confidence_level})
     paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
     # before training the other reading's P2 (seconds to minutes) for a run that cannot finish
-    for which in ("p1", "p2"):
-        if not paths.policy_model(which).exists():
-            raise MissingArtifactError(
-                f"{paths.policy_model(which)} not found: evaluate needs a trained P1 and P2; run "
-                f"`approach-rl run` for every stage, `approach-rl train-policy {which}` for this one, or "
-                "`approach-rl status` to see what is missing")
+    evaluate_stage.check_policies(paths, other=False)
     # the report shows P2 under both readings of Eq. 6: the other one is trained (once, cached)
     runner.run_stage(policy.other_reading_stage(), cfg, paths=paths)
     runner.run_stage(evaluate.STAGE, cfg, paths=paths, force=force)

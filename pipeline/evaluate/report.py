@@ -154,7 +154,7 @@ def render(
         "episode in `tables/episodes.csv`."
         + (" The recordings are the generated demo data (`approach-rl synth`), not the paper's: "
            "the `paper` columns check the pipeline against the published figures, not its findings."
-           if _demo_data(paths) else ""),
+           if synth_stage.demo_data(paths) else ""),
         "",
         "## Headline",
         "",
@@ -298,13 +298,6 @@ def _other_stages(paths: Paths, cfg: EvaluateConfig) -> list[str]:
     if not found:
         lines += ["(train-ar and train-policy left no curves or matrices in reports/)", ""]
     return lines
-
-
-def _demo_data(paths: Paths) -> bool:
-    """Whether data/raw holds the demo synth wrote (its marker names the manifest's hash)."""
-    marker = paths.raw / synth_stage.MARKER
-    return (paths.manifest.exists() and marker.exists()
-            and stages.file_hash(paths.manifest) in marker.read_text("utf-8", "replace"))
 
 
 def _ar_table(metrics: Path) -> list[str]:

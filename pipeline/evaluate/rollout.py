@@ -43,6 +43,12 @@ def _last_step_actions(method: str, states: Any, world: Any, p2: Any, cfg: Evalu
     return oracle.oracle_actions(states, world=world).astype(np.int64)
 
 
+def test_keys(cfg: EvaluateConfig, first: int, n: int) -> np.ndarray:
+    """The keys of test episodes ``first`` .. ``first + n - 1``: episode i is seed
+    ``eval_reset_seed(cfg.seed) + i``, the worlds train-policy tests on."""
+    return rollout.seed_keys(rollout.eval_reset_seed(cfg.seed) + first, n)
+
+
 def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
     """All test episodes: ``world`` is the policy stage's World (sim config, user model,
     predictions); ``p1``/``p2`` loaded policies (``act(obs, greedy, rng)``). Test episode i has
@@ -60,7 +66,7 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
         n = min(cfg.batch_episodes, cfg.episodes - done)
         # the batch's first episode is in the stream, so batches never reuse one another's draws
         g = None if cfg.greedy else seeding.rng(cfg.seed, "evaluate", "p1", done)
-        ep = rollout.play(w, rollout.seed_keys(rollout.eval_reset_seed(cfg.seed) + done, n),
+        ep = rollout.play(w, test_keys(cfg, done, n),
                           lambda obs, g=g: p1.act(obs, greedy=cfg.greedy, rng=g))
         frame = _p1_frame(ep, first=done, letters=sim_cfg.action_letters)
         handed = np.flatnonzero(ep.success)

@@ -7,13 +7,13 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import pandas as pd
-from approach_rl import errors, policy
+from approach_rl import policy
 from approach_rl.console import info
 from approach_rl.evaluate import figures, rollout
 from approach_rl.evaluate.markdown import percent
 from approach_rl.evaluate.report import Report, write_report
 from approach_rl.evaluate.seeds import policy_pairs
-from approach_rl.evaluate.stage import figures_dir, report_md
+from approach_rl.evaluate.stage import check_policies, figures_dir, report_md
 from approach_rl.paths import Paths
 from approach_rl.policy import net
 from approach_rl.policy.world import load_world
@@ -27,9 +27,7 @@ if TYPE_CHECKING:
 def execute(settings: Settings, paths: Paths) -> Report:
     """Play ``[evaluate] episodes`` test episodes and write reports/."""
     cfg = settings.evaluate
-    for which, stage in (("p1", "p1"), ("p2", "p2"), (policy.OTHER_P2, "p2-other")):
-        if not paths.policy_model(which).exists():
-            raise errors.missing(paths.policy_model(which), f"train-policy {stage}")
+    check_policies(paths)
     world = load_world(paths, sim_cfg=settings.sim)
     pairs = policy_pairs(paths, all_seeds=cfg.all_seeds)
     info(f"evaluate: {cfg.episodes:,} test episodes (seed {cfg.seed})"
@@ -58,7 +56,7 @@ def execute(settings: Settings, paths: Paths) -> Report:
                     cfg, world=other, p1=p1,
                     p2=net.load_policy(paths.policy_model(policy.OTHER_P2), p2_actions)).episodes}
     # P1's simple baseline on the same test episodes: the scripted navigator
-    scripted = sim_rollout.play(world.sim, sim_rollout.seed_keys(sim_rollout.eval_reset_seed(cfg.seed), cfg.episodes),
+    scripted = sim_rollout.play(world.sim, rollout.test_keys(cfg, 0, cfg.episodes),
                                 resolve_navigator("scripted", world.sim.cfg)).success.mean()
     rep = write_report(played.episodes, cfg=cfg, paths=paths, trajectory_figure=traj,
                        ranges_m=ranges, p1_training=p1.meta.get("test", {}).get("training"),

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import approach_rl.config as configlib  # not `config`: that name is our submodule
-from approach_rl import policy, stages
+from approach_rl import errors, policy, stages
 from approach_rl.evaluate.seeds import policy_pairs
 from approach_rl.paths import Paths
 
@@ -37,6 +37,19 @@ def headline_json(paths: Paths) -> Path:
 
 def episodes_csv(paths: Paths) -> Path:
     return tables_dir(paths) / "episodes.csv"
+
+
+def check_policies(paths: Paths, *, other: bool = True) -> None:
+    """The policy files evaluate plays exist, or one line saying what to run: P1 and P2 first
+    (the CLI checks them before it trains the other reading's P2), then that P2."""
+    for which in ("p1", "p2"):
+        if not paths.policy_model(which).exists():
+            raise errors.MissingArtifactError(
+                f"{paths.policy_model(which)} not found: evaluate needs a trained P1 and P2; run "
+                f"`approach-rl run` for every stage, `approach-rl train-policy {which}` for this one, or "
+                "`approach-rl status` to see what is missing")
+    if other and not paths.policy_model(policy.OTHER_P2).exists():
+        raise errors.missing(paths.policy_model(policy.OTHER_P2), "train-policy p2-other")
 
 
 def outputs(paths: Paths) -> list[Path]:

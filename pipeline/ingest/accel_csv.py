@@ -13,7 +13,7 @@ import numpy as np
 from approach_rl.errors import InputError, reads_text
 
 from .config import WEARABLE_RATE_HZ
-from .e4 import Accelerometer, box_filter, resample
+from .e4 import Accelerometer, box_filter, fits_windows, resample
 
 TIME_NAMES = ("time", "timestamp", "t")
 AXIS_NAMES = {"x": ("x", "ax", "acc_x"), "y": ("y", "ay", "acc_y"), "z": ("z", "az", "acc_z")}
@@ -45,7 +45,7 @@ def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str)
     use = ([tcol] if tcol is not None else []) + cols
     data, lines = _rows(path, sep, len(names), use)
     xyz = data[:, -3:] / (STANDARD_GRAVITY if accel_unit == "m/s^2" else 1.0)
-    if (huge := ~(np.abs(xyz) <= np.finfo(np.float32).max).all(axis=1)).any():  # inf in the windows
+    if (huge := ~fits_windows(xyz).all(axis=1)).any():
         i = int(np.argmax(huge))
         raise InputError(f"{path}:{lines[i]}: expected x, y, z that fit a float32, got {xyz[i].tolist()} g")
     if tcol is None:

@@ -76,16 +76,17 @@ def _data_rows(path: Path) -> np.ndarray:
         df = pd.read_csv(path, header=None, skiprows=2, dtype=np.float64, skipinitialspace=True, engine="c")
     except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
         df = None
-    if df is None or df.shape[1] != 3 or not _usable(df.to_numpy()).all():
+    if df is None or df.shape[1] != 3 or not fits_windows(df.to_numpy() / COUNTS_PER_G).all():
         _find_bad_row(path)
     if len(df) == 0:
         raise InputError(f"{path}:3: expected accelerometer rows x,y,z after the header, got none")
     return df.to_numpy()
 
 
-def _usable(counts: np.ndarray) -> np.ndarray:
-    """Finite, and finite still in g as float32 (1e300 counts would be inf in the windows)."""
-    return np.isfinite(counts) & (np.abs(counts) / COUNTS_PER_G <= np.finfo(np.float32).max)
+def fits_windows(g: np.ndarray) -> np.ndarray:
+    """Accelerations in g that are finite and stay finite as the windows' float32 (1e300 would
+    be inf there); the E4 and CSV readers both hold their values to it."""
+    return np.isfinite(g) & (np.abs(g) <= np.finfo(np.float32).max)
 
 
 def _find_bad_row(path: Path) -> None:
@@ -104,7 +105,7 @@ def _find_bad_row(path: Path) -> None:
             raise InputError(f"{path}:{lineno}: expected 3 numbers x,y,z, got {line!r}") from None
         if not all(fields):
             raise InputError(f"{path}:{lineno}: expected 3 numbers x,y,z, got {line!r}")
-        if not _usable(np.array(values)).all():
+        if not fits_windows(np.array(values) / COUNTS_PER_G).all():
             raise InputError(f"{path}:{lineno}: expected 3 finite numbers x,y,z (counts of 1/64 g), got {line!r}")
     raise InputError(f"{path}: expected rows of 3 numbers x,y,z, got an unparseable file")
 

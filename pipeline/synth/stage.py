@@ -54,6 +54,11 @@ def users_data(paths: Paths) -> str | None:
     return None if theirs is None else f"{theirs} holds your own data"
 
 
+def demo_data(paths: Paths) -> bool:
+    """Whether data/raw holds a manifest synth wrote: the demo, not the user's recordings."""
+    return paths.manifest.exists() and _users_file(paths) is None
+
+
 def _users_file(paths: Paths) -> Path | None:
     """A manifest synth did not write, or, without a manifest, recordings synth would replace
     (``wearable/``, ``camera/``, ``disengagement.csv``) and no synth marker.
