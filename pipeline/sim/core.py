@@ -311,7 +311,7 @@ def terminal_codes(world: World, b: Batch, idx: np.ndarray, in_range: np.ndarray
                    too_far: np.ndarray, too_close: np.ndarray, lost: np.ndarray) -> np.ndarray:
     """End codes of the ended rows ``idx``: in the stopping range the stopping rule decides;
     elsewhere too_far, too_close, then a user lost from view; else the step limit (timeout)."""
-    code = np.select([too_far, too_close, lost], [TOO_FAR, TOO_CLOSE, OUT_OF_VIEW], TIMEOUT)
+    code = np.where(too_far, TOO_FAR, np.where(too_close, TOO_CLOSE, np.where(lost, OUT_OF_VIEW, TIMEOUT)))
     ir = idx[in_range]
     if ir.size:
         code[in_range] = world.stop_code(b.x[ir], b.y[ir], b.fx[ir], b.fy[ir], b.d[ir],

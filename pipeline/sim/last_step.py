@@ -51,9 +51,10 @@ class HandoverStates:
                    np.zeros(n, np.int64), u(), u())
 
     @classmethod
-    def from_batch(cls, b: core.Batch, obs: np.ndarray) -> HandoverStates:
-        return cls(obs, b.x.copy(), b.y.copy(), b.fx.copy(), b.fy.copy(),
-                   b.activity.copy(), b.key.copy(), b.t.copy())
+    def from_batch(cls, b: core.Batch, rows: np.ndarray, obs: np.ndarray) -> HandoverStates:
+        """The states of ``b``'s ``rows`` (copies), where they observe ``obs``."""
+        return cls(obs, b.x[rows], b.y[rows], b.fx[rows], b.fy[rows], b.activity[rows],
+                   b.key[rows], b.t[rows])
 
     def take(self, idx: np.ndarray) -> HandoverStates:
         return HandoverStates(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})

@@ -115,7 +115,7 @@ def play(world: core.World, keys: np.ndarray, actor: Actor, *,
             e, who = np.flatnonzero(ended), rows[ended]
             out.end_code[who], out.steps[who] = code[e], t + 1
             out.distance[who], out.A[who], out.disengagement[who] = b.d[e], a[e], dis[e]
-            out.final.put(who, HandoverStates.from_batch(b.take(e), obs[e]))
+            out.final.put(who, HandoverStates.from_batch(b, e, obs[e]))
             keep = ~ended
             rows, b, obs = rows[keep], b.take(keep), obs[keep]
     return out

@@ -157,14 +157,16 @@ class ApproachVectorEnv(_Base):
             render_mode=render_mode,
         )
         self._batch: core.Batch | None = None
+        self._names = np.empty(0, dtype=object)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         keys = self._reset_keys(seed, options)
         self._batch, obs, a, dis = core.start(self.world, keys, self._fixed())
         b = self._batch
         n = self.num_envs
+        self._names = _NAMES[b.activity]
         info = {"end_reason": np.full(n, "", dtype=object), "activity": b.activity.copy(),
-                "activity_name": _NAMES[b.activity], "distance": b.d.copy(), "A": a,
+                "activity_name": self._names.copy(), "distance": b.d.copy(), "A": a,
                 "disengagement": dis, "steps": np.zeros(n, dtype=np.int64)}
         return obs, _masked(info, n)
 
@@ -180,10 +182,13 @@ class ApproachVectorEnv(_Base):
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
         n = self.num_envs
+        # object arrays cost a reference per row: fill "" and copy the names kept since the
+        # reset rather than index 4,096 rows each step
+        reason = np.full(n, "", dtype=object)
         info: dict[str, Any] = _masked({
-            "end_reason": _REASONS[code],
+            "end_reason": reason,
             "activity": b.activity.copy(),
-            "activity_name": _NAMES[b.activity],
+            "activity_name": self._names.copy(),
             "distance": b.d,
             "A": a,
             "disengagement": dis,
@@ -194,12 +199,14 @@ class ApproachVectorEnv(_Base):
             # b.d is replaced (not written) by the next step; only the reset below writes it
             info["distance"] = b.d.copy()
             idx = np.flatnonzero(done)
+            reason[idx] = _REASONS[code[idx]]
             final = obs[idx]  # a copy: obs[idx] is overwritten by the new episodes below
             _final(info, final, idx, done, {k: info[k][idx] for k in _STEP_INFO})
             info["final_state"] = HandoverStates.zeros(n)
-            info["final_state"].put(idx, HandoverStates.from_batch(b.take(idx), final))
+            info["final_state"].put(idx, HandoverStates.from_batch(b, idx, final))
             nb, nobs, _, _ = core.start(self.world, self._next_keys(idx), self._fixed(idx))
             b.put(idx, nb)
+            self._names[idx] = _NAMES[nb.activity]
             obs[idx] = nobs
         truncated = code == core.TIMEOUT
         return obs, reward, done & ~truncated, truncated, info
