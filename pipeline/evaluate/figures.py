@@ -10,24 +10,44 @@ from approach_rl import plotting
 from approach_rl.evaluate.schema import ZONES_M
 
 
+FEW_EPISODES = 10
+"""Fig. 4 draws a mean over fewer episodes than this hatched and pale: one or two episodes
+make a bar as tall as a thousand do, and its sd is missing or meaningless."""
+
+
 def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | None = None) -> Path:
     """Like the paper's Fig. 4: per activity, one bar per P2 action, three panels; ``steps_m``
-    (``[sim] last_steps_m``) names each action by its size in the legend."""
+    (``[sim] last_steps_m``) names each action by its size in the legend. Frequencies carry
+    their Wilson interval; the distance and probability bars of an action taken in fewer than
+    :data:`FEW_EPISODES` episodes are hatched."""
     data = fig4[fig4["activity"] != "All"]
     acts = list(dict.fromkeys(data["activity"]))
     fig, axes = plotting.subplots(1, 3, figsize=(13, 3.6))
     actions = sorted(set(data["action"]))
     width = 0.8 / max(1, len(actions))
     x = np.arange(len(acts))
+    thin_any = False
     for a in actions:
         sub = data[data["action"] == a].set_index("activity").reindex(acts)
         off = x + (a - (len(actions) - 1) / 2) * width
         label = f"{a}: {steps_m[a]:g} m" if steps_m is not None and a < len(steps_m) else f"last step {a}"
-        axes[0].bar(off, sub["freq_pct"], width, label=label)
-        axes[1].bar(off, sub["mean_distance_m"], width, yerr=sub["sd_distance_m"].fillna(0),
-                    capsize=2)
-        axes[2].bar(off, sub["mean_pred_prob"], width)
-    for ax, title in zip(axes, ("Freq (%)", "Dist (m), mean +- sd", "Pred Prob (A)"), strict=True):
+        freq = sub["freq_pct"].to_numpy(float)
+        # clipped: at 0% or 100% the interval's edge and the share differ by a rounding step
+        ci = np.clip(np.nan_to_num([freq - sub["freq_pct_lo"].to_numpy(float),
+                                    sub["freq_pct_hi"].to_numpy(float) - freq]), 0.0, None)
+        bars = axes[0].bar(off, freq, width, label=label, yerr=ci, capsize=2, error_kw={"lw": 0.7})
+        color = bars.patches[0].get_facecolor()
+        thin = sub["episodes"].fillna(0).to_numpy() < FEW_EPISODES
+        thin_any |= bool(thin.any())
+        for ax, col, err in ((axes[1], "mean_distance_m", sub["sd_distance_m"].fillna(0)),
+                             (axes[2], "mean_pred_prob", None)):
+            drawn = ax.bar(off, sub[col], width, yerr=err, capsize=2 if err is not None else 0,
+                           color=color)
+            for patch, few in zip(drawn.patches, thin, strict=True):
+                if few:
+                    patch.set_alpha(0.35)
+                    patch.set_hatch("///")
+    for ax, title in zip(axes, ("Freq (%), 95% CI", "Dist (m), mean +- sd", "Pred Prob (A)"), strict=True):
         ax.set_xticks(x, acts)
         ax.set_title(title)
     # below the panels: inside the first one it covered the tallest bars
@@ -35,7 +55,8 @@ def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | Non
     fig.legend(handles, labels, title="P2's last step" if steps_m is not None else
                "P2's action (0 = stay; [sim] last_steps_m gives the sizes)",
                fontsize=8, loc="lower center", ncol=len(labels), bbox_to_anchor=(0.5, -0.12))
-    fig.suptitle("P2's last step per activity (successful episodes)")
+    note = f"; hatched: fewer than {FEW_EPISODES} episodes" if thin_any else ""
+    fig.suptitle(f"P2's last step per activity (successful episodes{note})")
     return plotting.save(fig, target)
 
 

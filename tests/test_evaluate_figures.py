@@ -1,0 +1,51 @@
+"""Fig. 4 must not let a bar over one or two episodes pass for a measured mean."""
+
+from __future__ import annotations
+
+import pandas as pd
+from matplotlib.container import ErrorbarContainer
+from approach_rl import plotting
+from approach_rl.evaluate import figures
+
+
+def _fig4_rows(episodes_of_action_3: int) -> pd.DataFrame:
+    rows = []
+    for act in ("PC", "TV"):
+        counts = [40, 30, 30 - episodes_of_action_3, episodes_of_action_3]
+        for a, k in enumerate(counts):
+            rows.append({"activity": act, "action": a, "successes": 100, "episodes": k,
+                         "freq_pct": float(k), "freq_pct_lo": k - 1.0, "freq_pct_hi": k + 2.0,
+                         "mean_distance_m": 1.0 + a, "sd_distance_m": 0.1 if k > 1 else float("nan"),
+                         "mean_pred_prob": 0.5})
+    return pd.DataFrame(rows)
+
+
+def _drawn(monkeypatch, tmp_path, df):
+    seen = {}
+
+    def keep(fig, target, **_):
+        seen["fig"] = fig
+        return target
+
+    monkeypatch.setattr(plotting, "save", keep)
+    figures.plot_fig4(df, tmp_path / "fig4.png", (0.0, 0.3, 0.6, 0.9))
+    return seen["fig"]
+
+
+def test_fig4_hatches_bars_of_few_episodes(monkeypatch, tmp_path):
+    fig = _drawn(monkeypatch, tmp_path, _fig4_rows(1))
+    freq, dist, prob = fig.axes[:3]
+    for ax in (dist, prob):
+        hatched = [p for p in ax.patches if p.get_hatch()]
+        # action 3 in both activities: 1 episode each
+        assert len(hatched) == 2 and all(p.get_height() in (4.0, 0.5) for p in hatched)
+    assert not any(p.get_hatch() for p in freq.patches)
+    assert "hatched: fewer than 10 episodes" in fig._suptitle.get_text()
+    # the frequencies carry their interval: one error bar per bar
+    assert sum(isinstance(c, ErrorbarContainer) and c.has_yerr for c in freq.containers) == 4
+
+
+def test_fig4_without_thin_bars_says_nothing_of_hatching(monkeypatch, tmp_path):
+    fig = _drawn(monkeypatch, tmp_path, _fig4_rows(15))
+    assert not any(p.get_hatch() for ax in fig.axes for p in ax.patches)
+    assert "hatched" not in fig._suptitle.get_text()
