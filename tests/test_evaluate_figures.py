@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pandas as pd
-from matplotlib.container import ErrorbarContainer
 from approach_rl import plotting
 from approach_rl.evaluate import figures
+from matplotlib.container import ErrorbarContainer
 
 
 def _fig4_rows(episodes_of_action_3: int) -> pd.DataFrame:
