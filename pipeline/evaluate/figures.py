@@ -9,7 +9,6 @@ import pandas as pd
 from approach_rl import plotting
 from approach_rl.evaluate.schema import ZONES_M
 
-
 FEW_EPISODES = 10
 """Fig. 4 draws a mean over fewer episodes than this hatched and pale: one or two episodes
 make a bar as tall as a thousand do, and its sd is missing or meaningless."""
