@@ -158,6 +158,11 @@ class ApproachVectorEnv(_Base):
         )
         self._batch: core.Batch | None = None
         self._names = np.empty(0, dtype=object)
+        # each env's next episode, started ahead: a start costs some 40 numpy calls however
+        # few rows it has, and ~0.5% of 4,096 rows end each step, so starting the rows that
+        # need a next episode together, only when one of them ends, halves the auto-reset
+        self._ahead: tuple[core.Batch, np.ndarray] | None = None
+        self._stale = np.zeros(0, dtype=bool)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         keys = self._reset_keys(seed, options)
@@ -165,10 +170,24 @@ class ApproachVectorEnv(_Base):
         b = self._batch
         n = self.num_envs
         self._names = _NAMES[b.activity]
+        self._stale = np.ones(n, dtype=bool)
+        self._start_ahead()
         info = {"end_reason": np.full(n, "", dtype=object), "activity": b.activity.copy(),
                 "activity_name": self._names.copy(), "distance": b.d.copy(), "A": a,
                 "disengagement": dis, "steps": np.zeros(n, dtype=np.int64)}
         return obs, _masked(info, n)
+
+    def _start_ahead(self) -> None:
+        """Start the next episode of every env whose started-ahead episode was used."""
+        idx = np.flatnonzero(self._stale)
+        keys = rng.episode_keys(self._base[idx], self._episode[idx] + np.uint64(1))
+        nb, nobs, _, _ = core.start(self.world, keys, self._fixed(idx))
+        if self._ahead is None or len(self._ahead[0]) != self.num_envs or idx.size == self.num_envs:
+            self._ahead = (nb, nobs)
+        else:
+            self._ahead[0].put(idx, nb)
+            self._ahead[1][idx] = nobs
+        self._stale[idx] = False
 
     def step(self, actions):
         b = self._batch
@@ -204,10 +223,14 @@ class ApproachVectorEnv(_Base):
             _final(info, final, idx, done, {k: info[k][idx] for k in _STEP_INFO})
             info["final_state"] = HandoverStates.zeros(n)
             info["final_state"].put(idx, HandoverStates.from_batch(b, idx, final))
-            nb, nobs, _, _ = core.start(self.world, self._next_keys(idx), self._fixed(idx))
-            b.put(idx, nb)
-            self._names[idx] = _NAMES[nb.activity]
-            obs[idx] = nobs
+            if self._stale[idx].any():
+                self._start_ahead()
+            ahead, ahead_obs = self._ahead
+            self._episode[idx] += np.uint64(1)
+            self._stale[idx] = True
+            b.put(idx, ahead.take(idx))
+            self._names[idx] = _NAMES[b.activity[idx]]
+            obs[idx] = ahead_obs[idx]
         truncated = code == core.TIMEOUT
         return obs, reward, done & ~truncated, truncated, info
 
