@@ -107,6 +107,13 @@ def check(cfg: Settings) -> None:
             reading(m, cfg.ar.steps(m))
         except ValueError as exc:
             raise config.keyed(ConfigError(f"[ar] {exc}"), f"ar.{m}_steps") from None
+    if cfg.ar.autocast_bf16 and cfg.ar.model != "gb":
+        from approach_rl.ar import train as ar_train  # torch: only for this setting
+
+        device = ar_train.resolve_device(cfg.ar.device)
+        if why := ar_train.bf16_fails(cfg.ar.model, device):
+            raise config.bad("ar.autocast_bf16", True, f"false on this machine: {device.type} cannot train "
+                             f"the {cfg.ar.model} under bfloat16 ({why[:100]})")
     if unknown_acts := [a for a in sim.user_model if a not in ACTIVITIES]:
         raise config.keyed(ConfigError(f"[sim.user_model]: {config.unknown('activity', unknown_acts, list(ACTIVITIES))}"),
                            f"sim.user_model.{unknown_acts[0]}")

@@ -132,3 +132,41 @@ def test_a_remote_cluster_may_be_named_on_the_command_line(in_tmp):
     (in_tmp / "approach-rl.toml").write_text('[ar]\ngrid_address = "auto"\n')
     assert settings.load().ar.grid_address == "auto"
     assert settings.load(ar={"grid_address": "203.0.113.5:6379"}).ar.grid_address == "203.0.113.5:6379"
+
+
+def test_bf16_autocast_is_probed_before_any_stage_runs(in_tmp, monkeypatch):
+    # oneDNN on a CPU without bf16 instructions has no bf16 LSTM: train-ar used to stop with a
+    # traceback at its first batch, after ingest had run
+    from approach_rl.ar import train as ar_train
+
+    (in_tmp / "approach-rl.toml").write_text("[ar]\nautocast_bf16 = true\ndevice = \"cpu\"\n")
+    seen = []
+
+    def fails(model, device):
+        seen.append((model, device.type))
+        return "could not create a primitive descriptor for the LSTM forward propagation primitive"
+
+    monkeypatch.setattr(ar_train, "bf16_fails", fails)
+    res = CliRunner().invoke(app, ["status"])
+    assert res.exit_code != 0 and "Traceback" not in res.output
+    assert "[ar] autocast_bf16 = true: expected false on this machine" in res.output
+    assert seen == [("lstm", "cpu")]
+    monkeypatch.setattr(ar_train, "bf16_fails", lambda model, device: None)
+    assert settings.load().ar.autocast_bf16
+
+
+def test_bf16_probe_reports_what_torch_says():
+    from approach_rl.ar import train as ar_train
+
+    cpu = torch.device("cpu")
+    for model in ("lstm", "cnn"):
+        why = ar_train.bf16_fails(model, cpu)
+        layer = torch.nn.LSTM(4, 4) if model == "lstm" else torch.nn.Conv1d(4, 4, 3)
+        try:  # the probe's verdict agrees with training a real layer
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                out = layer(torch.zeros(2, 4, 8) if model == "cnn" else torch.zeros(3, 2, 4))
+            (out[0] if isinstance(out, tuple) else out).float().sum().backward()
+            works = True
+        except RuntimeError:
+            works = False
+        assert (why is None) == works and (why is None or "\n" not in why)

@@ -129,8 +129,8 @@ class ArConfig:
     at most ``folds``). Results do not depend on it."""
     autocast_bf16: bool = False
     """Train under bfloat16 autocast (weights stay float32; validation and inference run in
-    float32). On this CPU it trains the 1024-step reading about 5x faster but the 100-step
-    camera reading about 25x slower, so it is off by default."""
+    float32). Off by default: it changes the numbers, and a CPU without bf16 instructions has no
+    bf16 LSTM (refused before any stage runs; docs/activity_recognition.md)."""
     grid: bool = False
     """Also run the paper's grid search over both layers' units (long: 121 pairs x folds)."""
     grid_units: tuple[Units, Units, Units] = (40, 100, 6)

@@ -42,6 +42,21 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def bf16_fails(model: str, device: torch.device) -> str | None:
+    """Why ``device`` cannot train ``model``'s layers under bfloat16 autocast (torch's first
+    line), or None. oneDNN on a CPU without bf16 instructions has no bf16 LSTM, and says so only
+    when the first batch runs: a two-step probe finds it before any stage does."""
+    layer = torch.nn.LSTM(4, 4, batch_first=True) if model == "lstm" else torch.nn.Conv1d(4, 4, 3)
+    x = torch.zeros(2, 4, 4, device=device)
+    try:
+        with torch.autocast(device.type, dtype=torch.bfloat16):
+            out = layer.to(device)(x)
+        (out[0] if isinstance(out, tuple) else out).float().sum().backward()
+    except RuntimeError as exc:
+        return str(exc).split(". ")[0].splitlines()[0] if str(exc) else type(exc).__name__
+    return None
+
+
 def cpu_threads(requested: int) -> int:
     return requested if requested > 0 else max(1, min(os.cpu_count() or 1, 8))
 
