@@ -40,7 +40,7 @@ SeedOpt = Annotated[
 ]
 DeviceOpt = Annotated[
     str | None,
-    typer.Option("--device", help="cpu or cuda (default: cuda when available, else cpu).", show_default=False),
+    typer.Option("--device", help="auto, cpu or cuda (default auto: cuda when torch sees one, else cpu).", show_default=False),
 ]
 
 DEFAULT_PATHS = Paths()

@@ -6,6 +6,7 @@ from typing import Annotated
 
 import typer
 from approach_rl import ingest, runner, settings
+from approach_rl.ingest.config import IngestConfig
 
 from ._common import (
     DEFAULT_PATHS,
@@ -13,6 +14,7 @@ from ._common import (
     ForceOpt,
     ProcessedDir,
     RawDir,
+    default,
     friendly_errors,
     make_paths,
 )
@@ -29,15 +31,18 @@ def command(
     processed_dir: ProcessedDir = DEFAULT_PATHS.processed,
     wearable_stride: Annotated[
         int | None,
-        typer.Option("--wearable-stride", help="Samples (32 Hz) between wearable windows [default: 256].", show_default=False),
+        typer.Option("--wearable-stride", help="Samples (32 Hz) between wearable windows."
+                     + default("ingest", IngestConfig(), "wearable_stride_samples"), show_default=False),
     ] = None,
     camera_stride: Annotated[
         int | None,
-        typer.Option("--camera-stride", help="Frames between camera windows [default: 20].", show_default=False),
+        typer.Option("--camera-stride", help="Frames between camera windows."
+                     + default("ingest", IngestConfig(), "camera_stride_frames"), show_default=False),
     ] = None,
     bad_frame: Annotated[
         str | None,
-        typer.Option("--bad-frame", help="Invalid OpenPose JSON frame: error or skip [default: error].", show_default=False),
+        typer.Option("--bad-frame", help="An invalid pose frame (OpenPose or COCO-17 JSON): error or skip."
+                     + default("ingest", IngestConfig(), "bad_frame"), show_default=False),
     ] = None,
     allow_outside_raw: Annotated[
         bool, typer.Option("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")

@@ -21,7 +21,7 @@ COMMAND_KWARGS = {
 
 @friendly_errors
 def command(
-    spec: Annotated[Path | None, typer.Argument(help="SPEC.toml: [sweep] name, seeds; [grid] \"sim.r2_form\" = [...].",
+    spec: Annotated[Path | None, typer.Argument(help="SPEC.toml: [sweep] name, seeds, quick, until, config, workers, executor; [grid] \"sim.r2_form\" = [...]; [[cases]] (docs/sweep.md).",
                                                 show_default=False)] = None,
     study: Annotated[str | None, typer.Option("--study", help="A built-in SPEC: " + ", ".join(grid.STUDIES) + " (docs/sweep.md).",
                                               show_default=False)] = None,

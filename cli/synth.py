@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 from approach_rl import runner, settings, synth
+from approach_rl.synth.config import SynthConfig
 
 from ._common import (
     DEFAULT_PATHS,
@@ -14,6 +15,7 @@ from ._common import (
     ForceOpt,
     ProcessedDir,
     SeedOpt,
+    default,
     friendly_errors,
     make_paths,
 )
@@ -28,11 +30,12 @@ COMMAND_KWARGS = {
 def command(
     out: Annotated[Path, typer.Option("--out", "-o", help="Raw folder to write (the later stages' --raw-dir).")] = DEFAULT_PATHS.raw,
     participants: Annotated[
-        int | None, typer.Option("--participants", help="Participants [default: 20].", show_default=False)
+        int | None, typer.Option("--participants", help="Participants." + default("synth", SynthConfig(), "participants"), show_default=False)
     ] = None,
     minutes: Annotated[
         float | None,
-        typer.Option("--minutes", help="Wearable minutes per activity per participant [default: 3].", show_default=False),
+        typer.Option("--minutes", help="Wearable minutes per activity per participant."
+                     + default("synth", SynthConfig(), "minutes"), show_default=False),
     ] = None,
     seed: SeedOpt = None,
     processed_dir: ProcessedDir = DEFAULT_PATHS.processed,

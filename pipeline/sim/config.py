@@ -69,8 +69,8 @@ class SimConfig:
     too_far_m: PosFloat = 7.0
     """Failure when the distance exceeds this. Open; 1 m beyond the farthest start (6 m)."""
     max_steps: PosInt = 50
-    """Step limit of a P1 episode (end reason ``timeout``, a failure). Open; the longest
-    sensible approach needs about 20 steps."""
+    """Step limit of a P1 episode (end reason ``timeout``, a failure). Open; the scripted
+    navigator's longest approach takes 18 steps (60,000 episodes)."""
     wearable_above_m: NonNegFloat = 2.5
     """The wearable recognizer is used when d > this, the camera otherwise (Sect. 3.3.1)."""
     wearable_scale: Annotated[float, In("(0, 1]")] = 0.75
