@@ -31,7 +31,7 @@ from approach_rl.ar import ArConfig
 from approach_rl.ar.cv import cross_validate
 from approach_rl.ar.data import as_sequence, load_windows, reading
 from approach_rl.ar.model import ArNet, predict_logits
-from approach_rl.ar.train import deterministic
+from approach_rl.ar.train import bf16_fails, deterministic
 from approach_rl.paths import Paths
 from approach_rl.settings import Settings
 from torch import nn
@@ -83,14 +83,17 @@ def bench_speed(cfg: ArConfig, seconds: float, threads: int, readings: dict[str,
     print(f"# speed: torch {torch.__version__}, {threads} threads, batch {cfg.batch_size}, units {cfg.units}")
     print(f"{'modality':9} {'reading':>12} {'train w/s':>10} {'bf16 train':>10} {'infer 1 thr':>11} {'infer {0} thr':>11}".format(threads))
     torch.set_num_threads(threads)
+    no_bf16 = bf16_fails("lstm", torch.device("cpu"))
+    if no_bf16:
+        print(f"# no bf16 column: {no_bf16}")
     for m, steps_list in readings.items():
         for steps in steps_list:
             s, f = reading(m, steps)
             tr = train_rate(s, f, cfg, seconds)
-            bf = train_rate(s, f, cfg, seconds, bf16=True)
+            bf = "n/a" if no_bf16 else f"{train_rate(s, f, cfg, seconds, bf16=True):.0f}"
             i1 = infer_rate(s, f, cfg, seconds, 1)
             i2 = infer_rate(s, f, cfg, seconds, threads)
-            print(f"{m:9} {f'{s} x {f}':>12} {tr:10.0f} {bf:10.0f} {i1:11.0f} {i2:11.0f}", flush=True)
+            print(f"{m:9} {f'{s} x {f}':>12} {tr:10.0f} {bf:>10} {i1:11.0f} {i2:11.0f}", flush=True)
 
 
 def bench_accuracy(cfg: ArConfig, data: Path, readings: dict[str, list[int]]) -> None:
