@@ -83,6 +83,22 @@ def test_sampling_follows_the_probabilities():
     assert np.bincount(explored, minlength=3) / 20_000 == pytest.approx([1 / 3] * 3, abs=0.02)
 
 
+def test_sampling_is_the_inverse_cdf_draw_exactly():
+    # sample() counts cumulative sums column by column for speed; it must pick the action the
+    # textbook cumsum form picks, bit for bit (training runs and their model files stay the same)
+    rng = np.random.default_rng(3)
+    for k in (2, 3, 4, 7):
+        for dtype in (np.float32, np.float64):
+            p = rng.dirichlet(np.full(k, 0.3), 5_000).astype(dtype)
+            p[::7] = np.eye(k)[rng.integers(k)]
+            u = rng.random(5_000)
+            u[::11], u[::13] = 0.0, np.nextafter(1.0, 0.0)
+            cdf = np.cumsum(p, axis=1)
+            want = np.minimum((u[:, None] * cdf[:, -1:] >= cdf).sum(axis=1), k - 1)
+            got = sample(p, u)
+            assert got.dtype == np.int64 and (got == want).all(), (k, dtype)
+
+
 def test_train_and_test_seeds_never_meet():
     n = 64
     train_seeds = {train_reset_seed(s, k, n) + i for s in range(3) for k in range(100) for i in range(n)}

@@ -112,10 +112,17 @@ class PolicyNet(nn.Module):
 
 
 def sample(p: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Inverse-CDF draws from each row of ``p`` given uniforms ``u`` (vectorised)."""
-    cdf = np.cumsum(p, axis=1)
-    a = (u[:, None] * cdf[:, -1:] >= cdf).sum(axis=1)
-    return np.minimum(a, p.shape[1] - 1).astype(np.int64)
+    """Inverse-CDF draws from each row of ``p`` given uniforms ``u``: the number of cumulative
+    sums at or below ``u`` x the row's total. Column by column (a handful of actions, thousands
+    of rows): numpy's ``cumsum`` and ``sum`` along a short last axis loop per row, 4x slower."""
+    cdf = [p[:, 0]]
+    for j in range(1, p.shape[1]):
+        cdf.append(cdf[-1] + p[:, j])
+    target = u * cdf[-1]
+    a = np.zeros(len(p), dtype=np.int64)
+    for c in cdf:
+        a += target >= c
+    return np.minimum(a, p.shape[1] - 1)
 
 
 def save_policy(net: PolicyNet, path: Path, meta: dict[str, Any]) -> Path:
