@@ -72,6 +72,8 @@ WorldSeed = Annotated[int, In("[0, 8388607]", "a larger seed would repeat a smal
 Episodes = Annotated[int, In("[1, 10000000000]", "10 billion episodes already take days at the "
                                                  "~36,000 episodes/s measured on 2 cores")]
 """A total of episodes (training or test)."""
+Threads = Annotated[int, In("[0, 1024]", "torch and the OS take a C int; more threads than cores only wait")]
+"""A thread or worker count (0 where it means one per core)."""
 
 
 class Invalid(ConfigError, ValueError):
@@ -218,6 +220,8 @@ def config_hash(cfg: Any) -> str:
 
 
 def _plain(obj: Any) -> Any:
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):  # [sim.user_model.PC]'s edits
+        return _plain(dataclasses.asdict(obj))
     if isinstance(obj, Mapping):
         return {str(k): _plain(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -280,7 +284,10 @@ def _coerce(tp: Any, value: Any, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise bad(key, value, "a number")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer of hundreds of digits
+            raise bad(key, f"{str(value)[:12]}... ({len(str(value))} digits)", "a number a float can hold") from None
     if tp is str:
         if not isinstance(value, str):
             raise bad(key, value, "a string")
@@ -363,9 +370,20 @@ def _template_table(cfg: Any, where: str, lines: list[str]) -> None:
         else:
             lines += tomli_w.dumps({f.name: plain}).rstrip().splitlines()
     for name, text, plain in subtables:
-        lines += ["", *_comment(_plain_text(text)), f"[{where}.{name}]", *tomli_w.dumps(plain).rstrip().splitlines()]
+        nested_plain: Any = {name: _unset_dropped(plain)}
+        for part in reversed(where.split(".")):  # tomli_w writes [where.name] or [where.name.PC]
+            nested_plain = {part: nested_plain}
+        lines += ["", *_comment(_plain_text(text)), *tomli_w.dumps(nested_plain).rstrip().splitlines()]
     for name, current in nested:
         _template_table(current, f"{where}.{name}", lines)
+
+
+def _unset_dropped(plain: Any) -> Any:
+    """``plain`` without its None values, which TOML cannot write: an unset key is left out
+    (``[sim.user_model.PC]`` holding only the edited keys)."""
+    if isinstance(plain, Mapping):
+        return {k: _unset_dropped(v) for k, v in plain.items() if v is not None}
+    return plain
 
 
 def _plain_text(doc: str) -> str:

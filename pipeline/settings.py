@@ -107,6 +107,13 @@ def check(cfg: Settings) -> None:
             reading(m, cfg.ar.steps(m))
         except ValueError as exc:
             raise config.keyed(ConfigError(f"[ar] {exc}"), f"ar.{m}_steps") from None
+    names = [a.lower() for a in cfg.ingest.activities]
+    if sorted(names) == sorted(a.lower() for a in ACTIVITIES) and names != [a.lower() for a in ACTIVITIES]:
+        # the label is the position: reordered, one activity's windows would train and feed
+        # another's stopping range in the simulation
+        raise config.bad("ingest.activities", list(cfg.ingest.activities),
+                         f"the paper's six in its order ({', '.join(ACTIVITIES)}): the simulation reads "
+                         "the labels by position")
     if cfg.ar.autocast_bf16 and cfg.ar.model != "gb":
         from approach_rl.ar import train as ar_train  # torch: only for this setting
 

@@ -68,3 +68,15 @@ def test_template_keeps_non_default_values_and_unset_fields():
     assert "# Step sizes." in text and "# Unset unless given." in text
     assert tomllib.loads(text) == {"t": {"steps_m": [1.5, float("inf")], "name": 'a"b'}}
     assert "# name =   (unset by default)" in config.template(Doc())
+
+
+def test_template_of_user_model_edits_reads_back(in_tmp):
+    # sweep writes each variant's config with config.template: [sim.user_model.PC] edits used
+    # to stop it with "ActivityOverride is not TOML serializable"
+    (in_tmp / "approach-rl.toml").write_text(
+        "[sim.user_model.PC]\nthreshold_m = 1.0\n[sim.user_model.TV]\nnear = [0.1, 0.2]\n")
+    cfg = settings.load()
+    text = config.template(cfg)
+    assert "[sim.user_model.PC]\nthreshold_m = 1.0" in text and "stopping_range_m" not in text.split("[sim.user_model.PC]")[1].split("[policy")[0]
+    (in_tmp / "again.toml").write_text(text)
+    assert config.to_dict(settings.load(in_tmp / "again.toml")) == config.to_dict(cfg)

@@ -50,6 +50,21 @@ def test_pool_errors(tmp_path):
         )
 
 
+def test_a_cache_of_other_activities_is_refused(tmp_path):
+    # the user model and P2's inputs are the paper's six by position: a reordered [ingest]
+    # activities list used to drive PC's stopping range with Phone's windows, silently
+    path = _write(tmp_path / "ar_predictions.h5")
+    with h5py.File(path, "a") as f:
+        f["camera"].attrs["activities"] = ["pc", "phone", "tv", "coffee", "iron", "couch"]
+        f["wearable"].attrs["activities"] = ["Phone", "PC", "TV", "Coffee", "Iron", "Couch"]
+    with pytest.raises(InputError, match=r"wearable: expected predictions for the paper's activities PC, Phone, "
+                       r"TV, Coffee, Iron, Couch in this order, got Phone, PC"):
+        PredictionPools.load(path)
+    with h5py.File(path, "a") as f:
+        f["wearable"].attrs["activities"] = ["PC", "Phone", "TV", "Coffee", "Iron", "Couch"]
+    assert PredictionPools.load(path).count.sum() == 120  # case does not matter
+
+
 def test_stand_in_accuracy_near_the_papers():
     pools = PredictionPools.stand_in()
     for m, (lo, hi) in enumerate([(0.88, 0.98), (0.93, 1.0)]):  # camera ~93%, wearable ~97%

@@ -170,3 +170,14 @@ def test_bf16_probe_reports_what_torch_says():
         except RuntimeError:
             works = False
         assert (why is None) == works and (why is None or "\n" not in why)
+
+
+def test_reordered_activities_are_refused_up_front(in_tmp):
+    (in_tmp / "approach-rl.toml").write_text(
+        '[ingest]\nactivities = ["Phone", "PC", "TV", "Coffee", "Iron", "Couch"]\n')
+    res = CliRunner().invoke(app, ["status"])
+    assert res.exit_code != 0 and "Traceback" not in res.output
+    assert "[ingest] activities" in res.output and "by position" in res.output
+    # another label set is the user's own (recognizers only); the simulation refuses its cache
+    (in_tmp / "approach-rl.toml").write_text('[ingest]\nactivities = ["walk", "sit", "stand"]\n')
+    assert settings.load().ingest.activities == ("walk", "sit", "stand")

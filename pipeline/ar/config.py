@@ -7,7 +7,7 @@ import importlib.util
 from dataclasses import dataclass
 from typing import Annotated, Literal
 
-from approach_rl.config import In, NonNegInt, PosFloat, PosInt, Seed, check_fields
+from approach_rl.config import In, NonNegInt, PosFloat, PosInt, Seed, Threads, check_fields
 
 MODALITIES: tuple[str, ...] = ("wearable", "camera")
 """The two recognizers, in the order they are trained and stored."""
@@ -120,11 +120,11 @@ class ArConfig:
     """Seed of fold assignment, weight initialisation and shuffling."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where to train: auto is cuda when available, else cpu."""
-    cpu_threads: NonNegInt = 1
+    cpu_threads: Threads = 1
     """torch threads on CPU (0: all cores, up to 8). One: a second thread gains this small LSTM
     little and loses badly when the cores are shared (docs/activity_recognition.md). Fixed per
     run, so a seed gives the same numbers on one machine."""
-    fold_workers: NonNegInt = 0
+    fold_workers: Threads = 0
     """Cross-validation folds trained at once on CPU, each on its own thread (0: one per core,
     at most ``folds``). Results do not depend on it."""
     autocast_bf16: bool = False
@@ -141,7 +141,7 @@ class ArConfig:
     """Where the grid's (units pair, fold) fits run: local worker processes, Ray tasks (on a
     cluster with ``grid_address``; docs/sweep.md), or this process one at a time. The rows do
     not depend on it: every fit runs on ``cpu_threads`` threads from its own seeded stream."""
-    grid_workers: NonNegInt = 0
+    grid_workers: Threads = 0
     """Local grid fits at once (0: one per core)."""
     grid_address: str = ""
     """Ray: ``auto`` or HOST:PORT joins a running cluster; empty starts a local instance."""

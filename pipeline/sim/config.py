@@ -134,9 +134,18 @@ class SimConfig:
             (all(m >= 0 for m, _ in self.actions.values()), f"actions: moves must be >= 0, got {self.actions}"),
             (self.turn_deg > 0 and {t > 0 for _, t in self.actions.values() if t} == {True, False},
              f"actions: expected a left (> 0) and a right (< 0) turn, got {self.actions}"),
-            (len({n[:1] for n in self.actions}) == len(self.actions),
-             f"actions: names must start with distinct letters, got {list(self.actions)}"),
+            (all(self.actions) and len({n[:1] for n in self.actions}) == len(self.actions),
+             f"actions: names must be non-empty and start with distinct letters, got {list(self.actions)}"),
             (len(self.last_steps_m) >= 1, "last_steps_m must not be empty"),
+            (not self.last_steps_m or self.last_steps_m[0] == 0.0,
+             f"last_steps_m must start with 0.0 (P2 may stay: Impact and Table 4's \"0\" row count "
+             f"the steps beyond it), got {list(self.last_steps_m)}"),
+            (self.r1_success > self.r1_failure,
+             f"r1_success ({self.r1_success}) must exceed r1_failure ({self.r1_failure}): P1 would learn to fail"),
+            (self.camera_falloff_m >= self.wearable_above_m,
+             f"camera_falloff_m ({self.camera_falloff_m}) must be at least wearable_above_m "
+             f"({self.wearable_above_m}): A(t) = p x (1 - d / camera_falloff_m) would turn negative where "
+             "the camera is used, and rewards with it"),
             (list(self.last_steps_m) == sorted(set(self.last_steps_m)),
              f"last_steps_m must increase without repeats, got {list(self.last_steps_m)}"),
             (all(abs(t) < 180 for _, t in self.actions.values()), f"actions: turns must be in (-180, 180), got {self.actions}"),

@@ -141,6 +141,14 @@ class PredictionPools:
                     continue
                 if not isinstance(f.get(m), h5py.Group) or "proba" not in f[m] or "y" not in f[m]:
                     raise InputError(f"{path}: expected group {m}/ with datasets proba and y, got {sorted(f)}")
+                names = [str(a) for a in f[m].attrs.get("activities", ACTIVITIES)]
+                if [a.lower() for a in names] != [a.lower() for a in ACTIVITIES]:
+                    # the simulation's user model, Tables 1-2 and P2's inputs are the paper's
+                    # six activities by position: other labels would drive the wrong ranges
+                    raise InputError(f"{path}: {m}: expected predictions for the paper's activities "
+                                     f"{', '.join(ACTIVITIES)} in this order, got {', '.join(names)}: "
+                                     "the simulation models those six; set [ingest] activities to them "
+                                     "and rerun `approach-rl ingest` and `approach-rl train-ar`")
                 per[m] = (f[m]["proba"][()], f[m]["y"][()])
                 sources[m] = str(path)
             if not per:
