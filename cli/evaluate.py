@@ -56,7 +56,7 @@ def command(
                                           "confidence_level": confidence_level})
     paths = make_paths(raw_dir, processed_dir, models_dir, reports_dir)
     # before training the other reading's P2 (seconds to minutes) for a run that cannot finish
-    evaluate_stage.check_policies(paths, other=False)
+    evaluate_stage.check_policies(paths, cfg.sim, other=False)
     # the report shows P2 under both readings of Eq. 6: the other one is trained (once, cached)
     runner.run_stage(policy.other_reading_stage(), cfg, paths=paths)
     runner.run_stage(evaluate.STAGE, cfg, paths=paths, force=force)

@@ -68,7 +68,9 @@ NonNegFloat = Annotated[float, In("[0, inf)")]
 Fraction = Annotated[float, In("[0, 1]")]
 Seed = NonNegInt
 # a seed s owns the episode seeds from 2 s 2**40 on, and keys wrap at 2**64
-WorldSeed = Annotated[int, In("[0, 8388607]", "a larger seed would repeat a smaller seed's worlds")]
+WORLD_SEED_MAX = 8388607
+"""2**23 - 1: seed s owns the episode seeds from 2 s 2**40, and keys wrap at 2**64."""
+WorldSeed = Annotated[int, In(f"[0, {WORLD_SEED_MAX}]", "a larger seed would repeat a smaller seed's worlds")]
 Episodes = Annotated[int, In("[1, 10000000000]", "10 billion episodes already take days at the "
                                                  "~36,000 episodes/s measured on 2 cores")]
 """A total of episodes (training or test)."""

@@ -183,3 +183,43 @@ def test_extra_policy_seeds_are_tested_and_get_intervals(in_tmp, world, monkeypa
     stages.record("train-policy p1", stages.StageSpec({}, outputs=[paths.policy_model("p1")]),
                   paths)
     assert [s for s, _, _ in policy_pairs(paths)] == [0]
+
+
+def test_policies_for_other_actions_stop_evaluate_before_p2_other_trains(in_tmp, world):
+    # the CLI used to retrain and overwrite p2_other.pt first, then fail on p2.pt's outputs
+    import approach_rl.policy.net as net
+
+    paths = Paths()
+    world(paths)
+    paths.models.mkdir(parents=True, exist_ok=True)
+    for which, k in (("p1", 3), ("p2", 4)):
+        net.save_policy(net.PolicyNet(k, 12), paths.policy_model(which), {"sim_config": {}})
+    (in_tmp / "approach-rl.toml").write_text("[sim]\nlast_steps_m = [0.0, 0.3]\n" + TINY_P2)
+    result = runner.invoke(app, ["evaluate", "--episodes", "10"])
+    assert result.exit_code != 0 and "Traceback" not in result.output
+    assert "models/p2.pt: expected a policy for last_step_0.0m, last_step_0.3m" in " ".join(result.output.split())
+    assert not paths.policy_model("p2_other").exists()
+
+
+def test_a_policy_trained_in_another_world_is_named(in_tmp, world, monkeypatch):
+    import approach_rl.policy.net as net
+    from approach_rl import config
+    from approach_rl.evaluate.stage import check_policies
+    from approach_rl.sim.config import SimConfig
+
+    paths = Paths()
+    paths.models.mkdir(parents=True, exist_ok=True)
+    for which, k in (("p1", 3), ("p2", 4)):
+        net.save_policy(net.PolicyNet(k, 12), paths.policy_model(which),
+                        {"sim_config": config.to_dict(SimConfig())})
+    said = []
+    monkeypatch.setattr("approach_rl.evaluate.stage.warn", said.append)
+    check_policies(paths, SimConfig(), other=False)
+    assert said == []
+    # a P2-only setting: P1 does not read it, so only P2 is named
+    check_policies(paths, SimConfig(r2_form="literal"), other=False)
+    assert len(said) == 1 and "models/p2.pt was trained in another world ([sim] r2_form" in said[0]
+    said.clear()
+    check_policies(paths, SimConfig(fov_deg=30.0), other=False)
+    assert [s.split(" was ")[0] for s in said] == ["models/p1.pt", "models/p2.pt"]
+    assert "fov_deg 55.0 -> 30.0" in said[0] and "approach-rl train-policy p1" in said[0]

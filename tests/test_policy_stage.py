@@ -193,3 +193,15 @@ def test_p2_test_json_and_the_report_print_the_same_figures(paper_project):
                 "p2_share_best_constant_to_oracle", "p2_share_lookup_to_bayes",
                 "p2_share_random_to_oracle", "p1p2_success_rate_pct", "impact_pct"):
         assert p2[key] == rep.headline[key], key
+
+
+def test_seeds_past_the_last_world_seed_are_refused_before_training(tmp_path, monkeypatch):
+    # the third seed used to fail after two had trained and replaced models/p1.pt
+    from approach_rl.cli.main import app
+    from typer.testing import CliRunner
+
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, ["train-policy", "p1", "--seed", "8388606", "--seeds", "3"])
+    assert res.exit_code != 0 and "Traceback" not in res.output
+    assert "[policy.p1] seed = 8388606: expected at most 8388605 with --seeds 3" in " ".join(res.output.split())
+    assert not (tmp_path / "models").exists() or not any((tmp_path / "models").iterdir())

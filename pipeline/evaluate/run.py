@@ -27,7 +27,7 @@ if TYPE_CHECKING:
 def execute(settings: Settings, paths: Paths) -> Report:
     """Play ``[evaluate] episodes`` test episodes and write reports/."""
     cfg = settings.evaluate
-    check_policies(paths)
+    check_policies(paths)  # the CLI checked the actions and warned of a changed world
     world = load_world(paths, sim_cfg=settings.sim)
     pairs = policy_pairs(paths, all_seeds=cfg.all_seeds)
     info(f"evaluate: {cfg.episodes:,} test episodes (seed {cfg.seed})"

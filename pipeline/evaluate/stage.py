@@ -8,11 +8,13 @@ from typing import TYPE_CHECKING
 
 import approach_rl.config as configlib  # not `config`: that name is our submodule
 from approach_rl import errors, policy, stages
+from approach_rl.console import warn
 from approach_rl.evaluate.seeds import policy_pairs
 from approach_rl.paths import Paths
 
 if TYPE_CHECKING:  # annotations only: settings imports this package
     from approach_rl.settings import Settings
+    from approach_rl.sim.config import SimConfig
 
 
 TABLES: tuple[str, ...] = ("table3", "table4", "fig4", "proxemics", "end_reasons")
@@ -39,15 +41,29 @@ def episodes_csv(paths: Paths) -> Path:
     return tables_dir(paths) / "episodes.csv"
 
 
-def check_policies(paths: Paths, *, other: bool = True) -> None:
+def check_policies(paths: Paths, sim_cfg: SimConfig | None = None, *, other: bool = True) -> None:
     """The policy files evaluate plays exist, or one line saying what to run: P1 and P2 first
-    (the CLI checks them before it trains the other reading's P2), then that P2."""
+    (the CLI checks them before it trains the other reading's P2), then that P2. With
+    ``sim_cfg``, P1 and P2 must also be policies for its actions (else the same line), and a
+    warning names the ``[sim]`` settings that changed since they were trained: evaluating a
+    policy in another world is allowed (a robustness test) but must not pass unnoticed."""
+    from approach_rl.policy.net import action_names, load_policy  # torch: when evaluate runs
+
     for which in ("p1", "p2"):
-        if not paths.policy_model(which).exists():
+        path = paths.policy_model(which)
+        if not path.exists():
             raise errors.MissingArtifactError(
-                f"{paths.policy_model(which)} not found: evaluate needs a trained P1 and P2; run "
+                f"{path} not found: evaluate needs a trained P1 and P2; run "
                 f"`approach-rl run` for every stage, `approach-rl train-policy {which}` for this one, or "
                 "`approach-rl status` to see what is missing")
+        if sim_cfg is None:
+            continue
+        trained = load_policy(path, action_names(which, sim_cfg)).meta.get("sim_config")
+        now = policy.sim_hash_config(sim_cfg, which)
+        if isinstance(trained, dict) and (changed := stages.config_changes(
+                policy.sim_hash_config_of(trained, which), now)):
+            warn(f"{path} was trained in another world ([sim] {changed}): evaluating it in this one; "
+                 f"run `approach-rl train-policy {which}` (or `approach-rl run`) to retrain it")
     if other and not paths.policy_model(policy.OTHER_P2).exists():
         raise errors.missing(paths.policy_model(policy.OTHER_P2), "train-policy p2-other")
 

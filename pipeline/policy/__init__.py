@@ -17,6 +17,8 @@ from approach_rl.policy.stage import (
     other_reading,
     other_reading_stage,
     outputs,
+    sim_hash_config,
+    sim_hash_config_of,
     spec,
     train_stage,
 )
@@ -42,6 +44,8 @@ __all__ = [
     "other_reading_stage",
     "outputs",
     "save_policy",
+    "sim_hash_config",
+    "sim_hash_config_of",
     "spec",
     "train",
     "train_stage",

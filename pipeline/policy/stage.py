@@ -65,16 +65,23 @@ They stay out of P1's stage hash, so changing them re-trains P2 only."""
 
 def sim_hash_config(sim_cfg: Any, which: str) -> dict[str, Any]:
     """The part of the ``[sim]`` config that ``which``'s stage depends on."""
-    conf = config.to_dict(sim_cfg)
-    if which == "p1":
-        conf = {k: v for k, v in conf.items() if k not in P2_ONLY_SIM_FIELDS}
-    return conf
+    return sim_hash_config_of(config.to_dict(sim_cfg), which)
+
+
+def sim_hash_config_of(conf: dict[str, Any], which: str) -> dict[str, Any]:
+    """:func:`sim_hash_config` of a ``[sim]`` table already as a dict (a model file's)."""
+    return {k: v for k, v in conf.items() if k not in P2_ONLY_SIM_FIELDS} if which == "p1" else dict(conf)
 
 
 def spec(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
          stem: str | None = None) -> stages.StageSpec:
     """What ``train-policy <which>`` depends on and writes (the sim config is part of it);
     ``stem``: its files' name when not ``which``."""
+    first = settings.policy.get(which).seed
+    if seeds > 1 and first + seeds - 1 > config.WORLD_SEED_MAX:
+        # checked here, before the first seed trains and replaces models/<which>.pt
+        raise config.bad(f"policy.{which}.seed", first, f"at most {config.WORLD_SEED_MAX - seeds + 1} with --seeds "
+                         f"{seeds} (seeds {first} .. {first + seeds - 1}; the largest is {config.WORLD_SEED_MAX})")
     conf: dict[str, Any] = {"policy": config.to_dict(settings.policy.get(which)),
                             "sim": sim_hash_config(settings.sim, which), "seeds": seeds}
     inputs = [paths.user_model] + ([paths.ar_predictions] if paths.ar_predictions.exists() else [])
