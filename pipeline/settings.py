@@ -114,6 +114,11 @@ def check(cfg: Settings) -> None:
         raise config.bad("ingest.activities", list(cfg.ingest.activities),
                          f"the paper's six in its order ({', '.join(ACTIVITIES)}): the simulation reads "
                          "the labels by position")
+    if cfg.ar.device == "cuda":
+        import torch  # only for this setting
+
+        if not torch.cuda.is_available():  # else synth and ingest ran first, then train-ar stopped
+            raise config.bad("ar.device", "cuda", "\"cpu\" or \"auto\" on this machine: torch sees no CUDA device")
     if cfg.ar.autocast_bf16 and cfg.ar.model != "gb":
         from approach_rl.ar import train as ar_train  # torch: only for this setting
 

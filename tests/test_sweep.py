@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -111,6 +112,21 @@ def test_spec_file_and_seeds(tmp_path):
     assert (cfg.policy.p1.seed, cfg.policy.p2.seed) == (base.policy.p1.seed + 2, base.policy.p2.seed + 2)
     assert (cfg.synth, cfg.ar, cfg.evaluate) == (base.synth, base.ar, base.evaluate)
     assert cfg.sim == dataclasses.replace(base.sim, r2_form="product")
+
+
+@pytest.mark.parametrize("line, message", [
+    ('quick = "false"', 'quick = "false": expected true or false'),  # bool("false") ran a quick sweep
+    ("seeds = 2.7", "seeds = 2.7: expected an integer >= 1"),  # int(2.7) ran 2 seeds
+    ("seeds = 0", "seeds = 0: expected an integer >= 1"),
+    ('workers = "2"', 'workers = "2": expected an integer >= 0'),
+    ("name = 5", "name = 5: expected a folder name"),
+    ("config = 5", "config = 5: expected a path"),
+])
+def test_spec_values_of_the_wrong_type_are_refused(tmp_path, line, message):
+    spec = tmp_path / "s.toml"
+    spec.write_text(f'[sweep]\n{line}\n[grid]\n"sim.r2_form" = ["literal", "product"]\n')
+    with pytest.raises(ConfigError, match=re.escape(f"[sweep] {message}")):
+        grid.read_spec(spec)
 
 
 @pytest.fixture(scope="module")
@@ -343,3 +359,11 @@ def test_a_link_planted_at_a_variants_log_fails_that_variant_only(tmp_path):
     out = run_variant(str(vdir), str(tmp_path / "raw"), str(tmp_path / "store"), "synth", None)
     assert "expected a file approach-rl writes, got a symbolic link" in out["error"]
     assert victim.read_text() == "mine\n"
+
+
+def test_a_sweep_may_not_name_a_remote_cluster(tmp_path):
+    # every variant failed after the shared stages ran, reading back its own approach-rl.toml
+    with pytest.raises(ConfigError, match=r'ar.grid_address = "10.0.0.1:6379": expected "" or "auto" in a sweep'):
+        prepare("s", [grid.Variant({"ar.grid_address": "10.0.0.1:6379"}, 0)], tmp_path, None, True)
+    assert not (tmp_path / "s").exists()
+    assert resolve(grid.Variant({"ar.grid_address": "auto"}, 0), None, True).ar.grid_address == "auto"

@@ -148,3 +148,14 @@ def test_cached_and_never_overwrites_a_users_raw_folder(tmp_path, in_tmp):
 def test_bad_config_is_an_error():
     res = runner.invoke(app, ["synth", "--participants", "0"])
     assert res.exit_code == 2 and "[synth] participants = 0: expected an integer in [1, inf)" in res.output
+
+
+@pytest.mark.parametrize("args, message", [
+    # 0.001 min used to stop synth with an IndexError (a clip of no frames)
+    (["--minutes", "0.001"], "[synth]: minutes: expected at least 0.533 (32 s, one 1024-sample wearable window)"),
+    (["--minutes", "0.3"], "got 0.3"),
+])
+def test_sizes_without_a_window_are_refused(in_tmp, args, message):
+    res = runner.invoke(app, ["synth", *args])
+    assert res.exit_code == 2 and "Traceback" not in res.output and message in " ".join(res.output.split())
+    assert not (in_tmp / "data").exists()

@@ -181,3 +181,12 @@ def test_reordered_activities_are_refused_up_front(in_tmp):
     # another label set is the user's own (recognizers only); the simulation refuses its cache
     (in_tmp / "approach-rl.toml").write_text('[ingest]\nactivities = ["walk", "sit", "stand"]\n')
     assert settings.load().ingest.activities == ("walk", "sit", "stand")
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has CUDA")
+def test_cuda_without_cuda_is_refused_before_synth_runs(in_tmp):
+    (in_tmp / "approach-rl.toml").write_text('[ar]\ndevice = "cuda"\n')
+    res = CliRunner().invoke(app, ["run", "--quick"])
+    assert res.exit_code != 0 and "Traceback" not in res.output
+    assert '[ar] device = "cuda": expected "cpu" or "auto" on this machine' in " ".join(res.output.split())
+    assert not (in_tmp / "data").exists()

@@ -18,7 +18,7 @@ def check_foldable(y: np.ndarray, groups: np.ndarray, activities: tuple[str, ...
         if n_groups < k:
             raise errors.InputError(
                 f"{where}: expected at least {k} participants for {k} grouped folds, got {n_groups}: "
-                "lower [ar] folds or use split_kinds = [\"random\"]"
+                "lower [ar] folds or use split_kinds = [\"random\"] with cache_split = \"random\""
             )
         for c in np.unique(y):
             n = len(np.unique(groups[y == c]))
@@ -26,7 +26,7 @@ def check_foldable(y: np.ndarray, groups: np.ndarray, activities: tuple[str, ...
                 raise errors.InputError(
                     f"{where}: class '{activities[c]}' has {n} participant, fewer than the 2 grouped "
                     "folds need (one to train on, one to test on): record it with another participant "
-                    "or use [ar] split_kinds = [\"random\"]"
+                    "or use [ar] split_kinds = [\"random\"] with cache_split = \"random\""
                 )
         return
     for c in np.unique(y):

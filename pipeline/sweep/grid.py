@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from approach_rl import config
 from approach_rl.errors import ConfigError
 
 if sys.version_info >= (3, 11):
@@ -106,6 +107,15 @@ def parse_sets(sets: list[str]) -> dict[str, list[Any]]:
     return grid
 
 
+SPEC_KEYS: dict[str, tuple[type, str]] = {
+    "name": (str, "a folder name (a string)"), "seeds": (int, "an integer >= 1"),
+    "quick": (bool, "true or false"), "until": (str, "a stage name (a string)"),
+    "config": (str, "a path to a TOML file (a string)"), "workers": (int, "an integer >= 0"),
+    "executor": (str, '"local", "ray" or "inline"'),
+}
+"""The ``[sweep]`` table of a SPEC.toml: each key's type and how its error says it."""
+
+
 def read_spec(path: Path) -> tuple[dict[str, Any], dict[str, list[Any]]]:
     """A SPEC.toml: ``[sweep]`` (name, seeds, quick, until, config), ``[grid]``
     (``"sim.r2_form" = ["literal", "product"]``; a scalar is a one-value axis) and any number of
@@ -122,9 +132,13 @@ def read_spec(path: Path) -> tuple[dict[str, Any], dict[str, list[Any]]]:
     if extra:
         raise ConfigError(f"{path}: unknown table(s) {', '.join(extra)}; expected [sweep], [grid] and [[cases]]")
     opts = dict(doc.get("sweep", {}))
-    known = {"name", "seeds", "quick", "until", "config", "workers", "executor"}
-    if bad := sorted(set(opts) - known):
-        raise ConfigError(f"{path}: [sweep] unknown key(s) {', '.join(bad)}; known: {', '.join(sorted(known))}")
+    if bad := sorted(set(opts) - set(SPEC_KEYS)):
+        raise ConfigError(f"{path}: [sweep] unknown key(s) {', '.join(bad)}; known: {', '.join(sorted(SPEC_KEYS))}")
+    for key, (kind, what) in SPEC_KEYS.items():
+        # bool("false") is True and int(2.7) is 2: a wrong type must not run another sweep
+        if key in opts and (not isinstance(opts[key], kind) or isinstance(opts[key], bool) != (kind is bool)
+                            or (kind is int and opts[key] < (1 if key == "seeds" else 0))):
+            raise ConfigError(f"{path}: [sweep] {key} = {config.show(opts[key])}: expected {what}")
     grid = {k: (v if isinstance(v, list) else [v]) for k, v in doc.get("grid", {}).items()}
     for k, v in grid.items():
         if "." not in k or not v:

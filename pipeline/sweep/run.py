@@ -57,6 +57,12 @@ class SweepResult:
 def resolve(v: Variant, config_file: Path | None, quick: bool) -> settings.Settings:
     """The variant's settings: the file <- --quick <- its overrides, then its seed k added to
     each policy seed (the configured value + k, so seed 0 is the configured run)."""
+    if v.overrides.get("ar.grid_address", "") not in ("", "auto"):
+        # each variant reads its settings back from its approach-rl.toml, which may not name
+        # a remote cluster (settings.load): refused here, before any variant runs
+        raise ConfigError(f"ar.grid_address = {config.show(v.overrides['ar.grid_address'])}: expected \"\" or "
+                          "\"auto\" in a sweep (a variant's config file may not name a remote Ray cluster); "
+                          "use grid_address = \"auto\" with RAY_ADDRESS=HOST:PORT")
     cfg = settings.load(config_file, quick=quick, **tables(v.overrides))
     seeded = {k: _get(cfg, k) + v.seed for k in SEED_KEYS}
     return settings.load(config_file, quick=quick, **tables({**v.overrides, **seeded}))

@@ -6,6 +6,11 @@ from dataclasses import dataclass
 from typing import Annotated
 
 from approach_rl.config import In, NonNegFloat, PosFloat, PosInt, Seed, check_fields
+from approach_rl.ingest.config import (
+    CAMERA_WINDOW_FRAMES,
+    WEARABLE_RATE_HZ,
+    WEARABLE_WINDOW_SAMPLES,
+)
 
 
 @dataclass(frozen=True)
@@ -37,3 +42,16 @@ class SynthConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        # too short, ingest cuts no windows (or synth draws an empty clip) and train-ar stops
+        # later, blaming ingest
+        seconds = self.minutes * 60
+        need_s = WEARABLE_WINDOW_SAMPLES / WEARABLE_RATE_HZ
+        if seconds < need_s:
+            raise ValueError(f"minutes: expected at least {need_s / 60:.3f} ({need_s:g} s, one "
+                             f"{WEARABLE_WINDOW_SAMPLES}-sample wearable window), got {self.minutes}")
+        # a clip under CAMERA_WINDOW_FRAMES frames is allowed (ingest warns; a wearable-only
+        # demo), one of no frames is not: there is nothing to film
+        if round(seconds * self.camera_clip_fraction * self.camera_fps) < 1:
+            raise ValueError(f"minutes x 60 x camera_clip_fraction x camera_fps: expected at least one "
+                             f"frame a clip ({CAMERA_WINDOW_FRAMES} for a camera window), got "
+                             f"{seconds * self.camera_clip_fraction * self.camera_fps:.2g}")
