@@ -16,7 +16,7 @@ from typing import Any
 
 from approach_rl import ar, evaluate, ingest, policy, stages, synth
 from approach_rl.console import console, info
-from approach_rl.errors import ApproachRLError, InputError, MissingArtifactError
+from approach_rl.errors import ApproachRLError, ConfigError, InputError, MissingArtifactError
 from approach_rl.evaluate.markdown import number, percent
 from approach_rl.evaluate.stage import headline_json
 from approach_rl.paths import Paths
@@ -132,7 +132,7 @@ def run(cfg: Settings, *, paths: Paths = Paths(), force: bool = False,
     """
     names = [s.name for s in STAGES]
     if until is not None and until not in names:
-        raise ApproachRLError(f"--until: expected one of {', '.join(names)}, got {until!r}")
+        raise ConfigError(f"--until: expected one of {', '.join(names)}, got {until!r}")
     with stages.folder_lock(paths):  # held throughout: a second run would see half our data
         return _run(cfg, paths, force, until)
 

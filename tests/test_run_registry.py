@@ -90,8 +90,9 @@ def test_a_single_stage_runs_through_the_same_check(toys, capsys):
 
 def test_until_stops_early_and_rejects_unknown_stage(toys):
     assert runner.run(settings.load(), until="toy_a").ran == ["toy_a"]
+    # a bad --until is a setting like any other: exit 2, as for every config error
     result = cli.invoke(app, ["run", "--until", "nope"])
-    assert result.exit_code == 1 and "--until: expected one of toy_a, toy_b" in result.output
+    assert result.exit_code == 2 and "--until: expected one of toy_a, toy_b" in result.output
 
 
 def test_failed_stage_is_reported_with_its_message(toys, monkeypatch):

@@ -48,3 +48,16 @@ def test_callable_navigator_and_giving_up():
         spinner.reset(seed=0)
     with pytest.raises(ValueError, match="navigator"):
         LastStepVectorEnv(2, navigator="p9")
+
+
+def test_a_navigator_that_cannot_succeed_is_named_with_how_it_failed():
+    # max_steps = 1: no approach reaches a stopping range; the message says how they ended
+    from approach_rl.errors import ApproachRLError
+    from approach_rl.sim import core, rollout
+    from approach_rl.sim.config import SimConfig
+    from approach_rl.sim.navigator import resolve_navigator
+
+    w = core.World.build(SimConfig(max_steps=1, navigator_max_attempts=3))
+    with pytest.raises(ApproachRLError, match=r"failed 3 approaches in a row for 50 of 50 hand-overs "
+                       r"\(the last tries ended 100% timeout\).*max_steps"):
+        rollout.generate_handovers(w, rollout.seed_keys(0, 50), resolve_navigator("scripted", w.cfg))

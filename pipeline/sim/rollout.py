@@ -143,8 +143,13 @@ def generate_handovers(world: core.World, keys: np.ndarray, navigator: Actor, *,
         out.put(pending[ok], ep.final.take(np.flatnonzero(ok)))
         pending = pending[~ok]
     if pending.size:
+        codes = np.bincount(ep.end_code[~ok], minlength=len(core.END_REASONS))
+        how = ", ".join(f"{100 * c / codes.sum():.0f}% {core.END_REASONS[i]}"
+                        for i, c in enumerate(codes) if c)
         raise ApproachRLError(
-            f"the navigator failed {world.cfg.navigator_max_attempts} approaches in a row; "
-            "expected it to reach the stopping range (check the navigator or [sim] "
-            "navigator_max_attempts)")
+            f"the navigator failed {world.cfg.navigator_max_attempts} approaches in a row for "
+            f"{pending.size} of {n} hand-overs (the last tries ended {how}); expected it to reach "
+            "a stopping range: a P1 that rarely succeeds (see its test success), or [sim] settings no "
+            "approach can meet (max_steps, fov_deg, start, room_radius_m) do this; "
+            "[sim] navigator_max_attempts sets the tries")
     return out
