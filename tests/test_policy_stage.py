@@ -205,3 +205,13 @@ def test_seeds_past_the_last_world_seed_are_refused_before_training(tmp_path, mo
     assert res.exit_code != 0 and "Traceback" not in res.output
     assert "[policy.p1] seed = 8388606: expected at most 8388605 with --seeds 3" in " ".join(res.output.split())
     assert not (tmp_path / "models").exists() or not any((tmp_path / "models").iterdir())
+
+
+def test_fewer_episodes_than_one_update_train_one_update_and_say_so(paper_project):
+    r = runner.invoke(app, ["train-policy", "p1", "--episodes", "100", "--episodes-per-update", "256",
+                            "--test-episodes", "100"])
+    assert r.exit_code == 0, r.output
+    assert "episodes = 100 is less than one update (episodes_per_update = 256): training 256 episodes" \
+        in " ".join(r.output.split())
+    test = json.loads((paper_project.reports / "policy" / "p1_test.json").read_text())
+    assert test["training"]["episodes"] == 256

@@ -43,6 +43,8 @@ class EvaluateConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if len(set(self.figures)) != len(self.figures):
+            raise ValueError(f"figures: expected distinct names, got {list(self.figures)}")
         unknown = sorted(set(self.figures) - set(FIGURES))
         if unknown:
             raise ValueError(

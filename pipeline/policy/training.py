@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from approach_rl import atomic, config, errors, stages
-from approach_rl.console import info
+from approach_rl.console import info, warn
 from approach_rl.paths import Paths
 from approach_rl.policy import curves, scoring
 from approach_rl.policy.collect import P1Collector, P2Collector
@@ -76,6 +76,10 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
     """
     pcfg, nav = settings.policy.get(which), settings.policy.navigator
     world = load_world(paths, sim_cfg=settings.sim)
+    if pcfg.episodes < pcfg.episodes_per_update:  # training runs whole updates
+        warn(f"[policy.{which}] episodes = {pcfg.episodes:,} is less than one update "
+             f"(episodes_per_update = {pcfg.episodes_per_update:,}): training "
+             f"{pcfg.episodes_per_update:,} episodes; lower episodes_per_update to train fewer")
     st = spec(settings, paths, which=which, seeds=seeds, stem=stem)
     stem = stem or which
     handover = _navigator(which, nav, paths, settings.sim)
