@@ -74,7 +74,7 @@ def load(config_file: str | Path | None = None, *, quick: bool = False,
         # this process unpickles what the cluster's tasks return: a config file (perhaps someone
         # else's) must not choose a remote one
         raise ConfigError(f"{config_file or config.DEFAULT_CONFIG_FILE}: [ar] grid_address: expected \"\" or "
-                          f"\"auto\" in a config file, got {address!r}; name a remote Ray cluster on the "
+                          f"\"auto\" in a config file, got {config.show(address)}; name a remote Ray cluster on the "
                           "command line (train-ar --address HOST:PORT), or with grid_address = \"auto\" in "
                           "the environment (RAY_ADDRESS=HOST:PORT, which Ray reads first)")
     flags = _merge({}, tables)

@@ -7,7 +7,7 @@ import importlib.util
 from dataclasses import dataclass
 from typing import Annotated, Literal
 
-from approach_rl.config import In, NonNegInt, PosFloat, PosInt, Seed, Threads, check_fields
+from approach_rl.config import In, NonNegInt, PosFloat, PosInt, Seed, Threads, check_fields, show
 
 MODALITIES: tuple[str, ...] = ("wearable", "camera")
 """The two recognizers, in the order they are trained and stored."""
@@ -157,10 +157,10 @@ class ArConfig:
                 )
         if self.cache_split not in self.split_kinds:
             raise ValueError(
-                f"cache_split: {self.cache_split!r} must be one of split_kinds {list(self.split_kinds)}"
+                f"cache_split: {show(self.cache_split)} must be one of split_kinds {show(list(self.split_kinds))}"
             )
         if self.grid and self.model != "lstm":
-            raise ValueError(f"grid: the units grid searches the LSTM's units; with model = {self.model!r} "
+            raise ValueError(f"grid: the units grid searches the LSTM's units; with model = {show(self.model)} "
                              "every pair would train the same net: set model = \"lstm\" or grid = false")
         if not self.early_stopping and self.model == "gb":
             raise ValueError("early_stopping: the trees keep scikit-learn's own stopping rule; "
