@@ -15,8 +15,10 @@ _D = Paths()
 
 COMMAND_KWARGS = {
     "epilog": (
-        "Each export maps float32 observations (N, 12) to action probabilities; <which>.json "
-        "beside it documents the input vector and the actions (docs/policy.md)."
+        "Writes OUT/NAME.torchscript.pt, OUT/NAME.onnx (with onnx installed, or --format onnx / all) "
+        "and OUT/NAME.json, replacing earlier ones; a format not written is removed. Each export maps "
+        "float32 observations (N, 12) to action probabilities; NAME.json documents the input vector, "
+        "the actions and their sizes, the stopping ranges and how P1 hands over to P2 (docs/policy.md)."
     )
 }
 
@@ -24,7 +26,7 @@ COMMAND_KWARGS = {
 @friendly_errors
 def command(
     which: Annotated[
-        list[str] | None, typer.Argument(help="p1, p2 or both (default: both).",
+        list[str] | None, typer.Argument(help="p1, p2, p2-other (P2 under the other r2_form) or several (default: p1 p2).",
                                             show_default=False)
     ] = None,
     fmt: Annotated[
@@ -44,6 +46,5 @@ def command(
     """
     # outside a project folder (no data/processed here) there is no run to collide with
     held = stages.folder_lock(_D) if _D.processed.is_dir() else contextlib.nullcontext()
-    with held:
-        for w in which or ["p1", "p2"]:
-            policy.export(w, paths=Paths(models=models_dir), fmt=fmt, out_dir=out)  # type: ignore[arg-type]
+    with held:  # every name and model is checked before any file is written
+        policy.export(which or ["p1", "p2"], paths=Paths(models=models_dir), fmt=fmt, out_dir=out)  # type: ignore[arg-type]

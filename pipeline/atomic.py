@@ -42,7 +42,8 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
             raise
         raise io_error(exc, target) from None
     finally:
-        tmp.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):  # the folder may not exist: the error above says why
+            tmp.unlink(missing_ok=True)
 
 
 def open_append(path: str | os.PathLike[str]):

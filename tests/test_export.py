@@ -56,7 +56,7 @@ def test_sidecar_documents_the_input_vector(models):
 def test_onnx_without_onnx_gives_the_install_hint(models, monkeypatch):
     module = importlib.import_module("approach_rl.policy.exporting")
     monkeypatch.setattr(module, "onnx_available", lambda: False)
-    with pytest.raises(errors.ApproachRLError, match="pip install onnx onnxscript"):
+    with pytest.raises(errors.ApproachRLError, match=r"pip install onnx \(or use --format torchscript\)"):
         export("p1", paths=models, fmt="onnx")
 
 
@@ -85,3 +85,62 @@ def test_export_without_a_model_names_train_policy(in_tmp):
 def test_bad_format_is_a_config_error(models):
     r = runner.invoke(app, ["export", "p1", "--format", "tflite"])
     assert r.exit_code == 2 and "expected auto, torchscript, onnx or all" in r.output
+
+
+def test_a_format_not_written_is_removed_so_no_older_export_stays(models, monkeypatch):
+    # an ONNX file of an older model stayed beside a fresh TorchScript one and chose other steps
+    module = importlib.import_module("approach_rl.policy.exporting")
+    out = models.models / "export"
+    out.mkdir(parents=True)
+    (out / "p2.onnx").write_bytes(b"an older model's export")
+    monkeypatch.setattr(module, "onnx_available", lambda: False)
+    export("p2", paths=models, fmt="auto")
+    assert sorted(p.name for p in out.iterdir()) == ["p2.json", "p2.torchscript.pt"]
+
+
+def test_a_p2_file_is_not_exported_as_p1(models):
+    models.policy_model("p1").write_bytes(models.policy_model("p2").read_bytes())
+    with pytest.raises(errors.InputError, match="p1.pt: expected a P1 policy, got a P2 one"):
+        export("p1", paths=models, fmt="torchscript")
+    assert not (models.models / "export").exists()
+
+
+def test_every_name_and_model_is_checked_before_anything_is_written(models):
+    r = runner.invoke(app, ["export", "p1", "p3", "--format", "torchscript"])
+    assert r.exit_code == 2 and "expected p1, p2, p2-other, got 'p3'" in r.output
+    models.policy_model("p2").write_bytes(b"truncated")
+    r = runner.invoke(app, ["export", "--format", "torchscript"])
+    assert r.exit_code != 0 and "Traceback" not in r.output
+    assert not (models.models / "export").exists()
+
+
+def test_out_must_be_a_folder(models):
+    (models.models / "afile").write_text("x")
+    r = runner.invoke(app, ["export", "p1", "--out", str(models.models / "afile")])
+    assert r.exit_code == 2 and "expected a folder, got a file" in r.output
+
+
+def test_a_policy_with_a_nan_weight_is_refused(models):
+    net = load_policy(models.policy_model("p1"))
+    with torch.no_grad():
+        net.l2.weight[0, 0] = float("nan")
+    save_policy(net, models.policy_model("p1"), net.meta)
+    with pytest.raises(errors.InputError, match="expected finite weights, got NaN or infinity"):
+        load_policy(models.policy_model("p1"))
+
+
+def test_sidecar_gives_what_robot_code_needs(models):
+    sim = SimConfig()
+    from approach_rl import config
+
+    for which in ("p1", "p2"):
+        net = load_policy(models.policy_model(which))
+        save_policy(net, models.policy_model(which), {**net.meta, "sim_config": config.to_dict(sim)})
+    models.policy_model("p2_other").write_bytes(models.policy_model("p2").read_bytes())
+    export(["p1", "p2-other"], paths=models, fmt="torchscript")
+    p1 = json.loads((models.models / "export" / "p1.json").read_text())
+    assert p1["actions_move_m_turn_deg"] == {"FWD": [0.4, 0.0], "L": [0.0, 30.0], "R": [0.0, -30.0]}
+    assert p1["stopping_ranges_m"]["PC"] == [0.3, 1.5] and p1["world"]["fov_deg"] == 55.0
+    assert "predicts" in p1["handover"] and len(p1["source_sha256"]) == 64
+    other = json.loads((models.models / "export" / "p2-other.json").read_text())
+    assert other["last_steps_m"] == [0.0, 0.3, 0.6, 0.9] and other["policy"] == "p2-other"

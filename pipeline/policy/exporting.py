@@ -6,6 +6,7 @@ with a sidecar JSON that documents the input vector, the actions and the source 
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import warnings
 from pathlib import Path
@@ -49,18 +50,46 @@ class ProbsModule(nn.Module):
         return torch.softmax(self.net(obs), dim=-1)
 
 
-def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str]) -> dict:
-    """The JSON written beside an export: input vector, output, actions, provenance."""
+HANDOVER = (
+    "P1 has no stop action: the simulation ends its approach when d enters the stopping range of "
+    "the user's true activity (an oracle stop signal that the success rates assume). On a robot, "
+    "stop P1 when d lies in the stopping range of the activity the recognizer predicts (the "
+    "arg-max of p_*; ranges in stopping_ranges_m) with |alpha_rad| <= fov_deg / 2, then run P2 "
+    "once on the observation there and move its last step straight ahead (along the robot's "
+    "heading)."
+)
+"""How the two exported policies hand over on a robot: what the sidecar and docs/policy.md say."""
+
+
+def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
+            stopping_ranges: dict[str, list[float]]) -> dict:
+    """The JSON written beside an export: input vector, output, actions and their geometry,
+    the hand-over rule, provenance (the source model's sha256)."""
     assert tuple(f["name"] for f in INPUT_DOC) == OBS_FIELDS, "INPUT_DOC out of sync"
+    sim = net.meta.get("sim_config") or {}
+    kind = net.meta.get("which", which)
+    geometry = ({"actions_move_m_turn_deg": sim.get("actions")} if kind == "p1"
+                else {"last_steps_m": sim.get("last_steps_m")})
     return {
         "policy": which,
         "source": str(source),
+        "source_sha256": hashlib.sha256(Path(source).read_bytes()).hexdigest(),
         "files": files,
         "input": {"name": "obs", "dtype": "float32", "shape": ["N", net.obs_size],
-                  "fields": INPUT_DOC},
+                  "fields": INPUT_DOC,
+                  "feed": "raw values: the standardisation and P2's log(max(p, log_proba_floor)) are "
+                          "inside the graph; the graph does not check its inputs, and a NaN anywhere "
+                          "gives NaN probabilities (whose arg-max is action 0): check them on the robot"},
         "output": {"name": "probs", "dtype": "float32", "shape": ["N", net.n_actions],
                    "meaning": "softmax action probabilities; take the arg-max on the robot"},
         "actions": net.meta.get("actions"),
+        **geometry,
+        "world": {k: sim.get(k) for k in ("fov_deg", "shoulder_width_m", "wearable_above_m",
+                                          "camera_falloff_m", "wearable_scale")},
+        "recognizer": "p_* come from the project's recognizers (approach-rl train-ar): the wearable's "
+                      "when d > wearable_above_m, the camera's otherwise",
+        "stopping_ranges_m": stopping_ranges,
+        "handover": HANDOVER,
         "config": net.meta.get("config"),
         "test": net.meta.get("test"),
     }
@@ -89,50 +118,86 @@ def onnx_available() -> bool:
     return importlib.util.find_spec("onnx") is not None
 
 
+EXPORTS: dict[str, tuple[str, str]] = {"p1": ("p1", "p1"), "p2": ("p2", "p2"),
+                                         "p2-other": ("p2_other", "p2")}
+"""Exportable policies: name -> (model file stem, the policy kind its file must hold)."""
+
+
+def _load(which: str, paths: Paths) -> tuple[Path, PolicyNet]:
+    """The model ``which`` exports, checked: a P2 file copied over p1.pt would otherwise be
+    exported as P1, four outputs a P1 driver reads as moves."""
+    if which not in EXPORTS:
+        raise errors.ConfigError(f"export: expected {', '.join(EXPORTS)}, got {which!r}")
+    stem, kind = EXPORTS[which]
+    source = paths.policy_model(stem)
+    net = load_policy(source)
+    held = net.meta.get("which")
+    if held is not None and held != kind:
+        raise errors.InputError(f"{source}: expected a {kind.upper()} policy, got a {str(held).upper()} one "
+                                f"(outputs {', '.join(map(str, net.meta.get('actions') or []))}): "
+                                f"run approach-rl train-policy {which}")
+    return source, net
+
+
 def export(
-    which: str,
+    which: str | list[str],
     *,
     paths: Paths = Paths(),
     fmt: Format = "auto",
     out_dir: Path | None = None,
 ) -> list[Path]:
-    """Write ``models/export/<which>.torchscript.pt`` (and ``.onnx``) plus ``<which>.json``.
+    """Write ``models/export/<which>.torchscript.pt`` (and ``.onnx``) plus ``<which>.json`` for
+    each policy named (``p1``, ``p2``, ``p2-other``).
 
     ``fmt="auto"``: TorchScript, and ONNX too when ``onnx`` is importable. ``"onnx"`` or
-    ``"all"`` without it raise an error with the install hint.
+    ``"all"`` without it raise an error with the install hint. Every name, model and the output
+    folder are checked before anything is written, and a format not written this time is
+    removed from the folder, so no file of an older model stays beside the new ones.
     """
-    if which not in ("p1", "p2"):
-        raise errors.ConfigError(f"export: expected p1 or p2, got {which!r}")
+    names = [which] if isinstance(which, str) else list(which)
     if fmt not in ("auto", "torchscript", "onnx", "all"):
         raise errors.ConfigError(f"--format: expected auto, torchscript, onnx or all, got {fmt!r}")
-    source = paths.policy_model(which)
-    net = load_policy(source)
     out = Path(out_dir) if out_dir is not None else paths.models / "export"
+    if out.exists() and not out.is_dir():
+        raise errors.ConfigError(f"--out {out}: expected a folder, got a file")
     want_onnx = fmt in ("onnx", "all") or (fmt == "auto" and onnx_available())
     if want_onnx and not onnx_available():
         raise errors.ApproachRLError(
-            "ONNX export needs the onnx package: pip install onnx onnxscript "
-            "(or use --format torchscript)"
-        )
-    module = ProbsModule(net).eval()
-    for param in module.parameters():
-        param.requires_grad_(False)  # an inference graph: outputs need no autograd on the robot
-    files: dict[str, str] = {}
+            "ONNX export needs the onnx package: pip install onnx (or use --format torchscript)")
+    loaded = [(w, *_load(w, paths)) for w in dict.fromkeys(names)]  # all before any file
+    if fmt == "auto" and not want_onnx:
+        warn("onnx not installed: writing TorchScript only (pip install onnx)")
     written: list[Path] = []
-    if fmt in ("auto", "torchscript", "all"):
-        target = out / f"{which}.torchscript.pt"
-        _torchscript(module, target)
-        files["torchscript"] = target.name
-        written.append(target)
-    if want_onnx:
-        target = out / f"{which}.onnx"
-        _onnx(module, target)
-        files["onnx"] = target.name
-        written.append(target)
-    elif fmt == "auto":
-        warn("onnx not installed: wrote TorchScript only (pip install onnx onnxscript)")
-    meta = atomic.write_json(out / f"{which}.json", sidecar(net, which, source, files))
-    written.append(meta)
+    for name, source, net in loaded:
+        module = ProbsModule(net).eval()
+        for param in module.parameters():
+            param.requires_grad_(False)  # an inference graph: outputs need no autograd on the robot
+        files: dict[str, str] = {}
+        for kind, wanted, target, write in (
+                ("torchscript", fmt != "onnx", out / f"{name}.torchscript.pt", _torchscript),
+                ("onnx", want_onnx, out / f"{name}.onnx", _onnx)):
+            if wanted:
+                write(module, target)
+                files[kind] = target.name
+                written.append(target)
+            elif target.is_file() or target.is_symlink():
+                target.unlink()  # an older model's export must not pass for this one's
+                info(f"export {name}: removed {target} (not written this time)")
+        written.append(atomic.write_json(out / f"{name}.json",
+                                          sidecar(net, name, source, files, _stopping_ranges(paths, net))))
     for p in written:
-        info(f"export {which}: wrote {p}")
+        info(f"export: wrote {p}")
     return written
+
+
+def _stopping_ranges(paths: Paths, net: PolicyNet) -> dict[str, list[float]]:
+    """Each activity's stopping range (m) in the world the policy was trained in: the project's
+    derived user model (else the paper's tables) with the ``[sim.user_model]`` edits it stored."""
+    from approach_rl.sim import user_model
+    from approach_rl.sim.config import ActivityOverride
+
+    edits = (net.meta.get("sim_config") or {}).get("user_model") or {}
+    um = user_model.resolve(paths.user_model if paths.user_model.is_file() else None,
+                            {a: ActivityOverride(**{k: v for k, v in e.items() if v is not None})
+                             for a, e in edits.items()})
+    return {a: [float(v) for v in m.stopping_range_m] for a, m in um.activities.items()}

@@ -171,5 +171,9 @@ def load_policy(path: str | Path, actions: tuple[str, ...] | None = None) -> Pol
     except (RuntimeError, KeyError, TypeError):
         raise errors.InputError(f"{path}: expected weights for {blob['n_actions']} outputs, got weights of "
                                 f"another shape; the file is damaged: run approach-rl train-policy {which}") from None
+    if not all(bool(torch.isfinite(t).all()) for t in net.state_dict().values()):
+        # a NaN weight makes every probability NaN, whose arg-max is action 0 on the robot
+        raise errors.InputError(f"{path}: expected finite weights, got NaN or infinity; the file is "
+                                f"damaged: run approach-rl train-policy {which}")
     net.meta = {k: v for k, v in blob.items() if k != "state_dict"}
     return net.eval()
