@@ -120,9 +120,20 @@ def read_torch(path: str | os.PathLike[str], expected: str) -> Any:
     from approach_rl import errors
 
     try:
+        with open(path, "rb") as f:
+            zipped = f.read(4) == b"PK\x03\x04"
+    except OSError as exc:
+        raise errors.InputError(f"{path}: expected {expected}; cannot read it: {exc.strerror}") from None
+    if not zipped:  # torch.save writes a zip archive; torch's own error for anything else is a bare KeyError
+        raise errors.InputError(f"{path}: expected {expected}; it is not a file torch.save wrote "
+                                "(no zip archive)")
+    try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for a foreign, corrupt or crafted file
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        if "weights_only" in str(exc) or "Unsupported global" in str(exc):
+        text = str(exc)
+        reason = text.strip().splitlines()[0] if text.strip() else type(exc).__name__
+        if "central directory" in text or "failed reading" in text:
+            reason = "the archive is truncated or damaged"
+        elif "Unsupported global" in text or "Weights only load failed" in text:
             reason = "it holds objects other than tensors and plain data, which are never loaded"
         raise errors.InputError(f"{path}: expected {expected}; cannot load it: {reason[:200]}") from None

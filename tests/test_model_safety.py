@@ -98,3 +98,20 @@ def test_a_policy_for_other_outputs_or_with_damaged_weights_is_one_line(tmp_path
     torch.save(blob, tmp_path / "bad.pt")
     with pytest.raises(InputError, match=r"bad.pt: expected weights for 3 outputs, got weights of another shape"):
         load_policy(tmp_path / "bad.pt")
+
+
+def test_a_foreign_or_truncated_model_file_says_which(tmp_path):
+    # torch's own errors were a bare KeyError ("101") for a text file, errno 22 for a cut one
+    from approach_rl import atomic
+    from approach_rl.errors import InputError
+
+    text = tmp_path / "text.pt"
+    text.write_text("hello\n")
+    with pytest.raises(InputError, match=r"text.pt: expected a policy; it is not a file torch.save wrote"):
+        atomic.read_torch(text, "a policy")
+    whole = tmp_path / "whole.pt"
+    torch.save({"w": torch.zeros(3)}, whole)
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(whole.read_bytes()[:200])
+    with pytest.raises(InputError, match=r"cut.pt: expected a policy; cannot load it: the archive is truncated"):
+        atomic.read_torch(cut, "a policy")
