@@ -203,7 +203,8 @@ def test_a_failing_variant_does_not_stop_the_others(root, first, monkeypatch):
     done = {n for n, p in folders.items() if (p / RESULT).exists()}
     assert len(folders) == 2 and len(done) == 1 and next(iter(done)).startswith("lr-0.02")
     rows = json.loads((root / "reports" / "sweep" / "fails" / "summary.json").read_text())["per_seed"]
-    assert sorted(r["status"] for r in rows) == ["failed", "ok"]
+    # --until train-policy p1: neither variant was evaluated, so neither has numbers
+    assert sorted(r["status"] for r in rows) == ["failed", "not evaluated"]
 
 
 def test_killed_sweep_reruns_only_unfinished_variants(root, first):
@@ -262,7 +263,7 @@ def test_summary_rows_and_intervals(tmp_path):
         (t / "headline.json").write_text(json.dumps(head))
         (t / "table4.csv").write_text("last_step,mean_distance_m,mean_disengagement,success_rate_pct\n"
                                       f"0,9,9,9\nP2,{1 + i},{0.5 + i / 10},{90 + i}\n")
-    results = {v.id: {"error": None} for v in vs}
+    results = {v.id: {"error": None, "ran": ["evaluate"]} for v in vs}
     per_seed, agg = summary.rows(planned, results, ["sim.r2_form"], tmp_path / "out")
     keys = list(real)
     for i, r in enumerate(per_seed):
@@ -275,6 +276,16 @@ def test_summary_rows_and_intervals(tmp_path):
     assert [(r["sim.r2_form"], r["seed"], r["p1_success_rate_pct"]) for r in agg] == [
         ("literal", 2, base + 0.5), ("product", 2, base + 2.5)]
     assert agg[0]["p1_success_rate_pct_lo"] < base + 0.5 < agg[0]["p1_success_rate_pct_hi"]
+    # an earlier run's report in the folder is not this run's result: a failed seed, and one
+    # this run did not evaluate (--until, other base settings), keep their old numbers out
+    stale = dict(results)
+    stale[vs[0].id] = {"error": "RuntimeError: injected", "ran": []}
+    stale[vs[1].id] = {"error": None, "ran": ["train-policy p2"], "up_to_date": ["synth"]}
+    per_seed2, agg2 = summary.rows(planned, stale, ["sim.r2_form"], tmp_path / "out")
+    assert [r["status"] for r in per_seed2[:2]] == ["failed", "not evaluated"]
+    assert per_seed2[0]["p1_success_rate_pct"] is None and per_seed2[1]["p1_success_rate_pct"] is None
+    assert (agg2[0]["seed"], agg2[0]["status"], agg2[0]["p1_success_rate_pct"]) == (0, "1 failed, 1 not evaluated", None)
+    assert agg2[1]["p1_success_rate_pct_n"] == 2 and agg[0]["p1_success_rate_pct_n"] == 2
     files = summary.write("s", planned, results, ["sim.r2_form"], tmp_path / "reports")
     assert {f.name for f in files} >= {"summary.csv", "summary.json", "summary.md", "tradeoff.png", "effects.png"}
     assert "[report](" in (tmp_path / "reports" / "s" / "summary.md").read_text()
@@ -367,3 +378,18 @@ def test_a_sweep_may_not_name_a_remote_cluster(tmp_path):
         prepare("s", [grid.Variant({"ar.grid_address": "10.0.0.1:6379"}, 0)], tmp_path, None, True)
     assert not (tmp_path / "s").exists()
     assert resolve(grid.Variant({"ar.grid_address": "auto"}, 0), None, True).ar.grid_address == "auto"
+
+
+def test_sweeping_synth_over_a_users_own_recordings_says_it_does_nothing(tmp_path, monkeypatch):
+    from approach_rl.sweep import run as sweep_run
+
+    raw = tmp_path / "raw"
+    raw.mkdir()
+    (raw / "manifest.csv").write_text("recording,modality,participant,activity,start_s,end_s,fps\n")
+    said = []
+    monkeypatch.setattr(sweep_run, "warn", said.append)
+    monkeypatch.setattr(sweep_run, "_drive", lambda executor, todo: {})
+    monkeypatch.setattr(sweep_run, "_shared_inputs", lambda cfg, paths: {})
+    run_sweep("own", grid.variants({"synth.seed": [0, 1]}, 1), executors.make("inline", run_variant, tasks=2),
+              root=tmp_path / "runs", quick=True, raw_dir=raw, swept=["synth.seed"])
+    assert len(said) == 1 and "synth.seed swept, but" in said[0] and "every variant reads the same data" in said[0]

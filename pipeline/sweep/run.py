@@ -125,6 +125,11 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
         raise ConfigError(f"sweep name: expected letters, digits, '.', '_' and '-', starting with a letter "
                           f"or digit (it names a folder under {root}), got {name!r}")
     planned = prepare(name, variants, root, config_file, quick)
+    synth_keys = sorted({k for v in variants for k in v.overrides if k.startswith("synth.")})
+    if synth_keys and synth.STAGE.left_out(Paths(raw=raw_dir)):
+        warn(f"sweep {name}: {', '.join(synth_keys)} swept, but {raw_dir} holds your own recordings: "
+             "synth does not run, so every variant reads the same data (move them aside, or give "
+             "--raw-dir an empty folder, to sweep the demo's)")
     raws: dict[str, tuple[Path, dict | None]] = {}
     store = Path(os.path.abspath(root / STORE))
     Store(store).root.mkdir(parents=True, exist_ok=True)

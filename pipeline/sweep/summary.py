@@ -42,22 +42,32 @@ def rows(planned: list, results: dict[str, dict[str, Any]], swept: list[str],
     per_seed, groups = [], {}
     for v, vdir, _ in planned:
         r = results.get(v.id, {})
+        # only what this sweep's run of the variant evaluated: the folder may hold an earlier
+        # run's report (other base settings, or this one stopped by --until or a failure)
+        evaluated = not r.get("error") and "evaluate" in (
+            *r.get("ran", ()), *r.get("linked", ()), *r.get("up_to_date", ()))
         row = {"variant": v.id, "seed": v.seed, **{k: v.overrides.get(k) for k in swept},
-               "status": "failed" if r.get("error") else "ok",
-               **metrics(vdir / "reports"),
+               "status": "failed" if r.get("error") else "ok" if evaluated else "not evaluated",
+               **(metrics(vdir / "reports") if evaluated else dict.fromkeys(METRICS)),
                "report": os.path.relpath(vdir / "reports" / "report.md", out_dir)}
         per_seed.append(row)
         groups.setdefault(json.dumps([v.overrides.get(k) for k in swept]), []).append(row)
     agg = []
     for members in groups.values():
-        failed = sum(m["status"] != "ok" for m in members)
-        # seed: how many seeds the means are over (a failed seed has no metrics)
-        row = {"variant": "mean over seeds", "seed": len(members) - failed,
+        failed = sum(m["status"] == "failed" for m in members)
+        unevaluated = sum(m["status"] == "not evaluated" for m in members)
+        # seed: how many seeds the means are over (a failed or unevaluated seed has no metrics);
+        # <metric>_n: how many of them had that metric (evaluate leaves some out, e.g. P2's
+        # distance gain when P2 never succeeds)
+        row = {"variant": "mean over seeds", "seed": len(members) - failed - unevaluated,
                **{k: members[0][k] for k in swept},
-               "status": "ok" if not failed else f"{failed} failed"}
+               "status": ", ".join([f"{failed} failed"] * bool(failed) + [f"{unevaluated} not evaluated"]
+                                   * bool(unevaluated)) or "ok"}
         for m in METRICS:
-            mean, lo, hi = mean_ci([x[m] if x[m] is not None else math.nan for x in members])
-            row |= {m: _clean(mean), f"{m}_lo": _clean(lo), f"{m}_hi": _clean(hi)}
+            values = [x[m] if x[m] is not None else math.nan for x in members]
+            mean, lo, hi = mean_ci(values)
+            row |= {m: _clean(mean), f"{m}_lo": _clean(lo), f"{m}_hi": _clean(hi),
+                    f"{m}_n": sum(math.isfinite(v) for v in values)}
         agg.append(row)
     return per_seed, agg
 
@@ -77,8 +87,11 @@ def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: l
     for r in [*per_seed, *agg]:
         w.writerow({k: _fmt(v) for k, v in r.items()})
     files = [atomic.write_text(out / "summary.csv", buf.getvalue()),
-             atomic.write_json(out / "summary.json", {"name": name, "swept": swept,
-                                                      "per_seed": per_seed, "aggregated": agg}),
+             atomic.write_json(out / "summary.json", {
+                 "name": name, "swept": swept,
+                 "interval": "mean over seeds with its 95% Student t interval (df = n - 1); "
+                             "none with fewer than 2 seeds; <metric>_n seeds had the metric",
+                 "per_seed": per_seed, "aggregated": agg}),
              atomic.write_text(out / "summary.md", markdown(name, swept, per_seed, agg))]
     from . import figures
 
@@ -120,7 +133,9 @@ def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict])
     for r in agg:
         cells = [*(str(r[k]) for k in swept), str(r["seed"]) + ("" if r["status"] == "ok" else f" ({r['status']})"),
                  *(_n(r[m], d) + (f" [{_n(r[m + '_lo'], d)}, {_n(r[m + '_hi'], d)}]"
-                                  if r.get(m + "_lo") is not None else "") for _, m, d in SHOWN)]
+                                  if r.get(m + "_lo") is not None else "")
+                   + (f" (n={r[m + '_n']})" if r[m] is not None and r[m + "_n"] != r["seed"] else "")
+                   for _, m, d in SHOWN)]
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "![trade-off](tradeoff.png)", ""] + (["![effects](effects.png)", ""] if swept else [])
     return "\n".join(lines) + "\n"
