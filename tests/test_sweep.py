@@ -393,3 +393,10 @@ def test_sweeping_synth_over_a_users_own_recordings_says_it_does_nothing(tmp_pat
     run_sweep("own", grid.variants({"synth.seed": [0, 1]}, 1), executors.make("inline", run_variant, tasks=2),
               root=tmp_path / "runs", quick=True, raw_dir=raw, swept=["synth.seed"])
     assert len(said) == 1 and "synth.seed swept, but" in said[0] and "every variant reads the same data" in said[0]
+
+
+def test_one_value_written_two_ways_is_one_variant(tmp_path):
+    vs = grid.variants(grid.parse_sets(["sim.p2_failure_reward=-1,-1.0"]), 1)
+    with pytest.raises(ConfigError, match="resolve to the same settings"):
+        prepare("dup", vs, tmp_path, None, True)
+    assert not (tmp_path / "dup").exists()

@@ -79,6 +79,10 @@ def prepare(name: str, variants: list[Variant], root: Path, config_file: Path | 
     """Every variant's folder with its resolved config (checked before anything runs: a bad
     value is one error up front, not N failed variants)."""
     resolved = [(v, resolve(v, config_file, quick)) for v in variants]  # all before any folder
+    seen: dict[str, str] = {}
+    for v, cfg in resolved:  # -1 and -1.0 name two folders but one run
+        if (same := seen.setdefault(config.config_hash(cfg), v.id)) != v.id:
+            raise ConfigError(f"variants {same} and {v.id} resolve to the same settings: give each value once")
     out = []
     for v, cfg in resolved:
         vdir = Path(os.path.abspath(root / name / v.id))
@@ -163,8 +167,11 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
 
 
 def reports_root(root: Path) -> Path:
-    """reports/sweep/ beside the runs folder (``runs`` -> ``reports/sweep``)."""
-    return Path(root).parent / "reports" / "sweep"
+    """reports/sweep/ beside a folder named ``runs`` (``runs`` -> ``reports/sweep``), else inside
+    the storage folder: two ``--storage`` folders side by side, or one at ``/scratch``, must not
+    share (or write to ``/reports``) one summary."""
+    root = Path(root)
+    return (root.parent if root.name == "runs" else root) / "reports" / "sweep"
 
 
 def _drive(executor: Any, todo: list[tuple[str, tuple]]) -> dict[str, dict[str, Any]]:
