@@ -12,6 +12,7 @@ import importlib
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from approach_rl.errors import ApproachRLError, ConfigError
@@ -66,15 +67,26 @@ class Local:
         self.slots = workers
         self.threads = max(1, cores() // workers)
         self.fn = fn
-        self.pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+        self.preload = (fn.__module__, *preload)
+        self._start()
+
+    def _start(self) -> None:
+        self.pool = cf.ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"))
         # start every worker now, importing fn's module and ``preload`` (the stages' execute
         # steps, torch with them, ~3 s), while the caller prepares its tasks rather than after
         # the first submit
-        for _ in range(workers):
-            self._submit(_import, (fn.__module__, *preload))
+        for _ in range(self.slots):
+            self._submit(_import, self.preload)
 
     def submit(self, args: tuple) -> cf.Future:
-        return self._submit(self.fn, *args, self.threads)
+        try:
+            return self._submit(self.fn, *args, self.threads)
+        except BrokenProcessPool:
+            # a worker died (killed, out of memory): the pool refuses every later task, and the
+            # tasks it held are reported as failed; a fresh pool runs the rest of the sweep
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            self._start()
+            return self._submit(self.fn, *args, self.threads)
 
     def _submit(self, fn: Callable[..., Any], *args: Any) -> cf.Future:
         # the pool starts a worker in submit (while none is idle), with this process's

@@ -400,3 +400,15 @@ def test_one_value_written_two_ways_is_one_variant(tmp_path):
     with pytest.raises(ConfigError, match="resolve to the same settings"):
         prepare("dup", vs, tmp_path, None, True)
     assert not (tmp_path / "dup").exists()
+
+
+def test_a_dead_local_worker_fails_its_tasks_not_the_sweep():
+    # it used to end the sweep with a BrokenProcessPool traceback, no summary written
+    from _dying_task import task
+
+    ex = executors.make("local", task, workers=2, tasks=5)
+    results = dict(executors.run_all(ex, [(i,) for i in range(5)]))
+    assert sorted(results) == [0, 1, 2, 3, 4]
+    assert "worker died" in results[1]["error"]
+    # tasks 0 and 1 were in the broken pool; the rest ran in a fresh one
+    assert all(results[i]["error"] is None for i in (2, 3, 4)), results
