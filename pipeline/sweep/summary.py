@@ -95,9 +95,13 @@ def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: l
              atomic.write_text(out / "summary.md", markdown(name, swept, per_seed, agg))]
     from . import figures
 
-    draws = {"tradeoff": lambda t: figures.tradeoff(agg, t)}
-    if swept:
+    # no variant evaluated (every one stopped by --until, or failed): no figure of nothing
+    evaluated = any(r["status"] == "ok" for r in per_seed)
+    draws = {"tradeoff": lambda t: figures.tradeoff(agg, t)} if evaluated else {}
+    if swept and evaluated:
         draws["effects"] = lambda t: figures.effects(per_seed, swept, t)
+    for stale in {"tradeoff", "effects"} - set(draws):  # an earlier run's figure is not this one's
+        (out / f"{stale}.png").unlink(missing_ok=True)
     for fig, draw in draws.items():
         try:
             files.append(draw(out / f"{fig}.png"))
@@ -137,7 +141,10 @@ def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict])
                    + (f" (n={r[m + '_n']})" if r[m] is not None and r[m + "_n"] != r["seed"] else "")
                    for _, m, d in SHOWN)]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "![trade-off](tradeoff.png)", ""] + (["![effects](effects.png)", ""] if swept else [])
+    if any(r["status"] == "ok" for r in per_seed):
+        lines += ["", "![trade-off](tradeoff.png)", ""] + (["![effects](effects.png)", ""] if swept else [])
+    else:
+        lines += ["", "No variant reached evaluate in this run, so there are no numbers and no figures.", ""]
     return "\n".join(lines) + "\n"
 
 
