@@ -144,3 +144,13 @@ def test_sidecar_gives_what_robot_code_needs(models):
     assert "predicts" in p1["handover"] and len(p1["source_sha256"]) == 64
     other = json.loads((models.models / "export" / "p2-other.json").read_text())
     assert other["last_steps_m"] == [0.0, 0.3, 0.6, 0.9] and other["policy"] == "p2-other"
+
+
+def test_a_policy_file_does_not_depend_on_how_its_values_were_held(tmp_path):
+    # run and train-policy alone saved one model with other bytes: pickle writes a shared
+    # string once and two equal ones twice, and the lock then saw a changed model
+    net = init_weights(PolicyNet(4), 3, "p2")
+    shared = "p2"
+    a = save_policy(net, tmp_path / "a.pt", {"which": shared, "config": {"policy": shared}})
+    b = save_policy(net, tmp_path / "b.pt", {"which": "p2", "config": {"policy": "".join(["p", "2"])}})
+    assert a.read_bytes() == b.read_bytes()

@@ -6,6 +6,7 @@ Three dense layers: 64 units (tanh), 32 units (sigmoid), softmax over the action
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -126,7 +127,11 @@ def sample(p: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 
 def save_policy(net: PolicyNet, path: Path, meta: dict[str, Any]) -> Path:
-    """Write weights, the resolved config and the input/output description, atomically."""
+    """Write weights, the resolved config and the input/output description, atomically.
+
+    ``meta`` goes through JSON first: pickle writes a string once per object, so the same
+    values held as shared or as separate objects (train-policy run by ``run`` or alone) gave
+    files with other bytes; through JSON both give one file, byte for byte."""
     blob = {
         "format": "approach-rl-policy/1",
         "n_actions": net.n_actions,
@@ -134,7 +139,7 @@ def save_policy(net: PolicyNet, path: Path, meta: dict[str, Any]) -> Path:
         "log_proba_floor": net.log_proba_floor,
         "obs_fields": list(OBS_FIELDS),
         "state_dict": net.state_dict(),
-        **meta,
+        **json.loads(json.dumps(meta)),
     }
     atomic.write_torch(path, blob)
     return Path(path)
