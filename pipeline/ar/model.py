@@ -3,6 +3,7 @@ and :class:`Recognizer`, the object other stages use for inference on new window
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -179,8 +180,10 @@ class Recognizer:
         return self.predict_proba(X).argmax(axis=1)
 
     def save(self, path: Path) -> Path:
-        """Write the model file atomically (weights, config, reading, activity names)."""
-        blob = {
+        """Write the model file atomically (weights, config, reading, activity names). The plain
+        values go through JSON first, so the bytes do not depend on which of them were one
+        shared object (pickle writes a shared string once; see ``policy.net.save_policy``)."""
+        plain = json.loads(json.dumps({
             "format": FORMAT,
             "version": VERSION,
             "modality": self.modality,
@@ -191,8 +194,8 @@ class Recognizer:
             "model": self.model,
             **self.net.arch(),
             "info": self.info,
-            "state_dict": {k: v.detach().cpu() for k, v in self.net.state_dict().items()},
-        }
+        }))
+        blob = {**plain, "state_dict": {k: v.detach().cpu() for k, v in self.net.state_dict().items()}}
         atomic.write_torch(path, blob)
         return Path(path)
 
