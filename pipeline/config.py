@@ -74,8 +74,11 @@ WorldSeed = Annotated[int, In(f"[0, {WORLD_SEED_MAX}]", "a larger seed would rep
 Episodes = Annotated[int, In("[1, 10000000000]", "10 billion episodes already take days at the "
                                                  "~36,000 episodes/s measured on 2 cores")]
 """A total of episodes (training or test)."""
-Threads = Annotated[int, In("[0, 1024]", "torch and the OS take a C int; more threads than cores only wait")]
+_THREADS_WHY = "torch and the OS take a C int; more threads than cores only wait"
+Threads = Annotated[int, In("[0, 1024]", _THREADS_WHY)]
 """A thread or worker count (0 where it means one per core)."""
+PosThreads = Annotated[int, In("[1, 1024]", _THREADS_WHY)]
+"""A thread count of at least one."""
 
 
 class Invalid(ConfigError, ValueError):

@@ -14,9 +14,9 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from approach_rl import ar, evaluate, ingest, policy, stages, synth
+from approach_rl import ar, evaluate, ingest, policy, settings, stages, synth
 from approach_rl.console import console, info
-from approach_rl.errors import ApproachRLError, ConfigError, InputError, MissingArtifactError
+from approach_rl.errors import ApproachRLError, InputError, MissingArtifactError
 from approach_rl.evaluate.markdown import number, percent
 from approach_rl.evaluate.stage import headline_json
 from approach_rl.paths import Paths
@@ -130,11 +130,23 @@ def run(cfg: Settings, *, paths: Paths = Paths(), force: bool = False,
 
     ``until`` stops after the named stage (``train-ar``, ...).
     """
-    names = [s.name for s in STAGES]
-    if until is not None and until not in names:
-        raise ConfigError(f"--until: expected one of {', '.join(names)}, got {until!r}")
+    settings.check_until(until, [s.name for s in STAGES])
     with stages.folder_lock(paths):  # held throughout: a second run would see half our data
+        _check_machine_if_due(cfg, paths, force, until)
         return _run(cfg, paths, force, until)
+
+
+def _check_machine_if_due(cfg: Settings, paths: Paths, force: bool, until: str | None) -> None:
+    """``[ar]``'s device settings against this machine, before synth and ingest run, when the
+    run will reach a train-ar that is not up to date (the stage checks again itself)."""
+    names = [s.name for s in STAGES]
+    stage = next((s for s in STAGES if s.name == ar.STAGE.name), None)
+    if stage is None or (until is not None and names.index(until) < names.index(stage.name)):
+        return
+    if force or not stages.status(stage.name, stage.spec(cfg, paths), paths).up_to_date:
+        from approach_rl.ar.train import check_machine  # torch: imported by the stage anyway
+
+        check_machine(cfg.ar)
 
 
 def _run(cfg: Settings, paths: Paths, force: bool, until: str | None) -> RunResult:

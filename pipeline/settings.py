@@ -63,6 +63,23 @@ QUICK: dict[str, dict[str, Any]] = {
 user's TOML and checked like it: a key no config has is an error."""
 
 
+def check_file_grid_address(address: Any, where: str) -> None:
+    """``[ar] grid_address`` as a config file (or a sweep, whose variants are config files) may
+    set it: "" or "auto". This process unpickles what the cluster's tasks return, so a file,
+    perhaps someone else's, must not choose a remote cluster."""
+    if address not in (None, "", "auto"):
+        raise ConfigError(f"{where}: [ar] grid_address: expected \"\" or \"auto\" in a config file, got "
+                          f"{config.show(address)}; name a remote Ray cluster on the command line (train-ar "
+                          "--address HOST:PORT), or with grid_address = \"auto\" in the environment "
+                          "(RAY_ADDRESS=HOST:PORT, which Ray reads first)")
+
+
+def check_until(until: str | None, names: list[str]) -> None:
+    """``--until``: one of the stage ``names`` (a setting: exit 2 like every other)."""
+    if until is not None and until not in names:
+        raise ConfigError(f"--until: expected one of {', '.join(names)}, got {until!r}")
+
+
 def load(config_file: str | Path | None = None, *, quick: bool = False,
          **tables: Mapping[str, Any]) -> Settings:
     """Defaults <- ``config_file`` (``./approach-rl.toml`` if present) <- :data:`QUICK` when
@@ -70,13 +87,7 @@ def load(config_file: str | Path | None = None, *, quick: bool = False,
     not given, are left out)."""
     file_doc = config.load_toml(config_file)
     address = file_doc.get("ar", {}).get("grid_address") if isinstance(file_doc.get("ar"), Mapping) else None
-    if address not in (None, "", "auto"):
-        # this process unpickles what the cluster's tasks return: a config file (perhaps someone
-        # else's) must not choose a remote one
-        raise ConfigError(f"{config_file or config.DEFAULT_CONFIG_FILE}: [ar] grid_address: expected \"\" or "
-                          f"\"auto\" in a config file, got {config.show(address)}; name a remote Ray cluster on the "
-                          "command line (train-ar --address HOST:PORT), or with grid_address = \"auto\" in "
-                          "the environment (RAY_ADDRESS=HOST:PORT, which Ray reads first)")
+    check_file_grid_address(address, str(config_file or config.DEFAULT_CONFIG_FILE))
     flags = _merge({}, tables)
     layers = [("command line", flags), ("run --quick", QUICK if quick else {}),
               (str(config_file or config.DEFAULT_CONFIG_FILE), file_doc)]
@@ -114,18 +125,6 @@ def check(cfg: Settings) -> None:
         raise config.bad("ingest.activities", list(cfg.ingest.activities),
                          f"the paper's six in its order ({', '.join(ACTIVITIES)}): the simulation reads "
                          "the labels by position")
-    if cfg.ar.device == "cuda":
-        import torch  # only for this setting
-
-        if not torch.cuda.is_available():  # else synth and ingest ran first, then train-ar stopped
-            raise config.bad("ar.device", "cuda", "\"cpu\" or \"auto\" on this machine: torch sees no CUDA device")
-    if cfg.ar.autocast_bf16 and cfg.ar.model != "gb":
-        from approach_rl.ar import train as ar_train  # torch: only for this setting
-
-        device = ar_train.resolve_device(cfg.ar.device)
-        if why := ar_train.bf16_fails(cfg.ar.model, device):
-            raise config.bad("ar.autocast_bf16", True, f"false on this machine: {device.type} cannot train "
-                             f"the {cfg.ar.model} under bfloat16 ({why[:100]})")
     if unknown_acts := [a for a in sim.user_model if a not in ACTIVITIES]:
         raise config.keyed(ConfigError(f"[sim.user_model]: {config.unknown('activity', unknown_acts, list(ACTIVITIES))}"),
                            f"sim.user_model.{unknown_acts[0]}")

@@ -49,3 +49,9 @@ def test_fig4_without_thin_bars_says_nothing_of_hatching(monkeypatch, tmp_path):
     fig = _drawn(monkeypatch, tmp_path, _fig4_rows(15))
     assert not any(p.get_hatch() for ax in fig.axes for p in ax.patches)
     assert "hatched" not in fig._suptitle.get_text()
+
+
+def test_fig4_says_nothing_of_hatching_for_actions_never_taken(monkeypatch, tmp_path):
+    # an action of 0 episodes draws no bar: the title must not announce a hatched one
+    fig = _drawn(monkeypatch, tmp_path, _fig4_rows(0))
+    assert "hatched" not in fig._suptitle.get_text()

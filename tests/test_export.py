@@ -154,3 +154,16 @@ def test_a_policy_file_does_not_depend_on_how_its_values_were_held(tmp_path):
     a = save_policy(net, tmp_path / "a.pt", {"which": shared, "config": {"policy": shared}})
     b = save_policy(net, tmp_path / "b.pt", {"which": "p2", "config": {"policy": "".join(["p", "2"])}})
     assert a.read_bytes() == b.read_bytes()
+
+
+def test_a_bad_user_model_stops_export_before_any_file(models):
+    # the TorchScript file used to be written first, beside the old model's sidecar
+    export("p1", paths=models, fmt="torchscript")
+    before = (models.models / "export" / "p1.torchscript.pt").read_bytes()
+    models.user_model.parent.mkdir(parents=True, exist_ok=True)
+    models.user_model.write_text("{not json")
+    net = init_weights(PolicyNet(3), 4, "p1")  # another model
+    save_policy(net, models.policy_model("p1"), {"which": "p1", "actions": ["FWD", "L", "R"]})
+    with pytest.raises(errors.ApproachRLError):
+        export("p1", paths=models, fmt="torchscript")
+    assert (models.models / "export" / "p1.torchscript.pt").read_bytes() == before

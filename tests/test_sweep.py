@@ -374,7 +374,8 @@ def test_a_link_planted_at_a_variants_log_fails_that_variant_only(tmp_path):
 
 def test_a_sweep_may_not_name_a_remote_cluster(tmp_path):
     # every variant failed after the shared stages ran, reading back its own approach-rl.toml
-    with pytest.raises(ConfigError, match=r'ar.grid_address = "10.0.0.1:6379": expected "" or "auto" in a sweep'):
+    with pytest.raises(ConfigError, match=r'sweep variant .*: \[ar\] grid_address: expected "" or "auto" in a config file, '
+                       r'got "10.0.0.1:6379"'):
         prepare("s", [grid.Variant({"ar.grid_address": "10.0.0.1:6379"}, 0)], tmp_path, None, True)
     assert not (tmp_path / "s").exists()
     assert resolve(grid.Variant({"ar.grid_address": "auto"}, 0), None, True).ar.grid_address == "auto"

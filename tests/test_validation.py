@@ -136,7 +136,7 @@ def test_a_remote_cluster_may_be_named_on_the_command_line(in_tmp):
 
 def test_bf16_autocast_is_probed_before_any_stage_runs(in_tmp, monkeypatch):
     # oneDNN on a CPU without bf16 instructions has no bf16 LSTM: train-ar used to stop with a
-    # traceback at its first batch, after ingest had run
+    # traceback at its first batch, after synth and ingest had run
     from approach_rl.ar import train as ar_train
 
     (in_tmp / "approach-rl.toml").write_text("[ar]\nautocast_bf16 = true\ndevice = \"cpu\"\n")
@@ -147,29 +147,34 @@ def test_bf16_autocast_is_probed_before_any_stage_runs(in_tmp, monkeypatch):
         return "could not create a primitive descriptor for the LSTM forward propagation primitive"
 
     monkeypatch.setattr(ar_train, "bf16_fails", fails)
-    res = CliRunner().invoke(app, ["status"])
+    res = CliRunner().invoke(app, ["run", "--quick"])
     assert res.exit_code != 0 and "Traceback" not in res.output
-    assert "[ar] autocast_bf16 = true: expected false on this machine" in res.output
-    assert seen == [("lstm", "cpu")]
+    assert "[ar] autocast_bf16 = true: expected false on this machine" in " ".join(res.output.split())
+    assert seen == [("lstm", "cpu")] and not (in_tmp / "data" / "raw").exists()
+    # a command that trains no recognizer is not refused for it (a project from a GPU box)
+    assert CliRunner().invoke(app, ["status"]).exit_code == 0
+    assert CliRunner().invoke(app, ["run", "--quick", "--until", "ingest"]).exit_code == 0
     monkeypatch.setattr(ar_train, "bf16_fails", lambda model, device: None)
-    assert settings.load().ar.autocast_bf16
+    ar_train.check_machine(settings.load().ar)
 
 
-def test_bf16_probe_reports_what_torch_says():
+def test_bf16_probe_agrees_with_training_the_real_recognizer():
+    # the probe is two small layers; what it must predict is whether train-ar's own net trains
+    from approach_rl import ACTIVITIES
     from approach_rl.ar import train as ar_train
+    from approach_rl.ar.model import ArNet
 
     cpu = torch.device("cpu")
-    for model in ("lstm", "cnn"):
-        why = ar_train.bf16_fails(model, cpu)
-        layer = torch.nn.LSTM(4, 4) if model == "lstm" else torch.nn.Conv1d(4, 4, 3)
-        try:  # the probe's verdict agrees with training a real layer
-            with torch.autocast("cpu", dtype=torch.bfloat16):
-                out = layer(torch.zeros(2, 4, 8) if model == "cnn" else torch.zeros(3, 2, 4))
-            (out[0] if isinstance(out, tuple) else out).float().sum().backward()
-            works = True
-        except RuntimeError:
-            works = False
-        assert (why is None) == works and (why is None or "\n" not in why)
+    why = ar_train.bf16_fails("lstm", cpu)
+    net = ArNet(96, (52, 46), len(ACTIVITIES))
+    try:
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            out = net(torch.zeros(4, 32, 96))
+        out.float().sum().backward()
+        works = True
+    except RuntimeError:
+        works = False
+    assert (why is None) == works and (why is None or "\n" not in why)
 
 
 def test_reordered_activities_are_refused_up_front(in_tmp):
@@ -189,4 +194,5 @@ def test_cuda_without_cuda_is_refused_before_synth_runs(in_tmp):
     res = CliRunner().invoke(app, ["run", "--quick"])
     assert res.exit_code != 0 and "Traceback" not in res.output
     assert '[ar] device = "cuda": expected "cpu" or "auto" on this machine' in " ".join(res.output.split())
-    assert not (in_tmp / "data").exists()
+    assert not (in_tmp / "data" / "raw").exists()
+    assert CliRunner().invoke(app, ["status"]).exit_code == 0

@@ -26,7 +26,7 @@ from approach_rl.ar.stage import (
     modalities_to_train,
     report_dir,
 )
-from approach_rl.ar.train import cpu_threads, deterministic, fit, resolve_device
+from approach_rl.ar.train import check_machine, cpu_threads, deterministic, fit, resolve_device
 from approach_rl.console import info, progress, warn
 from approach_rl.paths import Paths
 
@@ -134,6 +134,7 @@ def _check_same_activities(windows: dict[str, Windows]) -> None:
 def execute(settings: Settings, paths: Paths) -> ArResult:
     """Cross-validate, cache out-of-fold predictions, fit the final models, report."""
     cfg = settings.ar
+    check_machine(cfg)
     readings = {}
     for m in cfg.modalities:
         try:

@@ -57,6 +57,22 @@ def bf16_fails(model: str, device: torch.device) -> str | None:
     return None
 
 
+def check_machine(cfg: ArConfig) -> None:
+    """``[ar] device`` and ``autocast_bf16`` against this machine: train-ar runs this first,
+    and ``approach-rl run`` before any stage when train-ar is due (so synth and ingest do not run
+    for a train-ar that cannot). Only then: status, train-policy or a sweep's driver on another
+    machine must not be refused for a recognizer they do not train."""
+    from approach_rl import config
+
+    if cfg.device == "cuda" and not torch.cuda.is_available():
+        raise config.bad("ar.device", "cuda", "\"cpu\" or \"auto\" on this machine: torch sees no CUDA device")
+    if cfg.autocast_bf16 and cfg.model != "gb":
+        device = resolve_device(cfg.device)
+        if why := bf16_fails(cfg.model, device):
+            raise config.bad("ar.autocast_bf16", True, f"false on this machine: {device.type} cannot train "
+                             f"the {cfg.model} under bfloat16 ({why[:100]})")
+
+
 def cpu_threads(requested: int) -> int:
     return requested if requested > 0 else max(1, min(os.cpu_count() or 1, 8))
 

@@ -36,7 +36,8 @@ def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | Non
                                     sub["freq_pct_hi"].to_numpy(float) - freq]), 0.0, None)
         bars = axes[0].bar(off, freq, width, label=label, yerr=ci, capsize=2, error_kw={"lw": 0.7})
         color = bars.patches[0].get_facecolor()
-        thin = sub["episodes"].fillna(0).to_numpy() < FEW_EPISODES
+        episodes = sub["episodes"].fillna(0).to_numpy()
+        thin = (episodes > 0) & (episodes < FEW_EPISODES)  # 0 episodes: no bar to hatch
         thin_any |= bool(thin.any())
         for ax, col, err in ((axes[1], "mean_distance_m", sub["sd_distance_m"].fillna(0)),
                              (axes[2], "mean_pred_prob", None)):

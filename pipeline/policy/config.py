@@ -16,11 +16,14 @@ from approach_rl.config import (
     NonNegInt,
     PosFloat,
     PosInt,
+    PosThreads,
     WorldSeed,
     check_fields,
 )
 
 Which = Literal["p1", "p2"]
+LogFloor = Annotated[float, In("[0, 1)", "at 1 or above every probability input is the constant log(floor)")]
+"""``log_proba_floor``: 0 (raw probabilities) or a floor below 1."""
 
 
 @dataclass(frozen=True)
@@ -78,11 +81,11 @@ class PolicyConfig:
     test_seed: WorldSeed = 1
     """Seed of the test worlds; test reset seeds are odd and training ones even, so they never
     meet."""
-    log_proba_floor: Annotated[float, In("[0, 1)", "at 1 or above every probability input is the constant log(floor)")] = 0.0
+    log_proba_floor: LogFloor = 0.0
     """> 0: the six predicted probabilities enter the net as log(max(p, this)), before the
     standardisation, so a small probability of another activity (0.05 vs 0.001) is as visible
     as a large one; 0: as the probabilities themselves (the paper's input)."""
-    num_threads: Annotated[int, In("[1, 1024]", "torch takes a C int; more threads than cores only wait")] = 1
+    num_threads: PosThreads = 1
     """torch intra-op threads. The nets are tiny: on the 2-core machine, loaded, 2 threads made
     every forward pass ~5x slower than 1 (thread hand-offs dominate a 2,048 x 64 matmul)."""
 
@@ -141,7 +144,7 @@ class P2Config(PolicyConfig):
     """Episodes over which epsilon falls linearly from ``epsilon_start`` to ``epsilon_end``."""
     stop_min_episodes: NonNegInt = 10_000
     """The stopping rule is not checked before this many episodes."""
-    log_proba_floor: Annotated[float, In("[0, 1)", "at 1 or above every probability input is the constant log(floor)")] = 1e-3
+    log_proba_floor: LogFloor = 1e-3
     """P2 reads the predicted probabilities as log(max(p, 1e-3)): its failed last steps are
     hand-overs whose vector names another activity (the demo's Couch predicted TV, 1.7-1.8 m,
     0.9 m step), told apart by a small probability that a linear input hides. Demo, 4,688

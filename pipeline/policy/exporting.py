@@ -164,7 +164,10 @@ def export(
     if want_onnx and not onnx_available():
         raise errors.ApproachRLError(
             "ONNX export needs the onnx package: pip install onnx (or use --format torchscript)")
-    loaded = [(w, *_load(w, paths)) for w in dict.fromkeys(names)]  # all before any file
+    # every model and its stopping ranges before any file: a failure must not leave a new
+    # export beside an old sidecar
+    loaded = [(w, *_load(w, paths)) for w in dict.fromkeys(names)]
+    ranges = {w: _stopping_ranges(paths, net, source) for w, source, net in loaded}
     if fmt == "auto" and not want_onnx:
         warn("onnx not installed: writing TorchScript only (pip install onnx)")
     written: list[Path] = []
@@ -184,20 +187,24 @@ def export(
                 target.unlink()  # an older model's export must not pass for this one's
                 info(f"export {name}: removed {target} (not written this time)")
         written.append(atomic.write_json(out / f"{name}.json",
-                                          sidecar(net, name, source, files, _stopping_ranges(paths, net))))
+                                          sidecar(net, name, source, files, ranges[name])))
     for p in written:
         info(f"export: wrote {p}")
     return written
 
 
-def _stopping_ranges(paths: Paths, net: PolicyNet) -> dict[str, list[float]]:
+def _stopping_ranges(paths: Paths, net: PolicyNet, source: Path) -> dict[str, list[float]]:
     """Each activity's stopping range (m) in the world the policy was trained in: the project's
     derived user model (else the paper's tables) with the ``[sim.user_model]`` edits it stored."""
     from approach_rl.sim import user_model
     from approach_rl.sim.config import ActivityOverride
 
     edits = (net.meta.get("sim_config") or {}).get("user_model") or {}
-    um = user_model.resolve(paths.user_model if paths.user_model.is_file() else None,
-                            {a: ActivityOverride(**{k: v for k, v in e.items() if v is not None})
-                             for a, e in edits.items()})
+    try:
+        overrides = {a: ActivityOverride(**{k: v for k, v in e.items() if v is not None})
+                     for a, e in edits.items()}
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise errors.InputError(f"{source}: expected [sim.user_model] edits of threshold_m, near, far, "
+                                f"stopping_range_m in its sim_config, got {edits!r:.120}: {exc}") from None
+    um = user_model.resolve(paths.user_model if paths.user_model.is_file() else None, overrides)
     return {a: [float(v) for v in m.stopping_range_m] for a, m in um.activities.items()}

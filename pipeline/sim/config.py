@@ -142,10 +142,11 @@ class SimConfig:
              f"the steps beyond it), got {list(self.last_steps_m)}"),
             (self.r1_success > self.r1_failure,
              f"r1_success ({self.r1_success}) must exceed r1_failure ({self.r1_failure}): P1 would learn to fail"),
-            (self.camera_falloff_m >= self.wearable_above_m,
-             f"camera_falloff_m ({self.camera_falloff_m}) must be at least wearable_above_m "
-             f"({self.wearable_above_m}): A(t) = p x (1 - d / camera_falloff_m) would turn negative where "
-             "the camera is used, and rewards with it"),
+            # the camera serves d <= wearable_above_m, and no d passes too_far_m + a step
+            (self.camera_falloff_m >= min(self.wearable_above_m, self.too_far_m + self.step_m),
+             f"camera_falloff_m ({self.camera_falloff_m}) must be at least the farthest distance the "
+             f"camera serves (wearable_above_m {self.wearable_above_m}, at most too_far_m + a step): "
+             "A(t) = p x (1 - d / camera_falloff_m) would turn negative there, and rewards with it"),
             (list(self.last_steps_m) == sorted(set(self.last_steps_m)),
              f"last_steps_m must increase without repeats, got {list(self.last_steps_m)}"),
             (all(abs(t) < 180 for _, t in self.actions.values()), f"actions: turns must be in (-180, 180), got {self.actions}"),

@@ -13,7 +13,7 @@ from typing import Any
 
 from approach_rl import atomic, config, executors, ingest, runner, settings, stages, synth
 from approach_rl.console import info, progress, warn
-from approach_rl.errors import ApproachRLError, ConfigError
+from approach_rl.errors import ConfigError
 from approach_rl.paths import Paths
 
 from . import summary
@@ -57,12 +57,8 @@ class SweepResult:
 def resolve(v: Variant, config_file: Path | None, quick: bool) -> settings.Settings:
     """The variant's settings: the file <- --quick <- its overrides, then its seed k added to
     each policy seed (the configured value + k, so seed 0 is the configured run)."""
-    if v.overrides.get("ar.grid_address", "") not in ("", "auto"):
-        # each variant reads its settings back from its approach-rl.toml, which may not name
-        # a remote cluster (settings.load): refused here, before any variant runs
-        raise ConfigError(f"ar.grid_address = {config.show(v.overrides['ar.grid_address'])}: expected \"\" or "
-                          "\"auto\" in a sweep (a variant's config file may not name a remote Ray cluster); "
-                          "use grid_address = \"auto\" with RAY_ADDRESS=HOST:PORT")
+    # each variant reads its settings back from its approach-rl.toml: refused here, before any runs
+    settings.check_file_grid_address(v.overrides.get("ar.grid_address"), f"sweep variant {v.id}")
     cfg = settings.load(config_file, quick=quick, **tables(v.overrides))
     seeded = {k: _get(cfg, k) + v.seed for k in SEED_KEYS}
     return settings.load(config_file, quick=quick, **tables({**v.overrides, **seeded}))
@@ -120,9 +116,7 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
               config_file: Path | None = None, quick: bool = False, until: str | None = None,
               raw_dir: Path = Paths().raw, swept: list[str] | None = None) -> SweepResult:
     t0 = time.perf_counter()
-    names = [s.name for s in runner.STAGES]
-    if until is not None and until not in names:
-        raise ApproachRLError(f"--until: expected one of {', '.join(names)}, got {until!r}")
+    settings.check_until(until, [s.name for s in runner.STAGES])
     # the name is a folder under runs/ and reports/sweeps/: a spec from someone else must not
     # name a way out of them
     if not NAME.fullmatch(name):
