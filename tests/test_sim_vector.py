@@ -171,3 +171,31 @@ def test_info_layout_is_sync_vector_envs_same_step_layout(which):
             else:
                 _close(a, b)
     assert ended_steps >= 3
+
+
+@pytest.mark.parametrize("n", [1, 7])
+def test_a_reset_after_steps_replays_a_fresh_env_and_fixes_the_activity(n):
+    # the twin starts each env's next episode ahead: a later reset (new seed, fixed activity)
+    # must start them again, not hand out episodes started for the old seed
+    acts = _actions(120, n)
+    used = ApproachVectorEnv(n)
+    used.reset(seed=3)
+    for t in range(40):
+        used.step(acts[t])
+    fresh = ApproachVectorEnv(n)
+    for env in (used, fresh):
+        env.reset(seed=11, options={"activity": 4})
+    ended = 0
+    for t in range(120):
+        a, b = used.step(acts[t]), fresh.step(acts[t])
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1], b[1])
+        assert (a[4]["activity"] == 4).all() and (a[4]["activity_name"] == ACTIVITIES[4]).all()
+        ended += int((a[2] | a[3]).sum())
+    assert ended > n  # auto-resets happened, each with the fixed activity
+    # a reset without options frees the activity again
+    used.reset(seed=11)
+    seen = set()
+    for t in range(120):
+        seen |= set(used.step(acts[t])[4]["activity"].tolist())
+    assert len(seen) > 1
