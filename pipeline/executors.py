@@ -71,7 +71,8 @@ class Local:
         self._start()
 
     def _start(self) -> None:
-        self.pool = cf.ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"))
+        self.pool = cf.ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"),
+                                           initializer=_watch_parent, initargs=(os.getpid(),))
         # start every worker now, importing fn's module and ``preload`` (the stages' execute
         # steps, torch with them, ~3 s), while the caller prepares its tasks rather than after
         # the first submit
@@ -80,13 +81,13 @@ class Local:
 
     def submit(self, args: tuple) -> cf.Future:
         try:
-            return self._submit(self.fn, *args, self.threads)
+            return self._submit(_task, self.fn, *args, self.threads)
         except BrokenProcessPool:
             # a worker died (killed, out of memory): the pool refuses every later task, and the
             # tasks it held are reported as failed; a fresh pool runs the rest of the sweep
             self.pool.shutdown(wait=False, cancel_futures=True)
             self._start()
-            return self._submit(self.fn, *args, self.threads)
+            return self._submit(_task, self.fn, *args, self.threads)
 
     def _submit(self, fn: Callable[..., Any], *args: Any) -> cf.Future:
         # the pool starts a worker in submit (while none is idle), with this process's
@@ -111,6 +112,37 @@ class Local:
         # no wait: the workers exit (about 1 s, torch's teardown) while the caller writes its
         # summary; the interpreter joins them before it exits
         self.pool.shutdown(wait=False, cancel_futures=True)
+
+
+_BUSY = 0
+"""Tasks this worker process is running (0 or 1): an orphaned worker exits only when idle."""
+WATCH_SECONDS = 2.0
+"""How often a local worker checks that the sweep that started it is still alive."""
+
+
+def _watch_parent(parent: int) -> None:
+    """A worker's initializer: a thread that ends the worker once the sweep that started it has
+    died (SIGKILL leaves the pool's workers behind, idle and holding memory, for good) and no
+    task is running. A task running then is finished first: its variant's files stay whole."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while True:
+            time.sleep(WATCH_SECONDS)
+            if os.getppid() != parent and not _BUSY:
+                os._exit(0)
+
+    threading.Thread(target=watch, daemon=True, name="parent-watch").start()
+
+
+def _task(fn: Callable[..., Any], *args: Any) -> Any:
+    global _BUSY
+    _BUSY += 1
+    try:
+        return fn(*args)
+    finally:
+        _BUSY -= 1
 
 
 def _import(modules: tuple[str, ...]) -> None:

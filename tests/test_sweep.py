@@ -413,3 +413,26 @@ def test_a_dead_local_worker_fails_its_tasks_not_the_sweep():
     assert "worker died" in results[1]["error"]
     # tasks 0 and 1 were in the broken pool; the rest ran in a fresh one
     assert all(results[i]["error"] is None for i in (2, 3, 4)), results
+
+
+def test_workers_of_a_killed_sweep_finish_their_task_then_exit(tmp_path):
+    # after a SIGKILL of the sweep, its idle workers stayed alive (about 350 MB each) for good
+    code = f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import _dying_task; _dying_task.parent({str(tmp_path)!r})"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    pids = [int(p) for p in proc.stdout.readline().split()]
+    assert len(pids) == 2
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+
+    def alive(pid: int) -> bool:  # a zombie (exited, not yet reaped by init) counts as gone
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+        except (FileNotFoundError, ProcessLookupError):
+            return False
+        return state not in ("Z", "X")
+
+    deadline = time.time() + 20
+    while time.time() < deadline and any(alive(p) for p in pids):
+        time.sleep(0.2)
+    assert not any(alive(p) for p in pids)
+    assert (tmp_path / "done0").exists()  # the running task was finished first
