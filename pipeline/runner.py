@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from approach_rl import ar, evaluate, ingest, policy, settings, stages, synth
+from approach_rl import ar, config, evaluate, ingest, policy, settings, stages, synth
 from approach_rl.console import console, info
 from approach_rl.errors import ApproachRLError, InputError, MissingArtifactError
 from approach_rl.evaluate.markdown import number, percent
@@ -132,13 +132,14 @@ def run(cfg: Settings, *, paths: Paths = Paths(), force: bool = False,
     """
     settings.check_until(until, [s.name for s in STAGES])
     with stages.folder_lock(paths):  # held throughout: a second run would see half our data
-        _check_machine_if_due(cfg, paths, force, until)
+        _check_train_ar_if_due(cfg, paths, force, until)
         return _run(cfg, paths, force, until)
 
 
-def _check_machine_if_due(cfg: Settings, paths: Paths, force: bool, until: str | None) -> None:
-    """``[ar]``'s device settings against this machine, before synth and ingest run, when the
-    run will reach a train-ar that is not up to date (the stage checks again itself)."""
+def _check_train_ar_if_due(cfg: Settings, paths: Paths, force: bool, until: str | None) -> None:
+    """What would stop train-ar, checked before synth and ingest run when the run will reach a
+    train-ar that is not up to date: ``[ar]``'s device settings against this machine (the stage
+    checks again itself), and grouped folds the demo's participants cannot fill."""
     names = [s.name for s in STAGES]
     stage = next((s for s in STAGES if s.name == ar.STAGE.name), None)
     if stage is None or (until is not None and names.index(until) < names.index(stage.name)):
@@ -147,6 +148,12 @@ def _check_machine_if_due(cfg: Settings, paths: Paths, force: bool, until: str |
         from approach_rl.ar.train import check_machine  # torch: imported by the stage anyway
 
         check_machine(cfg.ar)
+        if (not synth.STAGE.left_out(paths) and "grouped" in cfg.ar.split_kinds
+                and cfg.synth.participants < cfg.ar.folds):
+            # else synth and ingest ran, then train-ar refused the folds
+            raise config.bad("synth.participants", cfg.synth.participants,
+                             f"at least [ar] folds = {cfg.ar.folds}: each grouped fold tests its own "
+                             "participants; raise participants or lower folds")
 
 
 def _run(cfg: Settings, paths: Paths, force: bool, until: str | None) -> RunResult:

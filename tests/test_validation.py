@@ -196,3 +196,12 @@ def test_cuda_without_cuda_is_refused_before_synth_runs(in_tmp):
     assert '[ar] device = "cuda": expected "cpu" or "auto" on this machine' in " ".join(res.output.split())
     assert not (in_tmp / "data" / "raw").exists()
     assert CliRunner().invoke(app, ["status"]).exit_code == 0
+
+
+def test_more_grouped_folds_than_demo_participants_is_refused_before_synth(in_tmp):
+    # synth and ingest used to run, then train-ar refused the folds
+    (in_tmp / "approach-rl.toml").write_text("[synth]\nparticipants = 3\n[ar]\nfolds = 5\n")
+    res = CliRunner().invoke(app, ["run"])
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    assert "[synth] participants = 3: expected at least [ar] folds = 5" in " ".join(res.output.split())
+    assert not (in_tmp / "data" / "raw").exists()
