@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Literal
 
 import torch
-from approach_rl import atomic, errors
+from approach_rl import ACTIVITIES, atomic, errors
 from approach_rl.console import info, warn
 from approach_rl.paths import Paths
 from approach_rl.policy.net import OBS_FIELDS, PolicyNet, load_policy
@@ -35,7 +35,7 @@ INPUT_DOC: list[dict[str, str]] = [
      "unit": "m"},
 ] + [
     {"name": f"p_{a}", "meaning": f"activity recognizer's probability of {a}", "unit": "1"}
-    for a in ("PC", "Phone", "TV", "Coffee", "Iron", "Couch")
+    for a in ACTIVITIES
 ]
 
 

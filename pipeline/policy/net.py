@@ -13,9 +13,10 @@ from typing import Any
 import numpy as np
 import torch
 from approach_rl import atomic, errors
+from approach_rl.sim.core import OBS_DIM
 from torch import nn
 
-OBS_SIZE = 12
+OBS_SIZE = OBS_DIM
 """Observation length: d, alpha, R_s x, R_s y, L_s x, L_s y, p_1..p_6 (docs/policy.md)."""
 
 OBS_FIELDS: tuple[str, ...] = (

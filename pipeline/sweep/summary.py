@@ -12,6 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from approach_rl import atomic
+from approach_rl.evaluate.stage import headline_json, tables_dir
+from approach_rl.paths import Paths
 from approach_rl.stats import mean_ci
 
 HEADLINE = ("p1_success_rate_pct", "p1_training_success_rate_pct", "p1p2_success_rate_pct",
@@ -27,9 +29,10 @@ def metrics(reports: Path) -> dict[str, float | None]:
     """A variant's headline metrics; ``None`` where it has none (stopped with --until, failed)."""
     out: dict[str, float | None] = dict.fromkeys(METRICS)
     try:
-        head = json.loads((reports / "tables" / "headline.json").read_text(encoding="utf-8"))
+        paths = Paths(reports=reports)  # evaluate names its files (evaluate.stage)
+        head = json.loads(headline_json(paths).read_text(encoding="utf-8"))
         out.update({k: head.get(k) for k in HEADLINE})
-        with open(reports / "tables" / "table4.csv", encoding="utf-8", newline="") as f:
+        with open(tables_dir(paths) / "table4.csv", encoding="utf-8", newline="") as f:
             p2 = next((r for r in csv.DictReader(f) if r["last_step"] == "P2"), {})
         out.update({c: float(p2[t]) if p2.get(t) not in (None, "") else None for c, t in TABLE4})
     except (OSError, ValueError):
