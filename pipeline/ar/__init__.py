@@ -1,4 +1,5 @@
-"""Activity recognition (Sect. 3.3.1): one two-layer LSTM recognizer per modality,
+"""Activity recognition (Sect. 3.3.1): one recognizer per modality (the paper's two-layer LSTM,
+or a 1D CNN, or window features and boosted trees: ``[ar] model``),
 cross-validated on random and participant-grouped folds, and the out-of-fold prediction cache
 the simulation draws from.
 

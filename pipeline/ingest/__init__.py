@@ -1,4 +1,5 @@
-"""E4 and OpenPose parsers and windowing: ``approach-rl ingest`` (docs/data.md)."""
+"""Wearable (E4, generic CSV) and pose (OpenPose, COCO-17) readers and windowing: ``approach-rl
+ingest`` (docs/data.md)."""
 
 from approach_rl.ingest.config import IngestConfig
 from approach_rl.ingest.stage import STAGE, IngestResult

@@ -25,7 +25,8 @@ alpha), 2 R (30 deg clockwise).
 ## Reward: r1, Eq. 5
 +10 at the last step of a success, -10 at the last step of a failure; otherwise 0 when d did
 not increase, else -A(t) - |D(t)| with A(t) = max p x (1 - d/10) (camera) or max p x 0.75
-(wearable) (Eq. 7) and |D(t)| the distance gained (``r1_distance_term``).
+(wearable) (Eq. 7) and |D(t)| the distance gained (``r1_distance_term``); minus
+``r1_step_cost`` (0.5) at every step but the last (a departure from Eq. 5, docs/simulation.md).
 
 ## Starting state
 ``start = "constrained"`` (default): the user's centre at distance stopping-range far edge +
