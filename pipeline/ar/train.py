@@ -12,7 +12,7 @@ from typing import TypeVar
 
 import numpy as np
 import torch
-from approach_rl import seeding
+from approach_rl import config, seeding
 from approach_rl.ar.config import ArConfig
 from approach_rl.ar.model import build_net, predict_logits
 from torch import nn
@@ -62,8 +62,6 @@ def check_machine(cfg: ArConfig) -> None:
     and ``approach-rl run`` before any stage when train-ar is due (so synth and ingest do not run
     for a train-ar that cannot). Only then: status, train-policy or a sweep's driver on another
     machine must not be refused for a recognizer they do not train."""
-    from approach_rl import config
-
     if cfg.device == "cuda" and not torch.cuda.is_available():
         raise config.bad("ar.device", "cuda", "\"cpu\" or \"auto\" on this machine: torch sees no CUDA device")
     if cfg.autocast_bf16 and cfg.model != "gb":

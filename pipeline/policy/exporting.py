@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Literal
 
 import torch
-from approach_rl import ACTIVITIES, atomic, errors
+from approach_rl import ACTIVITIES, atomic, config, errors
 from approach_rl.console import info, warn
 from approach_rl.paths import Paths
 from approach_rl.policy.net import OBS_FIELDS, PolicyNet, load_policy
@@ -200,11 +200,9 @@ def _stopping_ranges(paths: Paths, net: PolicyNet, source: Path) -> dict[str, li
     from approach_rl.sim.config import ActivityOverride
 
     edits = (net.meta.get("sim_config") or {}).get("user_model") or {}
-    try:
-        overrides = {a: ActivityOverride(**{k: v for k, v in e.items() if v is not None})
-                     for a, e in edits.items()}
-    except (TypeError, ValueError, AttributeError) as exc:
-        raise errors.InputError(f"{source}: expected [sim.user_model] edits of threshold_m, near, far, "
-                                f"stopping_range_m in its sim_config, got {edits!r:.120}: {exc}") from None
+    try:  # the stored edits as settings.load builds them: the same types and checks
+        overrides = {a: config.build(ActivityOverride, e, where=f"sim.user_model.{a}") for a, e in edits.items()}
+    except (errors.ConfigError, AttributeError) as exc:
+        raise errors.InputError(f"{source}: its sim_config's {exc}") from None
     um = user_model.resolve(paths.user_model if paths.user_model.is_file() else None, overrides)
     return {a: [float(v) for v in m.stopping_range_m] for a, m in um.activities.items()}

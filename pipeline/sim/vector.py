@@ -157,10 +157,10 @@ class ApproachVectorEnv(_Base):
             render_mode=render_mode,
         )
         self._batch: core.Batch | None = None
-        self._names = np.empty(0, dtype=object)
-        # each env's next episode, started ahead: a start costs some 40 numpy calls however
-        # few rows it has, and ~0.5% of 4,096 rows end each step, so starting the rows that
-        # need a next episode together, only when one of them ends, halves the auto-reset
+        # each env's next episode, started ahead: a start costs some 40 numpy calls however few
+        # rows it has, so the rows whose started episode was used are started again together,
+        # only when one of them ends again (20-45% more steps/s at 8-64 envs, where a step ends
+        # a few episodes; none at 4,096, where it ends some 175)
         self._ahead: tuple[core.Batch, np.ndarray] | None = None
         self._stale = np.zeros(0, dtype=bool)
 
@@ -169,11 +169,10 @@ class ApproachVectorEnv(_Base):
         self._batch, obs, a, dis = core.start(self.world, keys, self._fixed())
         b = self._batch
         n = self.num_envs
-        self._names = _NAMES[b.activity]
         self._stale = np.ones(n, dtype=bool)
         self._start_ahead()
         info = {"end_reason": np.full(n, "", dtype=object), "activity": b.activity.copy(),
-                "activity_name": self._names.copy(), "distance": b.d.copy(), "A": a,
+                "activity_name": _NAMES[b.activity], "distance": b.d.copy(), "A": a,
                 "disengagement": dis, "steps": np.zeros(n, dtype=np.int64)}
         return obs, _masked(info, n)
 
@@ -182,7 +181,7 @@ class ApproachVectorEnv(_Base):
         idx = np.flatnonzero(self._stale)
         keys = rng.episode_keys(self._base[idx], self._episode[idx] + np.uint64(1))
         nb, nobs, _, _ = core.start(self.world, keys, self._fixed(idx))
-        if self._ahead is None or len(self._ahead[0]) != self.num_envs or idx.size == self.num_envs:
+        if idx.size == self.num_envs:  # a reset: every env's
             self._ahead = (nb, nobs)
         else:
             self._ahead[0].put(idx, nb)
@@ -201,13 +200,11 @@ class ApproachVectorEnv(_Base):
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
         n = self.num_envs
-        # object arrays cost a reference per row: fill "" and copy the names kept since the
-        # reset rather than index 4,096 rows each step
-        reason = np.full(n, "", dtype=object)
+        reason = np.full(n, "", dtype=object)  # filled for the ended rows only
         info: dict[str, Any] = _masked({
             "end_reason": reason,
             "activity": b.activity.copy(),
-            "activity_name": self._names.copy(),
+            "activity_name": _NAMES[b.activity],
             "distance": b.d,
             "A": a,
             "disengagement": dis,
@@ -229,7 +226,6 @@ class ApproachVectorEnv(_Base):
             self._episode[idx] += np.uint64(1)
             self._stale[idx] = True
             b.put(idx, ahead.take(idx))
-            self._names[idx] = _NAMES[b.activity[idx]]
             obs[idx] = ahead_obs[idx]
         truncated = code == core.TIMEOUT
         return obs, reward, done & ~truncated, truncated, info
