@@ -50,9 +50,11 @@ def command(
     config_file: ConfigOpt = None,
     force: ForceOpt = False,
 ) -> None:
-    """Cut every manifest segment into fixed windows: E4 ACC.csv into 1024 x (x, y, z) g at
-    32 Hz, OpenPose JSON into 100 frames x 18 COCO joints x (x, y), neck-centred and
-    torso-scaled. Cached: unchanged inputs and config do nothing.
+    """Cut every manifest segment into fixed windows: accelerometers (E4 ACC.csv, or a generic
+    CSV with the manifest's `format` = csv) into 1024 x (x, y, z) g at 32 Hz, poses (OpenPose
+    JSON, or COCO-17 JSON from MMPose, YOLO-pose or COCO files with `format` = coco17) into 100
+    frames x 18 COCO joints x (x, y), neck-centred and torso-scaled. The manifest's columns and
+    formats: docs/data.md. Cached: unchanged inputs and config do nothing.
 
     Example: `approach-rl ingest --raw-dir data/raw --camera-stride 10`
     """

@@ -18,9 +18,11 @@ from approach_rl.cli._common import (
     make_paths,
 )
 
+STAGE_NAMES = ", ".join(f'"{s.name}"' if " " in s.name else s.name for s in runner.STAGES)
+
 COMMAND_KWARGS = {
-    "epilog": "Stages: synth (only without your own data/raw/manifest.csv) -> ingest -> "
-    "train-ar -> derive-ranges -> train-policy p1 -> train-policy p2 -> evaluate."
+    "epilog": "Stages: " + " -> ".join(s.name for s in runner.STAGES)
+    + ". synth runs only without your own data/raw/manifest.csv."
 }
 
 
@@ -33,7 +35,8 @@ def command(
     ] = False,
     until: Annotated[
         str | None,
-        typer.Option("--until", help="Stop after this stage (e.g. train-ar).", show_default=False),
+        typer.Option("--until", help=f"Stop after this stage, one of {STAGE_NAMES} (quote a name with a space).",
+                     show_default=False),
     ] = None,
     allow_outside_raw: Annotated[
         bool, typer.Option("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
@@ -48,7 +51,7 @@ def command(
     """Run every stage that is not up to date, then print what ran and the headline numbers
     next to the paper's. A second run does nothing and says so.
 
-    Example: `approach-rl run` (the demo, 2-4 minutes on 2 cores), `approach-rl run --quick`.
+    Example: `approach-rl run` (the demo, 3-6 minutes on 2 cores), `approach-rl run --quick`.
     """
     runner.run(settings.load(config, quick=quick, ingest={"allow_outside_raw": allow_outside_raw or None}),
                paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir), force=force,

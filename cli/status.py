@@ -40,7 +40,7 @@ def command(
                          paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir))
     table = Table(title="approach-rl status", title_justify="left")
     for col in ("stage", "state", "why", "command"):
-        table.add_column(col)
+        table.add_column(col, overflow="fold")  # a setting's or a path's name cut short says nothing
     # the command that runs the stage under these settings: quick settings only `run --quick` has
     with_config = f" -c {config}" if config else ""
     for r in rows:

@@ -27,8 +27,9 @@ _POLICY = PoliciesConfig()
 
 COMMAND_KWARGS = {
     "epilog": (
-        "Writes models/WHICH.pt, reports/policy/WHICH_test.json and training curves "
-        "(WHICH_curves.csv/png). Settings: [policy.p1] / [policy.p2] in approach-rl.toml "
+        "Writes models/NAME.pt, reports/policy/NAME_test.json and training curves "
+        "(NAME_curves.csv/png), NAME being p1, p2 or p2_other, under --models-dir and "
+        "--reports-dir. Settings: [policy.p1] / [policy.p2] in approach-rl.toml "
         "(docs/policy.md)."
     )
 }

@@ -124,6 +124,11 @@ def test_evaluate_cli_writes_tables_and_caches(in_tmp, world, monkeypatch):
     assert "train-policy p2-other (literal r2): mean reward" in result.output and paths.policy_model("p2_other").exists()
     summary = pd.read_csv("reports/tables/readings/summary.csv")
     assert list(summary.columns) == ["figure", "paper", "product", "literal"]
+    # our test rate beside the paper's test figure, as in the headline
+    assert summary.set_index("figure")["paper"].iloc[0] == 77.41 and "test" in summary["figure"].iloc[0]
+    md = open("reports/report.md").read()
+    # the default form's Fig. 4 is the report's own: printed once, the other form's beside it
+    assert "### Fig. 4 under `literal`" in md and "### Fig. 4 under `product`" not in md
     rows = [r[0] for r in csv.reader(open("reports/tables/table3.csv"))]
     assert rows == ["activity", "All", *ACTIVITIES]
     t3 = pd.read_csv("reports/tables/table3.csv", keep_default_na=False)

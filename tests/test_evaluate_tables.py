@@ -61,10 +61,13 @@ def test_table3_rows_columns_and_paper(episodes):
     assert list(t["activity"]) == ["All", *ACTIVITIES]
     ref = paper.table_rows("table3")
     for m in tables.TABLE3_METRICS:
-        for col in (m.name, f"{m.name}_lo", f"{m.name}_hi", f"paper_{m.name}", f"diff_{m.name}"):
+        for col in (m.name, f"{m.name}_lo", f"{m.name}_hi", f"paper_{m.name}"):
             assert col in t.columns
         assert list(t[f"paper_{m.name}"]) == [ref[a][m.name] for a in t["activity"]]
-        assert np.allclose(t[f"diff_{m.name}"], t[m.name] - t[f"paper_{m.name}"])
+        if m.name in tables.TABLE3_TRAINING_COUNTS:  # training counts against test rates: no diff
+            assert f"diff_{m.name}" not in t.columns
+        else:
+            assert np.allclose(t[f"diff_{m.name}"], t[m.name] - t[f"paper_{m.name}"])
         assert (t[f"{m.name}_lo"] <= t[m.name] + 1e-12).all()
         assert (t[m.name] <= t[f"{m.name}_hi"] + 1e-12).all()
     all_row = t.iloc[0]
@@ -142,7 +145,9 @@ def test_fig4_proxemics_and_end_reasons(episodes):
 
 def test_headline(episodes):
     h = tables.headline(episodes)
-    assert h["paper_p1_success_rate_pct"] == 82.11
+    # no paper_X whose X means something else: Table 3's 82.11 counts training episodes
+    assert h["paper_table3_p1_success_rate_pct"] == 82.11 == h["paper_p1_training_success_rate_pct"]
+    assert "paper_p1_success_rate_pct" not in h and "paper_p1p2_success_rate_pct" not in h
     # the paper's test-set figures (Table 4, "0" and P2) beside its Table 3 / training ones
     assert h["paper_p1_test_success_rate_pct"] == 84.19 and h["paper_p1p2_test_success_rate_pct"] == 77.41
     assert h["scripted_p1_success_rate_pct"] is None
@@ -162,6 +167,7 @@ def test_headline_shares_measure_p2_against_the_strongest_baselines(episodes):
     assert h["p2_share_lookup_to_bayes"] == pytest.approx(
         (r["P2"] - r["Lookup"]) / (r["Bayes"] - r["Lookup"]))
     assert h["p2_share_random_to_oracle"] == pytest.approx(t4.loc["P2", "share_random_to_oracle"])
+    assert h["p2_sampled_share_random_to_oracle"] == pytest.approx(t4.loc["P2 sampled", "share_random_to_oracle"])
     assert t4.loc["Oracle", "share_best_constant_to_oracle"] == pytest.approx(1.0)
     assert t4.loc[best, "share_best_constant_to_oracle"] == pytest.approx(0.0)
     assert h["p1_training_success_rate_pct"] == pytest.approx(90.0)

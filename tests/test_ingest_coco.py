@@ -289,3 +289,26 @@ def test_keypoints_too_large_or_frames_numbered_by_timestamp_are_one_line(tmp_pa
             '{"people": [{"pose_keypoints_2d": [' + ", ".join(["1.0"] * 74 + [value]) + "]}]}")
         with pytest.raises(InputError, match=r"person 0: pose_keypoints_2d: expected finite keypoint numbers"):
             openpose.read_recording(bad)
+
+
+def test_frame_files_named_by_millisecond_timestamps_are_warned_of(tmp_path, monkeypatch):
+    said: list[str] = []
+    monkeypatch.setattr(pose, "warn", said.append)
+    person = [100.0, 200.0, 0.9] * 25
+    clip = tmp_path / "clip"
+    clip.mkdir()
+    for k in range(300):  # 30 fps named by ms: under MAX_FRAMES, 1 frame number in 33 has a file
+        (clip / f"c_{1_700_000 + 33 * k:012d}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": person}]}))
+    openpose.read_recording(clip)
+    assert len(said) == 1 and "300 frame files numbered 1,700,000-1,709,867" in said[0] and "timestamps" in said[0]
+    said.clear()
+    (tmp_path / "mm.json").write_text(json.dumps([{"frame_id": 1000 + 40 * k, "instances": [_mm()]} for k in range(5)]))
+    coco17.read_recording(tmp_path / "mm.json")
+    assert len(said) == 1 and "5 frame files numbered 1,000-1,160" in said[0]  # a whole-clip file too
+    said.clear()
+    late = tmp_path / "late"  # dense numbers from a late start: no warning
+    late.mkdir()
+    for k in range(3):
+        (late / f"v_{36000 + k:012d}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": person}]}))
+    openpose.read_recording(late)
+    assert said == []

@@ -118,6 +118,10 @@ def test_stage_windows_equal_e4_and_old_manifest(tmp_path):
         ("time,x,y,z", [], ("s", None, "g"), r"a.csv:2: expected accelerometer rows after the header, got none"),
         ("", [], ("s", None, "g"), r"a.csv:1: expected a header row"),
         ("x,y,z", ["1,2,nan"], ("", 32.0, "g"), r"a.csv:2: expected finite numbers"),
+        # a field the header does not name: pandas would take it for the row index, shifting the axes
+        ("x,y,z", ["0.1,0.2,0.97,87"] * 5, ("", 32.0, "g"), r"a.csv:2: expected 3 fields as in the header, got 4"),
+        ("time,x,y,z", [f"{i / 50},0.1,0.2,0.97,87" for i in range(5)], ("s", None, "g"),
+         r"a.csv:2: expected 4 fields as in the header, got 5"),
     ],
 )
 def test_bad_csv_files(tmp_path, head, rows, opts, match):

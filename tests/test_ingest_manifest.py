@@ -51,6 +51,14 @@ def test_missing_manifest(tmp_path):
         ("e4 P1,wearable,P1,PC,0,60,\ne4 P1,wearable,P1,TV,50,90,\n", HEAD, r"manifest.csv:3: expected segments of 'e4 P1' not to overlap, got an overlap with line 2"),
         ("e4 P1,wearable,P1,PC,0,,\ne4 P1,wearable,P1,TV,50,90,\n", HEAD, r"manifest.csv:3: expected segments of 'e4 P1' not to overlap"),
         ("e4 P1,wearable,P1,PC,0,60,\ne4 P1,wearable,P2,TV,60,90,\n", HEAD, r"manifest.csv:3: expected recording 'e4 P1' to keep participant 'P1'"),
+        # one file under two spellings: the per-recording checks would see two recordings
+        ("e4 P1,wearable,P1,PC,,,\n./e4 P1/,wearable,P2,TV,,,\n", HEAD,
+         r"manifest.csv:3: expected recording './e4 P1/' to be written 'e4 P1' as on line 2: both name .*ACC.csv"),
+        ("e4 P1,wearable,P1,PC,0,60,\ne4 P1/ACC.csv,wearable,P1,TV,60,,\n", HEAD,
+         r"manifest.csv:3: expected recording 'e4 P1/ACC.csv' to be written 'e4 P1'"),
+        # a camera recording's seconds become frames at its fps: two rates, frames under two labels
+        ("cam,camera,P1,TV,0,10,10\ncam,camera,P1,PC,10,,5\n", HEAD,
+         r"manifest.csv:3: expected recording 'cam' to keep the format, options and fps of line 2"),
     ],
 )
 def test_malformed_manifest(raw, body, head, match):

@@ -106,7 +106,7 @@ def write_report(
         for name, df in read.items():
             files += _write_frame(df, tables_dir(paths) / "readings" / name)
         if "fig4" in cfg.figures:
-            for form in readings:
+            for form in list(readings)[1:]:  # the first is this run's default: Fig. 4 above
                 figs[f"fig4_{form}"] = figures.plot_fig4(
                     read[f"fig4_{form}"], figures_dir(paths) / f"fig4_{form}.png", last_steps_m)
     files += list(figs.values())
@@ -163,7 +163,7 @@ def render(
         f"| P1 success rate, test (%) | {percent(head['p1_success_rate_pct'])} | {_fmt(head['paper_p1_test_success_rate_pct'])} (Table 4, \"0\": P1 on its test episodes) |",
         f"| ... the scripted navigator on the same episodes (%) | {percent(head.get('scripted_p1_success_rate_pct'))} | - |",
         f"| P1 success rate over its training episodes, the paper's count (%) | {percent(head['p1_training_success_rate_pct'])} | {_fmt(head['paper_p1_training_success_rate_pct'])} (Table 3 and Sect. 4.2) |",
-        f"| P1+P2 success rate, test (%) | {percent(head['p1p2_success_rate_pct'])} | {_fmt(head['paper_p1p2_test_success_rate_pct'])} (Table 4, P2); Table 3: {_fmt(head['paper_p1p2_success_rate_pct'])} |",
+        f"| P1+P2 success rate, test (%) | {percent(head['p1p2_success_rate_pct'])} | {_fmt(head['paper_p1p2_test_success_rate_pct'])} (Table 4, P2); Table 3, its training count: {_fmt(head['paper_table3_p1p2_success_rate_pct'])} |",
         f"| P2 brings successful episodes closer by (m) | {_fmt(head['p2_closer_m'])} | {_fmt(head['paper_p2_closer_m'])} |",
         f"| Impact: successful episodes where P2 moved closer (%) | {percent(head['impact_pct'])} | {_fmt(head['paper_impact_pct'])} |",
         "",
@@ -176,7 +176,7 @@ def render(
         f"| P2 (greedy / sampled) | {_fmt(head['p2_mean_reward'], 3)} / {_fmt(head['p2_sampled_mean_reward'], 3)} | | |",
         f"| best constant step ({head['best_constant_last_step']}) to Oracle | {_fmt(head['best_constant_mean_reward'], 3)} to {_fmt(head['oracle_mean_reward'], 3)} | {_fmt(head['p2_share_best_constant_to_oracle'], 3)} | {_fmt(head['p2_sampled_share_best_constant_to_oracle'], 3)} |",
         f"| Lookup to Bayes (the ceiling of P2's inputs) | {_fmt(head['lookup_mean_reward'], 3)} to {_fmt(head['bayes_mean_reward'], 3)} | {_fmt(head['p2_share_lookup_to_bayes'], 3)} | {_fmt(head['p2_sampled_share_lookup_to_bayes'], 3)} |",
-        f"| Random to Oracle (flatters: a random step often fails) | {_fmt(head['random_mean_reward'], 3)} to {_fmt(head['oracle_mean_reward'], 3)} | {_fmt(head['p2_share_random_to_oracle'], 3)} | |",
+        f"| Random to Oracle (flatters: a random step often fails) | {_fmt(head['random_mean_reward'], 3)} to {_fmt(head['oracle_mean_reward'], 3)} | {_fmt(head['p2_share_random_to_oracle'], 3)} | {_fmt(head.get('p2_sampled_share_random_to_oracle'), 3)} |",
         "",
         "The Bayes rule closes " + _fmt(head['bayes_share_best_constant_to_oracle'], 3) + " of "
         "the best-constant-to-Oracle gap: what a perfect learner with P2's inputs could reach."
@@ -191,7 +191,11 @@ def render(
         "Success rate and mean final distance over all episodes; success distance over the "
         "successful ones. P1+P2 is P1 followed by P2's last step on the same episodes (where P1 "
         "failed, P2 never ran and P1's end stands). Impact: share of P1+P2's successful episodes "
-        "in which P2 stepped forward (a last step above 0.0 m).",
+        "in which P2 stepped forward (a last step above 0.0 m). The paper's success rates in "
+        "this table count its 180,000 training episodes (Sect. 4.2: \"the number of episodes "
+        "concluded successfully over the total amount executed\"), ours the test episodes, so no "
+        "`diff` is printed for them: the headline sets our training count beside the paper's "
+        "82.11% and our test rates beside its Table 4 (84.19% for P1, 77.41% for P1+P2).",
         "",
         md_table(built["table3"]),
         "",
@@ -254,7 +258,8 @@ def _readings(read: dict[str, pd.DataFrame], figs: dict[str, Path], paths: Paths
         "is maximised by low disengagement. P2 was trained under each form (`r2_form`: "
         f"{' and '.join(f'`{f}`' for f in forms)}, the first being this run's default) after the "
         "same P1, on the same test episodes; rewards are each form's own, so compare the "
-        "behaviour (distances, disengagement, choices) across forms and the rewards within one.",
+        "behaviour (distances, disengagement, choices) across forms and the rewards within one. "
+        "The paper's Table 3 success rate below is its training count, as in Table 3 above.",
         "",
         md_table(read["summary"]),
         "",
@@ -267,7 +272,7 @@ def _readings(read: dict[str, pd.DataFrame], figs: dict[str, Path], paths: Paths
         md_table(read["table4"]),
         "",
     ]
-    for form in forms:
+    for form in forms[1:]:  # the default form's Fig. 4 is the report's own, above
         lines += [f"### Fig. 4 under `{form}`", ""]
         if f"fig4_{form}" in figs:
             lines += [f"![Fig. 4, {form}]({_rel(figs[f'fig4_{form}'], paths)})", ""]

@@ -158,6 +158,10 @@ TABLE3_METRICS: list[Metric] = [
 ]
 
 
+TABLE3_TRAINING_COUNTS = ("p1_success_rate_pct", "p1p2_success_rate_pct")
+"""Table 3 columns whose published figure is a count over the paper's training episodes."""
+
+
 def table3(df: pd.DataFrame, level: float = 0.95,
            ranges_m: dict[str, tuple[float, float]] | None = None) -> pd.DataFrame:
     """Table 3: P1 alone against P1+P2, for all episodes and per activity.
@@ -168,6 +172,9 @@ def table3(df: pd.DataFrame, level: float = 0.95,
         by_activity(df), TABLE3_METRICS, label="activity", level=level,
         paper_rows=paper.table_rows("table3"),
     )
+    # The paper's Table 3 success rates count its training episodes (Sect. 4.2); ours count the
+    # test episodes, so a difference between them would compare unlike things.
+    t = t.drop(columns=[f"diff_{c}" for c in TABLE3_TRAINING_COUNTS])
     if ranges_m:
         t.insert(1, "range_m", [f"{ranges_m[a][0]:g}-{ranges_m[a][1]:g}" if a in ranges_m else ""
                                 for a in t["activity"]])
@@ -320,13 +327,13 @@ def headline(df: pd.DataFrame, level: float = 0.95,
     return {
         "episodes": len(df),
         "p1_success_rate_pct": float(t3["p1_success_rate_pct"]),
-        "paper_p1_success_rate_pct": ref["table3"]["rows"]["All"]["p1_success_rate_pct"],
+        "paper_table3_p1_success_rate_pct": ref["table3"]["rows"]["All"]["p1_success_rate_pct"],
         "paper_p1_test_success_rate_pct": ref["table4"]["rows"]["0"]["success_rate_pct"],
         "scripted_p1_success_rate_pct": None if scripted_success is None else 100.0 * scripted_success,
         "p1_training_success_rate_pct": None if train is None else 100.0 * train,
         "paper_p1_training_success_rate_pct": ref["text"]["p1_final_training_success_rate_pct"],
         "p1p2_success_rate_pct": float(t3["p1p2_success_rate_pct"]),
-        "paper_p1p2_success_rate_pct": ref["table3"]["rows"]["All"]["p1p2_success_rate_pct"],
+        "paper_table3_p1p2_success_rate_pct": ref["table3"]["rows"]["All"]["p1p2_success_rate_pct"],
         "paper_p1p2_test_success_rate_pct": ref["table4"]["rows"]["P2"]["success_rate_pct"],
         "p1_success_distance_m": float(t3["p1_success_distance_m"]),
         "p1p2_success_distance_m": float(t3["p1p2_success_distance_m"]),
@@ -348,6 +355,7 @@ def headline(df: pd.DataFrame, level: float = 0.95,
         "p2_sampled_share_lookup_to_bayes": _share(r, "P2 sampled", "Lookup", "Bayes"),
         "bayes_share_best_constant_to_oracle": _share(r, "Bayes", best, "Oracle"),
         "p2_share_random_to_oracle": _share(r, "P2", "Random", "Oracle"),
+        "p2_sampled_share_random_to_oracle": _share(r, "P2 sampled", "Random", "Oracle"),
         "handovers": int(p1_ok.sum()),
     }
 
@@ -378,19 +386,20 @@ def readings(episodes: dict[str, pd.DataFrame], level: float = 0.95) -> dict[str
     t4 = {k: table4(df, level) for k, df in episodes.items()}
     f4 = {k: fig4(df, level) for k, df in episodes.items()}
     ref = next(iter(heads.values()))
-    rows = [("P1+P2 success rate (%)", "p1p2_success_rate_pct"),
-            ("Impact: successes where P2 moved closer (%)", "impact_pct"),
-            ("P2 brings successes closer by (m)", "p2_closer_m")]
-    summary = [{"figure": text, "paper": ref[f"paper_{key}"], **{k: h[key] for k, h in heads.items()}}
-               for text, key in rows]
+    rows = [("P1+P2 success rate, test (%; paper: Table 4, P2)", "p1p2_success_rate_pct", "paper_p1p2_test_success_rate_pct"),
+            ("Impact: successes where P2 moved closer (%)", "impact_pct", "paper_impact_pct"),
+            ("P2 brings successes closer by (m)", "p2_closer_m", "paper_p2_closer_m")]
+    summary = [{"figure": text, "paper": ref[ref_key], **{k: h[key] for k, h in heads.items()}}
+               for text, key, ref_key in rows]
     summary.append({"figure": "P2 mean disengagement (Table 4)", "paper": paper.table_rows("table4")["P2"]["mean_disengagement"],
                     **{k: float(t.set_index("last_step").loc["P2", "mean_disengagement"]) for k, t in t4.items()}})
     for a in range(constant_steps(next(iter(episodes.values())))):
         summary.append({"figure": f"P2 chose last step {a} (% of successes)", "paper": np.nan,
                         **{k: float(f[(f["activity"] == "All") & (f["action"] == a)]["freq_pct"].iloc[0])
                            for k, f in f4.items()}})
-    for key in ("p2_share_best_constant_to_oracle", "p2_share_lookup_to_bayes"):
-        summary.append({"figure": key, "paper": np.nan, **{k: h[key] for k, h in heads.items()}})
+    for text, key in (("P2's share of the gap from the best constant last step to the Oracle", "p2_share_best_constant_to_oracle"),
+                      ("P2's share of the gap from the Lookup to the Bayes rule", "p2_share_lookup_to_bayes")):
+        summary.append({"figure": text, "paper": np.nan, **{k: h[key] for k, h in heads.items()}})
     out = {"summary": pd.DataFrame(summary),
            "table3": side_by_side({k: table3(df, level) for k, df in episodes.items()},
                                   "activity", READING_TABLE3),

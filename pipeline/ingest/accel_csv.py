@@ -80,9 +80,11 @@ def _rows(path: Path, sep: str, width: int, use: list[int]) -> tuple[np.ndarray,
     import pandas as pd  # here, not at the top: a 0.25 s import that only reading a CSV needs, not every command
 
     try:
-        df = pd.read_csv(path, sep=sep, header=None, skiprows=1, names=list(range(width)), dtype=np.float64,
+        # no column names: with names, pandas takes a row's extra fields for the row index and
+        # shifts the axes; a width other than the header's goes to the slow scan, which names it
+        df = pd.read_csv(path, sep=sep, header=None, skiprows=1, dtype=np.float64,
                          skipinitialspace=True, skip_blank_lines=False, encoding="utf-8-sig", engine="c")
-        arr = df[use].to_numpy()
+        arr = df[use].to_numpy() if df.shape[1] == width else np.zeros((0, len(use)))
         if len(arr) and np.isfinite(arr).all():
             return arr, np.arange(len(arr)) + 2
     except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):

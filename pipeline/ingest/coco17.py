@@ -15,7 +15,7 @@ import numpy as np
 from approach_rl.console import warn
 from approach_rl.errors import InputError
 
-from .pose import NECK, check_keypoints, frame_count
+from .pose import NECK, check_keypoints, frame_count, warn_if_sparse
 
 COCO17_JOINTS = 17
 L_SHOULDER, R_SHOULDER = 5, 6
@@ -100,6 +100,8 @@ def _by_number(where: str, numbered: list[tuple[int, list[np.ndarray]]], first: 
     first = min(numbers) if first is None else first
     last = max(numbers) if last is None else last
     frames: list[list[np.ndarray]] = [[] for _ in range(frame_count(where, last, first))]
+    if numbers:
+        warn_if_sparse(where, min(numbers), max(numbers), len(numbers))
     for n, people in numbered:
         frames[n - first] = people
     return frames

@@ -39,7 +39,10 @@ class Segment:
     accel_unit: str = ""
 
     def options(self) -> tuple:
-        return (self.format, self.time_unit, self.rate_hz, self.accel_unit)
+        """What one recording's rows must share: its reader's options, and a camera's frame rate
+        (which turns its seconds into frames: two rates would put frames under two labels)."""
+        return (self.format, self.time_unit, self.rate_hz, self.accel_unit,
+                self.fps if self.modality == "camera" else None)
 
     def where(self, manifest: Path) -> str:
         return f"{manifest}:{self.line}"
@@ -74,6 +77,7 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
     lookup = {a.lower(): i for i, a in enumerate(activities)}
     segments: list[Segment] = []
     checked: set[str] = set()
+    spelled: dict[Path, tuple[str, int]] = {}  # each file read, and how its first row wrote it
     for lineno, row in enumerate(rows[1:], start=2):
         if not any(c.strip() for c in row):
             continue
@@ -85,11 +89,26 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         if not allow_outside_raw and seg.recording not in checked:  # a recording's rows share it
             contained(seg.where(path), Path(raw_root) / seg.recording, Path(raw_root).resolve())
             checked.add(seg.recording)
+        # one file under two spellings (e4, ./e4/, e4/ACC.csv) would escape the checks below,
+        # which group rows by recording: its samples would get two labels or two participants
+        source = _source(Path(raw_root), seg)
+        first, first_line = spelled.setdefault(source, (seg.recording, lineno))
+        if first != seg.recording:
+            raise InputError(f"{path}:{lineno}: expected recording {seg.recording!r} to be written "
+                             f"{first!r} as on line {first_line}: both name {source}")
         segments.append(seg)
     if not segments:
         raise InputError(f"{path}:2: expected at least one segment row, got none")
     _check_consistency(path, segments)
     return segments
+
+
+def _source(raw_root: Path, seg: Segment) -> Path:
+    """The file or folder a row reads: an E4 folder and its ACC.csv are one recording."""
+    target = (raw_root / seg.recording).resolve()
+    if seg.modality == "wearable" and seg.format == "e4" and target.is_dir():
+        return target / "ACC.csv"
+    return target
 
 
 def _row(path, lineno, row, opts, raw_root, lookup, activities, default_fps) -> Segment:
@@ -178,7 +197,7 @@ def _check_consistency(path: Path, segments: list[Segment]) -> None:
         for s in segs[1:]:
             if s.options() != first.options():
                 raise InputError(
-                    f"{path}:{s.line}: expected recording {rec!r} to keep the format and options of "
+                    f"{path}:{s.line}: expected recording {rec!r} to keep the format, options and fps of "
                     f"line {first.line}, got different ones"
                 )
             if s.participant != first.participant or s.modality != first.modality:

@@ -11,7 +11,7 @@ from approach_rl.console import warn
 from approach_rl.errors import InputError
 
 from .config import COCO_JOINTS
-from .pose import check_keypoints, frame_count
+from .pose import check_keypoints, frame_count, warn_if_sparse
 
 BODY25_TO_COCO18 = np.array([0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18])
 """COCO-18 joint i is BODY_25 joint BODY25_TO_COCO18[i] (BODY_25 adds MidHip=8 and six foot points)."""
@@ -89,6 +89,7 @@ def read_recording(folder: Path, on_bad: str = "error") -> tuple[list[list[np.nd
     if not files:
         raise InputError(f"{folder}: expected OpenPose frame files *_keypoints.json, got none")
     n_frames = frame_count(str(folder), files[-1][0])
+    warn_if_sparse(str(folder), files[0][0], files[-1][0], len(files))
     frames: list[list[np.ndarray]] = [[] for _ in range(n_frames)]
     skipped = 0
     for n, p in files:

@@ -7,6 +7,7 @@ normalise each frame for position (neck) and scale (torso length), fill short ga
 from __future__ import annotations
 
 import numpy as np
+from approach_rl.console import warn
 from approach_rl.errors import InputError
 
 NECK, R_SHOULDER, L_SHOULDER, R_HIP, L_HIP = 1, 2, 5, 8, 11
@@ -38,6 +39,21 @@ def frame_count(where: str, last: int, first: int = 0) -> int:
         raise InputError(f"{where}: expected frame numbers that count frames (at most {MAX_FRAMES:,} from "
                          f"the first), got frame {last:,} (timestamps?); number the frames 0, 1, 2, ... in order")
     return span
+
+
+SPARSE_FILES = 0.1
+"""Frame files per frame number below which the names are most likely timestamps."""
+
+
+def warn_if_sparse(where: str, lowest: int, highest: int, files: int) -> None:
+    """A folder whose frame numbers leave most frames without a file (millisecond timestamps as
+    names, 33 apart at 30 fps) reads as frames without a person, and every window is dropped;
+    say so, since under MAX_FRAMES nothing else would."""
+    span = highest - lowest + 1
+    if files >= 2 and files < SPARSE_FILES * span:
+        warn(f"{where}: {files:,} frame files numbered {lowest:,}-{highest:,}, so {100 * files / span:.0f}% of "
+             "those frames have one; if the numbers are timestamps, number the frames 0, 1, 2, ... "
+             "(a frame without a file is read as a frame without a person)")
 
 
 def to_isotropic(frames: list[list[np.ndarray]], aspect: float) -> list[list[np.ndarray]]:

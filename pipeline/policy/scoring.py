@@ -105,8 +105,8 @@ def headline(which: str, m: dict[str, Any], stage: str = "") -> str:
     if which == "p1":
         return (f"{stage}: test success {100 * m['success_rate']:.2f}% on "
                 f"{m['episodes']} episodes (scripted {100 * m['scripted']['success_rate']:.2f}%), "
-                f"mean distance {m['mean_distance']:.2f} m")
+                f"mean final distance {m['mean_distance']:.2f} m")
     return (f"{stage} ({m['r2_form']} r2): mean reward {m['mean_reward']:.4f} (best constant step "
             f"{m['best_constant_mean_reward']:.4f}, oracle {m['oracle_mean_reward']:.4f}): "
-            f"{100 * m['p2_share_best_constant_to_oracle']:.1f}% of that gap closed, "
-            f"{100 * m['p2_share_lookup_to_bayes']:.1f}% of lookup-to-Bayes")
+            f"share of that gap closed {m['p2_share_best_constant_to_oracle']:.3f}, "
+            f"of lookup-to-Bayes {m['p2_share_lookup_to_bayes']:.3f}")
