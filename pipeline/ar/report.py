@@ -45,7 +45,7 @@ def _plot_confusion(cm: np.ndarray, activities: tuple[str, ...], title: str, tar
         for j in range(n):
             ax.text(j, i, f"{cm[i, j]}", ha="center", va="center", fontsize=7,
                     color="white" if rates[i, j] > 0.5 else "black")
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title + "\n(numbers: windows; colour: share of the true class)", fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.046, label="share of true class")
     plotting.save(fig, target)
 
@@ -62,6 +62,8 @@ def _plot_curves(res: CvResult, title: str, target: Path) -> None:
     ax_loss.set_ylabel("training cross-entropy")
     ax_acc.set_xlabel("epoch")
     ax_acc.set_ylabel("accuracy (dashed: training)")
+    for ax in (ax_loss, ax_acc):
+        ax.xaxis.get_major_locator().set_params(integer=True)  # epochs, not 1.2, 1.4, ...
     ax_loss.legend(fontsize=7)
     if any("val_acc" in h for h in res.histories):
         ax_acc.legend(fontsize=7)

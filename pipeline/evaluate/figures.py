@@ -71,7 +71,8 @@ def plot_proxemics(prox: pd.DataFrame, reasons: pd.DataFrame, target: Path) -> P
         axes[0].bar(labels, v, bottom=bottom, label=f"{zone} ({edge})")
         bottom += np.nan_to_num(v)
     axes[0].set_ylabel("share of steps (%)")
-    axes[0].legend(fontsize=8)
+    # beside the bars, not on them: the stacks reach 100%
+    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     axes[0].set_title("Where the robot stood (P1+P2)")
     sub = reasons[reasons["system"] == "P1+P2"]
     bottom = np.zeros(len(sub))
@@ -80,8 +81,9 @@ def plot_proxemics(prox: pd.DataFrame, reasons: pd.DataFrame, target: Path) -> P
         axes[1].bar(list(sub["activity"]), v, bottom=bottom, label=col[: -len("_pct")])
         bottom += np.nan_to_num(v)
     axes[1].set_ylabel("episodes (%)")
-    axes[1].legend(fontsize=8)
+    axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     axes[1].set_title("End reasons (P1+P2)")
+    fig.tight_layout()
     return plotting.save(fig, target)
 
 
@@ -129,6 +131,7 @@ def plot_trajectories(examples: list[dict], *, sim_cfg, user_model, target: Path
         side = lsh - rs
         facing = np.array([side[1], -side[0]]) / max(np.linalg.norm(side), 1e-9)
         ax.annotate("", centre + 0.5 * facing, centre, arrowprops={"arrowstyle": "->", "color": "r"})
+        ax.plot([], [], "r", marker=r"$\rightarrow$", ls="none", markersize=10, label="user's facing")
         ax.set_aspect("equal")
         ax.set_xlabel("x, ahead of the robot's start (m)", fontsize=8)
         ax.set_ylabel("y, to its left (m)", fontsize=8)

@@ -28,9 +28,11 @@ def write_csv(curve: list[dict[str, float]], target: Path) -> Path:
 
 
 def write_png(curve: list[dict[str, float]], target: Path, title: str) -> Path:
-    fig, axes = plotting.subplots(1, len(PANELS), figsize=(4 * len(PANELS), 3.2))
+    # a panel whose curve cannot move says nothing (P2's episodes are one step long)
+    panels = [(k, label) for k, label in PANELS if len({r[k] for r in curve}) > 1 or k != "mean_length"]
+    fig, axes = plotting.subplots(1, len(panels), figsize=(4 * len(panels), 3.2))
     x = [r["episodes"] for r in curve]
-    for ax, (key, label) in zip(axes, PANELS, strict=True):
+    for ax, (key, label) in zip(axes, panels, strict=True):
         ax.plot(x, [r[key] for r in curve], lw=1.2)
         ax.set_xlabel("episodes")
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))  # 1e6, not 1000000 run together
