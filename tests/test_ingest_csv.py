@@ -55,6 +55,7 @@ def test_formats_match_e4(tmp_path, rate):
         ("ns", None, "g"): ("t,acc_x,acc_y,acc_z,label",
                             [f"{t0 * 10**9 + round(i * 1e9 / rate)},{a},{b},{z},walk" for i, (a, b, z) in enumerate(g)]),
         ("", rate, "g"): ("x,y,z", [f"{a},{b},{z}" for a, b, z in g]),
+        ("us", None, "g"): ("t,x,y,z", [f"{t0 * 10**6 + round(i * 1e6 / rate)},{a},{b},{z}" for i, (a, b, z) in enumerate(g)]),
     }
     for (unit, r, acc_unit), (head, rows) in files.items():
         acc = accel_csv.read_csv(_write_csv(tmp_path / "a.csv", head, rows), unit, r, acc_unit)
@@ -135,7 +136,7 @@ def test_bad_csv_files(tmp_path, head, rows, opts, match):
     "head, row, match",
     [
         (",format", "w.csv,wearable,P1,PC,,,,fit", r"manifest.csv:2: expected format e4 or csv, got 'fit'"),
-        (",format,time_unit,accel_unit", "w.csv,wearable,P1,PC,,,,csv,us,g", r":2: expected time_unit s, ms, ns"),
+        (",format,time_unit,accel_unit", "w.csv,wearable,P1,PC,,,,csv,min,g", r":2: expected time_unit s, ms, us, ns"),
         (",format,time_unit,accel_unit", "w.csv,wearable,P1,PC,,,,csv,s,mg", r":2: expected accel_unit g or m/s\^2"),
         (",format,accel_unit", "w.csv,wearable,P1,PC,,,,csv,g", r":2: expected exactly one of time_unit"),
         (",format,rate_hz,time_unit,accel_unit", "w.csv,wearable,P1,PC,,,,csv,50,s,g", r"exactly one of"),
@@ -183,3 +184,20 @@ def test_one_bad_timestamp_is_named_by_its_line_and_huge_values_are_refused(tmp_
     path = _write_csv(tmp_path / "b.csv", "x,y,z", ["0,0,1", "1e300,0,1"])
     with pytest.raises(InputError, match=r"b.csv:3: expected x, y, z that fit a float32"):
         accel_csv.read_csv(path, "", 32.0, "g")
+
+
+def test_an_implausible_unit_is_warned_of_not_guessed(tmp_path, monkeypatch):
+    said: list[str] = []
+    monkeypatch.setattr(accel_csv, "warn", said.append)
+    g = _counts(640, 32.0) / 64  # about 1 g
+    as_g = _write_csv(tmp_path / "g.csv", "x,y,z", [f"{a},{b},{z}" for a, b, z in g])
+    as_ms2 = _write_csv(tmp_path / "ms2.csv", "x,y,z", [f"{a * G},{b * G},{z * G}" for a, b, z in g])
+    accel_csv.read_csv(as_g, "", 32.0, "g")
+    accel_csv.read_csv(as_ms2, "", 32.0, "m/s^2")
+    assert said == []
+    wrong = accel_csv.read_csv(as_ms2, "", 32.0, "g")  # read as labelled: the unit is never guessed
+    assert len(said) == 1 and "ms2.csv: the median |a| is 10.4 g read as the manifest's accel_unit g" in said[0]
+    assert "is the file in m/s^2?" in said[0]
+    assert np.median(np.abs(wrong.xyz_g[:, 2])) == pytest.approx(G, rel=1e-3)
+    accel_csv.read_csv(as_g, "", 32.0, "m/s^2")
+    assert "is the file in g, or was gravity removed?" in said[1]

@@ -10,6 +10,7 @@ import csv
 from pathlib import Path
 
 import numpy as np
+from approach_rl.console import warn
 from approach_rl.errors import InputError, reads_text
 
 from .config import WEARABLE_RATE_HZ
@@ -17,12 +18,16 @@ from .e4 import Accelerometer, box_filter, fits_windows, resample
 
 TIME_NAMES = ("time", "timestamp", "t")
 AXIS_NAMES = {"x": ("x", "ax", "acc_x"), "y": ("y", "ay", "acc_y"), "z": ("z", "az", "acc_z")}
-SECONDS_PER = {"s": 1.0, "ms": 1e-3, "ns": 1e-9}
+SECONDS_PER = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 STANDARD_GRAVITY = 9.80665
 """m/s^2 per g (the SI definition; Android and Apple export m/s^2 with it)."""
 RATE_RANGE_HZ = (1.0, 10_000.0)
 """Accelerometers sample at a few to a few thousand Hz: a mean rate outside this range means
 the time column was read in the wrong unit (milliseconds as nanoseconds is 10^6 too fast)."""
+PLAUSIBLE_G = (0.25, 4.0)
+"""Median |a| a worn band can give: about 1 g (gravity) plus movement. Outside it, the unit is
+most likely the other one (m/s^2 read as g is 9.8 g), or gravity was removed; warned of, never
+guessed."""
 MAX_GAP_S = 1.0
 """Longest gap between timestamps that is bridged by interpolation: a longer one (watch off, lost
 connection) would become invented windows of straight lines, so it stops with its line."""
@@ -48,6 +53,12 @@ def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str)
     if (huge := ~fits_windows(xyz).all(axis=1)).any():
         i = int(np.argmax(huge))
         raise InputError(f"{path}:{lines[i]}: expected x, y, z that fit a float32, got {xyz[i].tolist()} g")
+    typical_g = float(np.median(np.linalg.norm(xyz, axis=1)))
+    if not PLAUSIBLE_G[0] <= typical_g <= PLAUSIBLE_G[1]:
+        cause = ("is the file in m/s^2?" if typical_g > PLAUSIBLE_G[1]
+                 else "is the file in g, or was gravity removed?")
+        warn(f"{path}: the median |a| is {typical_g:.3g} g read as the manifest's accel_unit {accel_unit}, "
+             f"where a worn band gives about 1 g: {cause}")
     if tcol is None:
         return Accelerometer(0.0, float(rate_hz), resample(xyz, rate_hz, WEARABLE_RATE_HZ).astype(np.float32))
     t = data[:, 0] * SECONDS_PER[time_unit]
@@ -56,7 +67,7 @@ def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str)
     if typical > 0 and not RATE_RANGE_HZ[0] <= 1.0 / typical <= RATE_RANGE_HZ[1]:
         raise InputError(f"{path}: expected a time column in {time_unit} giving {RATE_RANGE_HZ[0]:g}-"
                          f"{RATE_RANGE_HZ[1]:,.0f} samples a second, got {1.0 / typical:.3g} Hz: is the "
-                         "manifest's time_unit (s, ms or ns) the file's?")
+                         "manifest's time_unit (s, ms, us or ns) the file's?")
     _check_times(path, t, lines)
     rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 else WEARABLE_RATE_HZ
     return Accelerometer(float(t[0]), float(rate), _resample_times(xyz, t - t[0], rate).astype(np.float32))

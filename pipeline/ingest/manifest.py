@@ -15,7 +15,7 @@ OPTIONAL = ("format", "time_unit", "rate_hz", "accel_unit")
 """Optional columns after the seven above, in any order; a manifest without them reads as before."""
 FORMATS = ("e4", "csv")
 CAMERA_FORMATS = ("openpose", "coco17")
-TIME_UNITS = ("s", "ms", "ns")
+TIME_UNITS = ("s", "ms", "us", "ns")
 ACCEL_UNITS = ("g", "m/s^2")
 
 
