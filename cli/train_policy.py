@@ -77,9 +77,9 @@ def command(
     if which not in ("p1", "p2", "p2-other"):
         raise ConfigError(f"train-policy: expected p1, p2 or p2-other, got {which!r}")
     other = which == "p2-other"
-    if other and (seeds != 1 or resume):
-        raise ConfigError("train-policy p2-other: --seeds and --resume apply to p1 and p2 only")
-    stage = policy.other_reading_stage() if other else policy.train_stage(which, seeds=seeds,
+    if other and seeds != 1:
+        raise ConfigError("train-policy p2-other: --seeds applies to p1 and p2 only")
+    stage = policy.other_reading_stage(resume=resume) if other else policy.train_stage(which, seeds=seeds,
                                                                           resume=resume)
     which = "p2" if other else which
     cfg = settings.load(config, policy={"navigator": navigator, which: {

@@ -215,3 +215,16 @@ def test_fewer_episodes_than_one_update_train_one_update_and_say_so(paper_projec
         in " ".join(r.output.split())
     test = json.loads((paper_project.reports / "policy" / "p1_test.json").read_text())
     assert test["training"]["episodes"] == 256
+
+
+def test_p2_other_resumes_from_its_checkpoint_like_p2(monkeypatch):
+    # it writes checkpoints like P2, so --resume must reach them (it used to be refused)
+    from approach_rl.policy import training
+
+    seen = []
+    monkeypatch.setattr(training, "train", lambda *a, **k: seen.append((k["stem"], k["resume"])))
+    policy.other_reading_stage(resume=True).execute(settings.load(), Paths())
+    policy.other_reading_stage().execute(settings.load(), Paths())
+    assert seen == [("p2_other", True), ("p2_other", False)]
+    result = CliRunner().invoke(app, ["train-policy", "p2-other", "--seeds", "2"])
+    assert result.exit_code != 0 and "--seeds applies to p1 and p2 only" in result.output

@@ -192,6 +192,29 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path, which):
     assert resumed.curve == full.curve
 
 
+def test_a_run_without_resume_says_it_replaces_an_interrupted_runs_checkpoint(tmp_path, monkeypatch):
+    import approach_rl.policy.trainer as trainer
+
+    said: list[str] = []
+    monkeypatch.setattr(trainer, "warn", said.append)
+    ckpt = tmp_path / "p1.ckpt"
+    cfg = dataclasses.replace(TINY, episodes=256 * 3)
+    train_loop(P1Collector(WORLD, cfg), 3, cfg, which="p1", checkpoint_path=ckpt)
+    assert said == []  # nothing there to lose
+    train_loop(P1Collector(WORLD, cfg), 3, cfg, which="p1", checkpoint_path=ckpt)
+    assert len(said) == 1 and str(ckpt) in said[0] and "--resume" in said[0]
+
+
+def test_a_damaged_checkpoint_says_what_to_do(tmp_path):
+    ckpt = tmp_path / "p1.ckpt"
+    cfg = dataclasses.replace(TINY, episodes=256 * 3)
+    train_loop(P1Collector(WORLD, cfg), 3, cfg, which="p1", checkpoint_path=ckpt)
+    ckpt.write_bytes(ckpt.read_bytes()[: ckpt.stat().st_size // 2])  # a copy cut short
+    with pytest.raises(errors.InputError, match=r"p1.ckpt: .*; delete it, or rerun without --resume") as e:
+        train_loop(P1Collector(WORLD, cfg), 3, cfg, which="p1", checkpoint_path=ckpt, resume=True)
+    assert "\n" not in str(e.value)
+
+
 def test_resume_refuses_a_checkpoint_of_another_config(tmp_path):
     ckpt = tmp_path / "p1.ckpt"
     cfg = dataclasses.replace(TINY, episodes=256 * 3)

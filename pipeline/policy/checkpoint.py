@@ -47,7 +47,10 @@ def load(path: Path | None, fingerprint: str) -> dict[str, Any] | None:
     error when it was written by a run with another config or world (``fingerprint``)."""
     if path is None or not path.exists():
         return None
-    state = atomic.read_torch(path, "a training checkpoint written by `approach-rl train-policy`")
+    try:
+        state = atomic.read_torch(path, "a training checkpoint written by `approach-rl train-policy`")
+    except errors.InputError as exc:  # a run killed while the disk was full, a copy cut short
+        raise errors.InputError(f"{exc}; delete it, or rerun without --resume to start over") from None
     if not isinstance(state, dict) or state.get("fingerprint") != fingerprint:
         raise errors.ConfigError(
             f"{path}: checkpoint was written with another config; rerun without --resume "

@@ -47,13 +47,14 @@ def other_settings(settings: Settings) -> Settings:
     return dataclasses.replace(settings, sim=other_reading(settings.sim))
 
 
-def other_reading_stage() -> stages.Stage:
+def other_reading_stage(*, resume: bool = False) -> stages.Stage:
     """``train-policy p2-other``: P2 exactly as ``train-policy p2`` trains it, under
-    :func:`other_reading`, written as ``models/p2_other.pt``; cached like any stage."""
+    :func:`other_reading`, written as ``models/p2_other.pt``; cached like any stage, and
+    ``resume`` continues it from its checkpoint as for P2."""
     return stages.Stage(
         "train-policy p2-other",
         lambda settings, paths: spec(other_settings(settings), paths, which="p2", stem=OTHER_P2),
-        stages.deferred("approach_rl.policy.training", "train_other"))
+        stages.deferred("approach_rl.policy.training", "train_other", resume=resume))
 
 
 P2_ONLY_SIM_FIELDS: tuple[str, ...] = ("last_steps_m", "r2_form", "p2_failure_reward",

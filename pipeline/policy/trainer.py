@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import torch
 from approach_rl import config, seeding
-from approach_rl.console import log, progress
+from approach_rl.console import log, progress, warn
 from approach_rl.policy import checkpoint, reinforce
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import PolicyNet
@@ -64,6 +64,10 @@ def train_loop(collect: Any, n_actions: int, cfg: PolicyConfig, *, which: str,
     batch_size = cfg.episodes_per_update
     n_updates = cfg.n_updates
     state = checkpoint.load(checkpoint_path, fingerprint) if resume else None
+    if not resume and checkpoint_path is not None and checkpoint_path.exists():
+        # an interrupted run's work: say so before the first save replaces it
+        warn(f"{which}: starting over; {checkpoint_path} holds an interrupted run's checkpoint, which "
+             "this run replaces (stop now and add --resume to `approach-rl train-policy` to continue it)")
     if state is not None:
         net.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])

@@ -128,9 +128,9 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
     return first
 
 
-def train_other(settings: Settings, paths: Paths) -> dict[str, Any]:
+def train_other(settings: Settings, paths: Paths, *, resume: bool = False) -> dict[str, Any]:
     """``train-policy p2-other``: P2 under :func:`~approach_rl.policy.stage.other_reading`."""
-    return train(other_settings(settings), paths, which="p2", stem=OTHER_P2)
+    return train(other_settings(settings), paths, which="p2", stem=OTHER_P2, resume=resume)
 
 
 def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
