@@ -74,6 +74,7 @@ def test_augment_rotates_scales_and_jitters_per_window():
     {"lr_schedule": "cosine", "augment_rotation_deg": 20, "augment_scale": 0.2, "augment_jitter_g": 0.05,
      "augment_shift_samples": 16},
     {"wearable_reading": "summary", "lstm_output": "mean"},
+    {"wearable_reading": "summary", "lstm_output": "mean", "weight_average": 0.9},
     {"model": "gb"},
 ])
 def test_fit_is_deterministic_with_each_option(changes):
@@ -86,6 +87,25 @@ def test_fit_is_deterministic_with_each_option(changes):
     a, b = fit(X, y, 6, cfg, **kw), fit(X, y, 6, cfg, **kw)
     for (k, va), vb in zip(a.net.state_dict().items(), b.net.state_dict().values(), strict=True):
         torch.testing.assert_close(va, vb, rtol=0, atol=0, msg=k)
+
+
+def test_weight_average_keeps_the_moving_average_of_the_weights():
+    """One RMSprop step from w0 to w1: the kept weights are d * w0 + (1 - d) * w1, the buffers
+    (standardisation, batch-norm statistics) the trained net's; training itself is unchanged."""
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((12, 16, 192)).astype(np.float32)
+    y = rng.integers(0, 6, 12)
+    kw = dict(stream=("t",), device=torch.device("cpu"), modality="wearable")
+    reading = dict(wearable_reading="summary", lstm_output="mean", batch_size=64)
+    w0 = fit(X, y, 6, tiny_config(**reading), epochs=0, **kw).net
+    w1 = fit(X, y, 6, tiny_config(**reading), epochs=1, **kw).net
+    kept = fit(X, y, 6, tiny_config(**reading, weight_average=0.75), epochs=1, **kw).net
+    params = dict(kept.named_parameters())
+    for name, p1 in w1.named_parameters():
+        assert not torch.equal(p1, dict(w0.named_parameters())[name]), name  # the step moved it
+        torch.testing.assert_close(params[name], 0.75 * dict(w0.named_parameters())[name] + 0.25 * p1, msg=name)
+    bufs = dict(kept.named_buffers())
+    assert bufs and all(torch.equal(bufs[n], b) for n, b in w1.named_buffers())
 
 
 def test_default_training_augments_wearable_windows_only():

@@ -84,6 +84,7 @@ def test_the_real_wrist_file_loads_and_sets_what_its_comment_says():
     assert ar.modalities == ("wearable",) and ar.model == "lstm"
     assert (ar.wearable_reading, ar.lstm_output) == ("summary", "mean")
     assert (ar.augment_rotation_deg, ar.batch_size, ar.patience_epochs, ar.epochs_max) == (30.0, 16, 15, 60)
+    assert ar.weight_average == 0.99
 
 
 def test_the_real_wrist_trees_file_loads_and_sets_what_its_comment_says():

@@ -81,6 +81,10 @@ class ArConfig:
     """Learning rate over a fit's planned epochs: constant (the paper's), or cosine-annealed from
     ``learning_rate`` to 0 over ``epochs_max`` (over the fixed epochs when there is no early
     stopping)."""
+    weight_average: Annotated[float, In("[0, 1)")] = 0.0
+    """Decay of an exponential moving average of the weights, updated after every RMSprop step;
+    validation, early stopping and the kept model use the average (an ensemble of the last
+    ~1 / (1 - decay) steps along the trajectory). 0: off, the last step's weights."""
     augment_rotation_deg: Annotated[float, In("[0, 180]")] = 10.0
     """Wearable training windows only: each is rotated by a random angle up to this (uniform,
     about a random axis), a band worn differently. 0: off (the paper's training)."""

@@ -178,6 +178,9 @@ def fit(
     net.fit_standardisation(X)
     net.to(device)
     opt = torch.optim.RMSprop(net.parameters(), lr=cfg.learning_rate, alpha=cfg.rmsprop_rho, eps=1e-7)
+    # The averaged copy is what gets validated and kept; the buffers (standardisation, batch-norm
+    # statistics) follow the live net's.
+    averaged = copy.deepcopy(net) if cfg.weight_average else None
     loss_fn = nn.CrossEntropyLoss()
     shuffle = seeding.torch_generator(cfg.seed, *stream, "shuffle")
     augmenting = modality == "wearable" and cfg.augments
@@ -210,6 +213,12 @@ def fit(
             loss = loss_fn(logits.float(), yb)
             loss.backward()
             opt.step()
+            if averaged is not None:
+                with torch.no_grad():
+                    for p_avg, p in zip(averaged.parameters(), net.parameters(), strict=True):
+                        p_avg.lerp_(p, 1.0 - cfg.weight_average)
+                    for b_avg, b in zip(averaged.buffers(), net.buffers(), strict=True):
+                        b_avg.copy_(b)
             # Accumulated on the device: no host sync per batch on CUDA.
             loss_sum += loss.detach() * len(idx)
             correct += (logits.detach().argmax(1) == yb).sum()
@@ -219,18 +228,21 @@ def fit(
         history["train_loss"].append(stats["train_loss"])
         history["train_acc"].append(stats["train_acc"])
         if validate:
-            val_acc = float((predict_logits(net, X_val, device).argmax(1) == y_val).mean())
+            kept = averaged if averaged is not None else net
+            val_acc = float((predict_logits(kept, X_val, device).argmax(1) == y_val).mean())
             history["val_acc"].append(val_acc)
             stats["val_acc"] = val_acc
             if 1.0 - val_acc < best_err:
                 best_err, best_epoch, waited = 1.0 - val_acc, epoch, 0
-                best_state = copy.deepcopy(net.state_dict())
+                best_state = copy.deepcopy(kept.state_dict())
             else:
                 waited += 1
         if on_epoch is not None:
             on_epoch(epoch, stats)
         if validate and waited and waited >= cfg.patience_epochs:
             break
+    if best_state is None and averaged is not None:
+        best_state = averaged.state_dict()
     if best_state is not None:
         net.load_state_dict(best_state)
     return FitResult(net=net.eval(), best_epoch=best_epoch, history=history)
