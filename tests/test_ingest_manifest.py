@@ -64,3 +64,23 @@ def test_missing_manifest(tmp_path):
 def test_malformed_manifest(raw, body, head, match):
     with pytest.raises(InputError, match=match):
         _read(raw, body, head)
+
+
+def test_one_file_reached_through_links_is_one_recording(raw):
+    # git-annex and DVC trees link each file to a store: a folder row and an ACC.csv row, or
+    # two folders, can name one file
+    store = raw / "store"
+    store.mkdir()
+    (store / "acc").write_text("x")
+    for name in ("a", "b"):
+        (raw / name).mkdir()
+        (raw / name / "ACC.csv").symlink_to(store / "acc")
+    with pytest.raises(InputError, match=r"manifest.csv:3: expected recording 'b' to be written 'a'"):
+        _read(raw, "a,wearable,P1,PC,,,\nb,wearable,P2,TV,,,\n")
+    with pytest.raises(InputError, match=r"manifest.csv:3: expected recording 'a/ACC.csv' to be written 'a'"):
+        _read(raw, "a,wearable,P1,PC,0,60,\na/ACC.csv,wearable,P1,TV,60,,\n")
+    (raw / "c").mkdir()
+    (raw / "c" / "ACC.csv").hardlink_to(store / "acc")
+    with pytest.raises(InputError, match=r"manifest.csv:3: expected recording 'c' to be written 'a'"):
+        _read(raw, "a,wearable,P1,PC,,,\nc,wearable,P2,TV,,,\n")
+    assert len(_read(raw, "a,wearable,P1,PC,,,\ne4 P1,wearable,P2,TV,,,\n")) == 2  # two files: fine

@@ -22,7 +22,7 @@ SECONDS_PER = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 STANDARD_GRAVITY = 9.80665
 """m/s^2 per g (the SI definition; Android and Apple export m/s^2 with it)."""
 RATE_RANGE_HZ = (1.0, 10_000.0)
-"""Accelerometers sample at a few to a few thousand Hz: a mean rate outside this range means
+"""Accelerometers sample at a few to a few thousand Hz: a median step outside this range means
 the time column was read in the wrong unit (milliseconds as nanoseconds is 10^6 too fast)."""
 PLAUSIBLE_G = (0.25, 4.0)
 """Median |a| a worn band can give: about 1 g (gravity) plus movement. Outside it, the unit is

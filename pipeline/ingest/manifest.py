@@ -9,6 +9,8 @@ from pathlib import Path
 from approach_rl.errors import InputError, MissingArtifactError, finite_number, reads_text
 from approach_rl.paths import contained
 
+from .e4 import acc_file
+
 COLUMNS = ("recording", "modality", "participant", "activity", "start_s", "end_s", "fps")
 MODALITIES = ("wearable", "camera")
 OPTIONAL = ("format", "time_unit", "rate_hz", "accel_unit")
@@ -77,7 +79,7 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
     lookup = {a.lower(): i for i, a in enumerate(activities)}
     segments: list[Segment] = []
     checked: set[str] = set()
-    spelled: dict[Path, tuple[str, int]] = {}  # each file read, and how its first row wrote it
+    spelled: dict[tuple[int, int], tuple[str, int]] = {}  # each file read, and how its first row wrote it
     for lineno, row in enumerate(rows[1:], start=2):
         if not any(c.strip() for c in row):
             continue
@@ -92,7 +94,10 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         # one file under two spellings (e4, ./e4/, e4/ACC.csv) would escape the checks below,
         # which group rows by recording: its samples would get two labels or two participants
         source = _source(Path(raw_root), seg)
-        first, first_line = spelled.setdefault(source, (seg.recording, lineno))
+        st = source.stat()
+        # by device and inode: links (git-annex, DVC), hard links and a case-insensitive disk's
+        # other spellings all name one file
+        first, first_line = spelled.setdefault((st.st_dev, st.st_ino), (seg.recording, lineno))
         if first != seg.recording:
             raise InputError(f"{path}:{lineno}: expected recording {seg.recording!r} to be written "
                              f"{first!r} as on line {first_line}: both name {source}")
@@ -104,11 +109,12 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
 
 
 def _source(raw_root: Path, seg: Segment) -> Path:
-    """The file or folder a row reads: an E4 folder and its ACC.csv are one recording."""
-    target = (raw_root / seg.recording).resolve()
-    if seg.modality == "wearable" and seg.format == "e4" and target.is_dir():
-        return target / "ACC.csv"
-    return target
+    """The file or folder a row reads, links resolved: an E4 folder and its ACC.csv are one
+    recording."""
+    target = raw_root / seg.recording
+    if seg.modality == "wearable" and seg.format == "e4":
+        target = acc_file(target)
+    return target.resolve()
 
 
 def _row(path, lineno, row, opts, raw_root, lookup, activities, default_fps) -> Segment:
@@ -138,7 +144,7 @@ def _row(path, lineno, row, opts, raw_root, lookup, activities, default_fps) -> 
         if not target.is_file():
             raise InputError(f"{where}: expected an accelerometer CSV file (format csv), got no file {target}")
     elif modality == "wearable":
-        acc = target / "ACC.csv" if target.is_dir() else target
+        acc = acc_file(target)
         if not acc.is_file():
             raise InputError(f"{where}: expected an E4 export folder holding ACC.csv, got no {acc}")
     elif fmt == "coco17":

@@ -66,8 +66,9 @@ def train_loop(collect: Any, n_actions: int, cfg: PolicyConfig, *, which: str,
     state = checkpoint.load(checkpoint_path, fingerprint) if resume else None
     if not resume and checkpoint_path is not None and checkpoint_path.exists():
         # an interrupted run's work: say so before the first save replaces it
-        warn(f"{which}: starting over; {checkpoint_path} holds an interrupted run's checkpoint, which "
-             "this run replaces (stop now and add --resume to `approach-rl train-policy` to continue it)")
+        warn(f"{label or which}: starting over; {checkpoint_path} holds an interrupted run's checkpoint, "
+             "which this run replaces (if it was written under these settings, stop now and rerun "
+             "`approach-rl train-policy` with --resume to continue it)")
     if state is not None:
         net.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
