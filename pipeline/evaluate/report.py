@@ -197,7 +197,9 @@ def render(
         "this table count its 180,000 training episodes (Sect. 4.2: \"the number of episodes "
         "concluded successfully over the total amount executed\"), ours the test episodes, so no "
         "`diff` is printed for them: the headline sets our training count beside the paper's "
-        "82.11% and our test rates beside its Table 4 (84.19% for P1, 77.41% for P1+P2).",
+        f"{_fmt(head['paper_p1_training_success_rate_pct'])}% and our test rates beside its Table 4 "
+        f"({_fmt(head['paper_p1_test_success_rate_pct'])}% for P1, "
+        f"{_fmt(head['paper_p1p2_test_success_rate_pct'])}% for P1+P2).",
         "",
         md_table(built["table3"]),
         "",
