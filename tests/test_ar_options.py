@@ -90,22 +90,24 @@ def test_fit_is_deterministic_with_each_option(changes):
 
 
 def test_weight_average_keeps_the_moving_average_of_the_weights():
-    """One RMSprop step from w0 to w1: the kept weights are d * w0 + (1 - d) * w1, the buffers
-    (standardisation, batch-norm statistics) the trained net's; training itself is unchanged."""
+    """Three RMSprop steps w1, w2, w3 (one an epoch): the kept weights are the plain mean while
+    the steps are fewer than 1 / (1 - d), then the moving average (never the random initial
+    weights); the buffers are the trained net's; training itself is unchanged."""
     rng = np.random.default_rng(0)
     X = rng.standard_normal((12, 16, 192)).astype(np.float32)
     y = rng.integers(0, 6, 12)
     kw = dict(stream=("t",), device=torch.device("cpu"), modality="wearable")
     reading = dict(wearable_reading="summary", lstm_output="mean", batch_size=64)
-    w0 = fit(X, y, 6, tiny_config(**reading), epochs=0, **kw).net
-    w1 = fit(X, y, 6, tiny_config(**reading), epochs=1, **kw).net
-    kept = fit(X, y, 6, tiny_config(**reading, weight_average=0.75), epochs=1, **kw).net
-    params = dict(kept.named_parameters())
-    for name, p1 in w1.named_parameters():
-        assert not torch.equal(p1, dict(w0.named_parameters())[name]), name  # the step moved it
-        torch.testing.assert_close(params[name], 0.75 * dict(w0.named_parameters())[name] + 0.25 * p1, msg=name)
+    w = [dict(fit(X, y, 6, tiny_config(**reading), epochs=k, **kw).net.named_parameters()) for k in (1, 2, 3)]
+    for d, expect in ((0.75, lambda n: (w[0][n] + w[1][n] + w[2][n]) / 3),  # 2 / 3 < d: the mean
+                      (0.6, lambda n: 0.6 * (w[0][n] + w[1][n]) / 2 + 0.4 * w[2][n])):  # capped at d
+        kept = fit(X, y, 6, tiny_config(**reading, weight_average=d), epochs=3, **kw).net
+        for name, p in kept.named_parameters():
+            assert not torch.equal(w[1][name], w[2][name]), name  # each step moved it
+            torch.testing.assert_close(p, expect(name), msg=name)
+    last = fit(X, y, 6, tiny_config(**reading), epochs=3, **kw).net
     bufs = dict(kept.named_buffers())
-    assert bufs and all(torch.equal(bufs[n], b) for n, b in w1.named_buffers())
+    assert bufs and all(torch.equal(bufs[n], b) for n, b in last.named_buffers())
 
 
 def test_default_training_augments_wearable_windows_only():

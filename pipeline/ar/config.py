@@ -82,7 +82,8 @@ class ArConfig:
     ``learning_rate`` to 0 over ``epochs_max`` (over the fixed epochs when there is no early
     stopping)."""
     weight_average: Annotated[float, In("[0, 1)")] = 0.0
-    """Decay of an exponential moving average of the weights, updated after every RMSprop step;
+    """Decay of an exponential moving average of the weights, updated after every RMSprop step
+    (the plain mean of the steps so far while they are fewer than 1 / (1 - decay));
     validation, early stopping and the kept model use the average (an ensemble of the last
     ~1 / (1 - decay) steps along the trajectory). 0: off, the last step's weights."""
     augment_rotation_deg: Annotated[float, In("[0, 180]")] = 10.0

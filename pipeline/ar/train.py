@@ -181,6 +181,7 @@ def fit(
     # The averaged copy is what gets validated and kept; the buffers (standardisation, batch-norm
     # statistics) follow the live net's.
     averaged = copy.deepcopy(net) if cfg.weight_average else None
+    steps = 0
     loss_fn = nn.CrossEntropyLoss()
     shuffle = seeding.torch_generator(cfg.seed, *stream, "shuffle")
     augmenting = modality == "wearable" and cfg.augments
@@ -213,10 +214,15 @@ def fit(
             loss = loss_fn(logits.float(), yb)
             loss.backward()
             opt.step()
+            steps += 1
             if averaged is not None:
+                # the plain mean of the steps so far until it spans 1 / (1 - decay) of them: an
+                # average begun at the random initial weights would keep 0.99^k of them, half
+                # after a small cohort's first epoch
+                decay = min(cfg.weight_average, (steps - 1) / steps)
                 with torch.no_grad():
                     for p_avg, p in zip(averaged.parameters(), net.parameters(), strict=True):
-                        p_avg.lerp_(p, 1.0 - cfg.weight_average)
+                        p_avg.lerp_(p, 1.0 - decay)
                     for b_avg, b in zip(averaged.buffers(), net.buffers(), strict=True):
                         b_avg.copy_(b)
             # Accumulated on the device: no host sync per batch on CUDA.
