@@ -163,3 +163,17 @@ def test_truncated_frame_skip_option(raw):
     assert res.exit_code == 2 and "expected OpenPose JSON, got invalid or truncated JSON" in res.output
     res = runner.invoke(app, ["ingest", "--raw-dir", str(raw), "--processed-dir", str(raw.parent / "p"), "--bad-frame", "skip"])
     assert res.exit_code == 0 and "unreadable JSON frames skipped" in res.output
+
+
+def test_segments_too_short_for_a_window_are_named_by_their_lines(raw, monkeypatch):
+    import approach_rl.ingest.stage as stage
+
+    said: list[str] = []
+    monkeypatch.setattr(stage, "warn", said.append)
+    man = raw / "manifest.csv"
+    man.write_text(man.read_text() + "e4 P1,wearable,P1,TV,80,,\n")  # 13.75 s to the end
+    man.write_text(man.read_text().replace("e4 P1,wearable,P1,phone,45,93.75,", "e4 P1,wearable,P1,phone,45,60,"))
+    res = _run(_paths(raw))
+    assert res.dropped["wearable"] == {"segment shorter than one window (segments)": 2}
+    assert said == [f"ingest: 2 wearable segment(s) shorter than one window (32 s) gave no windows: "
+                    f"{man} lines 3, 7"]

@@ -42,6 +42,8 @@ class Windows:
     start_s: list[float] = field(default_factory=list)
     dropped: Counter = field(default_factory=Counter)
     sources: dict[str, str] = field(default_factory=dict)
+    short_lines: list[int] = field(default_factory=list)
+    """Manifest lines of the segments too short for one window, so the summary can name them."""
 
     def add(self, x: np.ndarray, seg: manifest.Segment, start_s: float) -> None:
         self.X.append(x.reshape(-1).astype(np.float32))
@@ -115,6 +117,13 @@ def execute(settings: Settings, paths: Paths) -> IngestResult:
             warn(f"ingest: no {w.modality} windows (the manifest has no usable {w.modality} segments)")
         _write(paths.wearable_h5 if w.modality == "wearable" else paths.camera_h5, w, cfg)
     report.print_summary(out, cfg.activities)
+    for w in out.values():
+        if w.short_lines:
+            lines = ", ".join(map(str, sorted(w.short_lines)[:20])) + (", ..." if len(w.short_lines) > 20 else "")
+            length = (f"{WEARABLE_WINDOW_SAMPLES / WEARABLE_RATE_HZ:g} s" if w.modality == "wearable"
+                      else f"{CAMERA_WINDOW_FRAMES} frames")
+            warn(f"ingest: {len(w.short_lines)} {w.modality} segment(s) shorter than one window "
+                 f"({length}) gave no windows: {paths.manifest} lines {lines}")
     return IngestResult(
         paths.wearable_h5,
         paths.camera_h5,
@@ -156,6 +165,7 @@ def _wearable(cfg, paths, src: Path, segs, w: Windows) -> None:
         starts = window_starts(first, stop, WEARABLE_WINDOW_SAMPLES, cfg.wearable_stride_samples)
         if not len(starts):
             w.dropped["segment shorter than one window (segments)"] += 1
+            w.short_lines.append(seg.line)
         for s in starts:
             w.add(xyz[s : s + WEARABLE_WINDOW_SAMPLES], seg, s / WEARABLE_RATE_HZ)
 
@@ -182,6 +192,7 @@ def _camera(cfg, paths, src: Path, segs, w: Windows) -> None:
         starts = window_starts(0, stop - first, CAMERA_WINDOW_FRAMES, cfg.camera_stride_frames)
         if not len(starts):
             w.dropped["segment shorter than one window (segments)"] += 1
+            w.short_lines.append(seg.line)
         for s in starts:
             sl = slice(s, s + CAMERA_WINDOW_FRAMES)
             if 1.0 - usable[sl].mean() > cfg.max_empty_frame_fraction:
