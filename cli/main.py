@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from approach_rl import __version__, runner, stages
+from approach_rl import __version__, stages
 from approach_rl.cli import (
     config_cmd,
     derive_ranges,
@@ -26,7 +26,7 @@ app = typer.Typer(
     help=(
         "Train a robot to approach a user doing a daily activity, close enough to monitor them "
         "without distracting them (Raggioli et al., Int J Soc Robot 2023).\n\n"
-        "Stages, each cached: " + " -> ".join(s.name for s in runner.STAGES) + " (p2-other: "
+        "Stages, each cached: " + run.STAGE_ORDER + " (p2-other: "
         "P2 under the other reward form, for the report). `approach-rl run` does them all."
     ),
     no_args_is_help=True,

@@ -19,9 +19,10 @@ from approach_rl.cli._common import (
 )
 
 STAGE_NAMES = ", ".join(f'"{s.name}"' if " " in s.name else s.name for s in runner.STAGES)
+STAGE_ORDER = " -> ".join(s.name for s in runner.STAGES)
 
 COMMAND_KWARGS = {
-    "epilog": "Stages: " + " -> ".join(s.name for s in runner.STAGES)
+    "epilog": "Stages: " + STAGE_ORDER
     + ". synth runs only without your own data/raw/manifest.csv."
 }
 

@@ -178,8 +178,8 @@ def fit(
     net.fit_standardisation(X)
     net.to(device)
     opt = torch.optim.RMSprop(net.parameters(), lr=cfg.learning_rate, alpha=cfg.rmsprop_rho, eps=1e-7)
-    # The averaged copy is what gets validated and kept; the buffers (standardisation, batch-norm
-    # statistics) follow the live net's.
+    # The averaged copy is what gets validated and kept; its buffers (standardisation, batch-norm
+    # statistics) are the live net's, copied only when it is read
     averaged = copy.deepcopy(net) if cfg.weight_average else None
     steps = 0
     loss_fn = nn.CrossEntropyLoss()
@@ -223,8 +223,6 @@ def fit(
                 with torch.no_grad():
                     for p_avg, p in zip(averaged.parameters(), net.parameters(), strict=True):
                         p_avg.lerp_(p, 1.0 - decay)
-                    for b_avg, b in zip(averaged.buffers(), net.buffers(), strict=True):
-                        b_avg.copy_(b)
             # Accumulated on the device: no host sync per batch on CUDA.
             loss_sum += loss.detach() * len(idx)
             correct += (logits.detach().argmax(1) == yb).sum()
@@ -234,7 +232,7 @@ def fit(
         history["train_loss"].append(stats["train_loss"])
         history["train_acc"].append(stats["train_acc"])
         if validate:
-            kept = averaged if averaged is not None else net
+            kept = _with_buffers(averaged, net) if averaged is not None else net
             val_acc = float((predict_logits(kept, X_val, device).argmax(1) == y_val).mean())
             history["val_acc"].append(val_acc)
             stats["val_acc"] = val_acc
@@ -248,7 +246,15 @@ def fit(
         if validate and waited and waited >= cfg.patience_epochs:
             break
     if best_state is None and averaged is not None:
-        best_state = averaged.state_dict()
+        best_state = _with_buffers(averaged, net).state_dict()
     if best_state is not None:
         net.load_state_dict(best_state)
     return FitResult(net=net.eval(), best_epoch=best_epoch, history=history)
+
+
+def _with_buffers(averaged: nn.Module, net: nn.Module) -> nn.Module:
+    """``averaged`` with the live net's buffers: the weights are averaged, the statistics not."""
+    with torch.no_grad():
+        for b_avg, b in zip(averaged.buffers(), net.buffers(), strict=True):
+            b_avg.copy_(b)
+    return averaged

@@ -67,7 +67,7 @@ def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str)
     if typical > 0 and not RATE_RANGE_HZ[0] <= 1.0 / typical <= RATE_RANGE_HZ[1]:
         raise InputError(f"{path}: expected a time column in {time_unit} giving {RATE_RANGE_HZ[0]:g}-"
                          f"{RATE_RANGE_HZ[1]:,.0f} samples a second, got {1.0 / typical:.3g} Hz: is the "
-                         "manifest's time_unit (s, ms, us or ns) the file's?")
+                         f"manifest's time_unit ({', '.join(SECONDS_PER)}) the file's?")
     _check_times(path, t, lines)
     rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 else WEARABLE_RATE_HZ
     return Accelerometer(float(t[0]), float(rate), _resample_times(xyz, t - t[0], rate).astype(np.float32))

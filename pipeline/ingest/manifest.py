@@ -9,6 +9,7 @@ from pathlib import Path
 from approach_rl.errors import InputError, MissingArtifactError, finite_number, reads_text
 from approach_rl.paths import contained
 
+from .accel_csv import SECONDS_PER
 from .e4 import acc_file
 
 COLUMNS = ("recording", "modality", "participant", "activity", "start_s", "end_s", "fps")
@@ -17,7 +18,7 @@ OPTIONAL = ("format", "time_unit", "rate_hz", "accel_unit")
 """Optional columns after the seven above, in any order; a manifest without them reads as before."""
 FORMATS = ("e4", "csv")
 CAMERA_FORMATS = ("openpose", "coco17")
-TIME_UNITS = ("s", "ms", "us", "ns")
+TIME_UNITS = tuple(SECONDS_PER)
 ACCEL_UNITS = ("g", "m/s^2")
 
 
@@ -78,8 +79,8 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         )
     lookup = {a.lower(): i for i, a in enumerate(activities)}
     segments: list[Segment] = []
-    checked: set[str] = set()
-    spelled: dict[tuple[int, int], tuple[str, int]] = {}  # each file read, and how its first row wrote it
+    seen: dict[tuple[int, int], tuple[str, int]] = {}  # each file read, and how its first row wrote it
+    recordings: set[str] = set()
     for lineno, row in enumerate(rows[1:], start=2):
         if not any(c.strip() for c in row):
             continue
@@ -88,19 +89,20 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         row = [c.strip() for c in row]
         opts = dict(zip(extra, row[len(COLUMNS):], strict=True))
         seg = _row(path, lineno, row[: len(COLUMNS)], opts, raw_root, lookup, activities, default_fps)
-        if not allow_outside_raw and seg.recording not in checked:  # a recording's rows share it
-            contained(seg.where(path), Path(raw_root) / seg.recording, Path(raw_root).resolve())
-            checked.add(seg.recording)
-        # one file under two spellings (e4, ./e4/, e4/ACC.csv) would escape the checks below,
-        # which group rows by recording: its samples would get two labels or two participants
-        source = _source(Path(raw_root), seg)
-        st = source.stat()
-        # by device and inode: links (git-annex, DVC), hard links and a case-insensitive disk's
-        # other spellings all name one file
-        first, first_line = spelled.setdefault((st.st_dev, st.st_ino), (seg.recording, lineno))
-        if first != seg.recording:
-            raise InputError(f"{path}:{lineno}: expected recording {seg.recording!r} to be written "
-                             f"{first!r} as on line {first_line}: both name {source}")
+        if seg.recording not in recordings:  # a recording's rows share these checks
+            recordings.add(seg.recording)
+            if not allow_outside_raw:
+                contained(seg.where(path), Path(raw_root) / seg.recording, Path(raw_root).resolve())
+            # one file under two spellings (e4, ./e4/, e4/ACC.csv) would escape the checks below,
+            # which group rows by recording: its samples would get two labels or two participants
+            source = _source(Path(raw_root), seg)
+            st = source.stat()
+            # by device and inode: links (git-annex, DVC), hard links and a case-insensitive
+            # disk's other spellings all name one file
+            first, first_line = seen.setdefault((st.st_dev, st.st_ino), (seg.recording, lineno))
+            if first != seg.recording:
+                raise InputError(f"{path}:{lineno}: expected recording {seg.recording!r} to be written "
+                                 f"{first!r} as on line {first_line}: both name {source}")
         segments.append(seg)
     if not segments:
         raise InputError(f"{path}:2: expected at least one segment row, got none")

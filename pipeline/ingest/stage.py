@@ -52,6 +52,10 @@ class Windows:
         self.recording.append(seg.recording)
         self.start_s.append(start_s)
 
+    def too_short(self, seg: manifest.Segment) -> None:
+        self.dropped["segment shorter than one window (segments)"] += 1
+        self.short_lines.append(seg.line)
+
     def __len__(self) -> int:
         return len(self.y)
 
@@ -164,8 +168,7 @@ def _wearable(cfg, paths, src: Path, segs, w: Windows) -> None:
         first, stop = segment_bounds(seg.start_s, seg.end_s, WEARABLE_RATE_HZ, n)
         starts = window_starts(first, stop, WEARABLE_WINDOW_SAMPLES, cfg.wearable_stride_samples)
         if not len(starts):
-            w.dropped["segment shorter than one window (segments)"] += 1
-            w.short_lines.append(seg.line)
+            w.too_short(seg)
         for s in starts:
             w.add(xyz[s : s + WEARABLE_WINDOW_SAMPLES], seg, s / WEARABLE_RATE_HZ)
 
@@ -191,8 +194,7 @@ def _camera(cfg, paths, src: Path, segs, w: Windows) -> None:
         norm, usable = pose.normalise(track, max_gap)
         starts = window_starts(0, stop - first, CAMERA_WINDOW_FRAMES, cfg.camera_stride_frames)
         if not len(starts):
-            w.dropped["segment shorter than one window (segments)"] += 1
-            w.short_lines.append(seg.line)
+            w.too_short(seg)
         for s in starts:
             sl = slice(s, s + CAMERA_WINDOW_FRAMES)
             if 1.0 - usable[sl].mean() > cfg.max_empty_frame_fraction:
