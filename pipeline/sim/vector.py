@@ -36,11 +36,17 @@ _REASONS = np.asarray(core.END_REASONS, dtype=object)
 _NAMES = np.asarray(ACTIVITIES, dtype=object)
 
 
+def _masks(row: np.ndarray, count: int) -> list[np.ndarray]:
+    """``count`` copies of the bool ``row``, as rows of one block: one allocation, and each
+    is its own memory, so writing to one mask cannot change another (as with SyncVectorEnv's
+    one array per key)."""
+    return list(np.broadcast_to(row, (count, len(row))).copy())
+
+
 def _masked(info: dict[str, Any], n: int) -> dict[str, Any]:
-    """``info`` with SyncVectorEnv's all-true ``_key`` mask beside each array (one per key,
-    as SyncVectorEnv builds them, so writing to one mask cannot change another)."""
-    for k in list(info):
-        info[f"_{k}"] = np.ones(n, dtype=bool)
+    """``info`` with SyncVectorEnv's all-true ``_key`` mask beside each array."""
+    for k, mask in zip(list(info), _masks(np.ones(n, dtype=bool), len(info))):
+        info[f"_{k}"] = mask
     return info
 
 
@@ -50,16 +56,17 @@ def _final(info: dict[str, Any], obs: np.ndarray, idx: np.ndarray, done: np.ndar
     and ``values`` are those rows' last observation and step info. Rows that did not end hold
     None (object arrays) or 0, as SyncVectorEnv's ``_add_info`` fills them."""
     n = len(done)
-    final_obs = np.full(n, None, dtype=object)
+    final_obs = np.empty(n, dtype=object)  # numpy fills an object array with None
     final_obs[idx] = list(obs)
+    masks = _masks(done, len(values) + 2)
     final_info: dict[str, np.ndarray] = {}
-    for k, v in values.items():
-        full = np.full(n, None, dtype=object) if v.dtype == object else np.zeros(n, dtype=v.dtype)
+    for (k, v), mask in zip(values.items(), masks):
+        full = np.empty(n, dtype=object) if v.dtype == object else np.zeros(n, dtype=v.dtype)
         full[idx] = v
         final_info[k] = full
-        final_info[f"_{k}"] = done.copy()
-    info["final_obs"], info["_final_obs"] = final_obs, done.copy()
-    info["final_info"], info["_final_info"] = final_info, done.copy()
+        final_info[f"_{k}"] = mask
+    info["final_obs"], info["_final_obs"] = final_obs, masks[-2]
+    info["final_info"], info["_final_info"] = final_info, masks[-1]
 
 
 class _Base(VectorEnv):
@@ -200,9 +207,8 @@ class ApproachVectorEnv(_Base):
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
         n = self.num_envs
-        reason = np.full(n, "", dtype=object)  # filled for the ended rows only
         info: dict[str, Any] = _masked({
-            "end_reason": reason,
+            "end_reason": _REASONS[code],  # "" for the rows still running
             "activity": b.activity.copy(),
             "activity_name": _NAMES[b.activity],
             "distance": b.d,
@@ -215,7 +221,6 @@ class ApproachVectorEnv(_Base):
             # b.d is replaced (not written) by the next step; only the reset below writes it
             info["distance"] = b.d.copy()
             idx = np.flatnonzero(done)
-            reason[idx] = _REASONS[code[idx]]
             final = obs[idx]  # a copy: obs[idx] is overwritten by the new episodes below
             _final(info, final, idx, done, {k: info[k][idx] for k in _STEP_INFO})
             info["final_state"] = HandoverStates.zeros(n)
