@@ -12,7 +12,8 @@ per split kind the mean +- std over folds of:
 - each recognizer option, through ``cross_validate`` as train-ar runs it (random folds trained
   for the grouped folds' median best epoch, the default ``random_epochs``).
 
-Options are named ``[ar]`` overrides (OPTIONS below); ``--set key=value`` adds to all of them.
+Options are named ``[ar]`` overrides (OPTIONS below); ``--set key=value`` adds to all of them
+and wins over an option's own value for that key.
 ``--set early_stopping=false --set epochs_max=N`` trains every fold for N epochs without early
 stopping (how far the LSTM gets when a one-person validation hold-out does not stop it:
 docs/activity_recognition.md).
@@ -119,7 +120,8 @@ def main() -> None:
         rows.append(row)
         print(_fmt(row, kinds), flush=True)
     for name in [o for o in args.options.split(";") if o and o != "none"]:
-        cfg = replace(base, **OPTIONS[name]) if name in OPTIONS else replace(base, **json.loads(name))
+        # the command line's --set wins: `--options real-wrist --set epochs_max=25` trains 25
+        cfg = replace(base, **{**(OPTIONS[name] if name in OPTIONS else json.loads(name)), **common})
         steps, feats = reading("wearable", cfg.steps("wearable"))
         seqs = as_sequence(w.X, steps, feats)
         t0, row, done = time.perf_counter(), {"option": name}, {}

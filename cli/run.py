@@ -39,6 +39,11 @@ def command(
         typer.Option("--until", help=f"Stop after this stage, one of {STAGE_NAMES} (quote a name with a space).",
                      show_default=False),
     ] = None,
+    resume: Annotated[
+        bool,
+        typer.Option("--resume", help="Continue an interrupted train-policy stage from its last "
+                     "checkpoint (stages that finished are skipped in any case)."),
+    ] = False,
     allow_outside_raw: Annotated[
         bool, typer.Option("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
     ] = False,
@@ -56,4 +61,4 @@ def command(
     """
     runner.run(settings.load(config, quick=quick, ingest={"allow_outside_raw": allow_outside_raw or None}),
                paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir), force=force,
-               until=until)
+               until=until, resume=resume)

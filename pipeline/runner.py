@@ -125,15 +125,16 @@ class RunResult:
 
 
 def run(cfg: Settings, *, paths: Paths = Paths(), force: bool = False,
-        until: str | None = None) -> RunResult:
+        until: str | None = None, resume: bool = False) -> RunResult:
     """Every stage in order, each skipped when up to date; ``force`` re-runs them all.
 
-    ``until`` stops after the named stage (``train-ar``, ...).
+    ``until`` stops after the named stage (``train-ar``, ...); ``resume`` continues an
+    interrupted train-policy stage from its checkpoint (:func:`stages.resuming`).
     """
     settings.check_until(until, [s.name for s in STAGES])
     with stages.folder_lock(paths):  # held throughout: a second run would see half our data
         _check_train_ar_if_due(cfg, paths, force, until)
-        return _run(cfg, paths, force, until)
+        return _run(cfg, paths, force, until, resume)
 
 
 def _check_train_ar_if_due(cfg: Settings, paths: Paths, force: bool, until: str | None) -> None:
@@ -156,7 +157,7 @@ def _check_train_ar_if_due(cfg: Settings, paths: Paths, force: bool, until: str 
                              "participants; raise participants or lower folds")
 
 
-def _run(cfg: Settings, paths: Paths, force: bool, until: str | None) -> RunResult:
+def _run(cfg: Settings, paths: Paths, force: bool, until: str | None, resume: bool) -> RunResult:
     outcomes: list[StageOutcome] = []
     t_start = time.perf_counter()
     for stage in STAGES:
@@ -167,7 +168,8 @@ def _run(cfg: Settings, paths: Paths, force: bool, until: str | None) -> RunResu
             console.rule(f"[bold]{stage.name}")
             t0 = time.perf_counter()
             try:
-                outcomes.append(run_stage(stage, cfg, paths=paths, force=force))
+                outcomes.append(run_stage(stages.resuming(stage) if resume else stage, cfg,
+                                          paths=paths, force=force))
             except ApproachRLError as exc:
                 outcomes.append(StageOutcome(stage.name, "failed", str(exc), time.perf_counter() - t0))
                 _summary(outcomes, None, time.perf_counter() - t_start, paths)

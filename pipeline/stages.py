@@ -20,7 +20,7 @@ import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -88,6 +88,16 @@ class Deferred:
 
 def deferred(module: str, name: str = "execute", **kwargs: Any) -> Deferred:
     return Deferred(module, name, tuple(sorted(kwargs.items())))
+
+
+def resuming(stage: Stage) -> Stage:
+    """``stage`` continuing an interrupted run from its checkpoints where its execute step
+    takes ``resume`` (the train-policy stages); any other stage as it is: they keep no
+    checkpoints, and what they finished the lock already skips."""
+    ex = stage.execute
+    if not (isinstance(ex, Deferred) and "resume" in dict(ex.kwargs)):
+        return stage
+    return replace(stage, execute=deferred(ex.module, ex.name, **{**dict(ex.kwargs), "resume": True}))
 
 
 def execute_modules(stages: Iterable[Stage]) -> tuple[str, ...]:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+import types
+
 import pytest
 from approach_rl import atomic, errors, runner, settings, stages
 from approach_rl.cli.main import app
@@ -131,3 +134,35 @@ def test_unknown_tables_and_keys_are_errors(in_tmp):
     (in_tmp / "approach-rl.toml").write_text("[evluate]\nseed = 1\n")
     with pytest.raises(errors.ConfigError, match=r"approach-rl.toml: unknown table\(s\) evluate"):
         settings.load()
+
+
+def test_run_resume_reaches_the_stages_that_keep_checkpoints(monkeypatch, in_tmp):
+    seen: list[bool] = []
+
+    def execute(cfg: Settings, paths: Paths, *, resume: bool) -> None:
+        seen.append(resume)
+        atomic.write_text(paths.processed / "toy_r.txt", "x\n")
+
+    mod = types.ModuleType("toy_resume")
+    mod.execute = execute
+    monkeypatch.setitem(sys.modules, "toy_resume", mod)
+    plain = Toy("toy_a", "synth", None)
+    resumable = stages.Stage("toy_r", lambda c, p: stages.StageSpec({}, outputs=[p.processed / "toy_r.txt"]),
+                             stages.deferred("toy_resume", resume=False))
+    monkeypatch.setattr(runner, "STAGES", (plain.stage, resumable))
+    assert runner.run(settings.load(), resume=True).ran == ["toy_a", "toy_r"]
+    assert seen == [True] and plain.calls == [0]
+    for args, expected in ((["run", "--force"], False), (["run", "--force", "--resume"], True)):
+        result = cli.invoke(app, args)
+        assert result.exit_code == 0, result.output
+        assert seen[-1] is expected
+
+
+def test_resuming_flips_exactly_the_train_policy_stages():
+    for stage in runner.STAGES:
+        before, after = (dict(s.execute.kwargs).get("resume") if isinstance(s.execute, stages.Deferred) else None
+                         for s in (stage, stages.resuming(stage)))
+        if stage.name.startswith("train-policy"):
+            assert (before, after) == (False, True), stage.name
+        else:
+            assert stages.resuming(stage) is stage, stage.name

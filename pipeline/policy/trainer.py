@@ -68,7 +68,8 @@ def train_loop(collect: Any, n_actions: int, cfg: PolicyConfig, *, which: str,
         # an interrupted run's work: say so before the first save replaces it
         warn(f"{label or which}: starting over; {checkpoint_path} holds an interrupted run's checkpoint, "
              "which this run replaces (if it was written under these settings, stop now and rerun "
-             "`approach-rl train-policy` with --resume to continue it)")
+             "the same command, `approach-rl train-policy` or `approach-rl run`, with --resume "
+             "to continue it)")
     if state is not None:
         net.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])

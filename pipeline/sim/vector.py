@@ -45,7 +45,7 @@ def _masks(row: np.ndarray, count: int) -> list[np.ndarray]:
 
 def _masked(info: dict[str, Any], n: int) -> dict[str, Any]:
     """``info`` with SyncVectorEnv's all-true ``_key`` mask beside each array."""
-    for k, mask in zip(list(info), _masks(np.ones(n, dtype=bool), len(info))):
+    for k, mask in zip(list(info), _masks(np.ones(n, dtype=bool), len(info)), strict=True):
         info[f"_{k}"] = mask
     return info
 
@@ -60,7 +60,7 @@ def _final(info: dict[str, Any], obs: np.ndarray, idx: np.ndarray, done: np.ndar
     final_obs[idx] = list(obs)
     masks = _masks(done, len(values) + 2)
     final_info: dict[str, np.ndarray] = {}
-    for (k, v), mask in zip(values.items(), masks):
+    for (k, v), mask in zip(values.items(), masks[:-2], strict=True):
         full = np.empty(n, dtype=object) if v.dtype == object else np.zeros(n, dtype=v.dtype)
         full[idx] = v
         final_info[k] = full
