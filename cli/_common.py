@@ -6,7 +6,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import typer
 from approach_rl.atomic import io_error
@@ -32,8 +32,16 @@ ProcessedDir = Annotated[
 ]
 ModelsDir = Annotated[Path, typer.Option("--models-dir", help="Trained models.")]
 ReportsDir = Annotated[Path, typer.Option("--reports-dir", help="Metrics, tables, figures.")]
+
+
+def flag(*names: str, **kwargs: Any) -> Any:
+    """An on/off (or counted) option: it takes no value, so --help prints no type beside it
+    (typer would print ``<bool>``, which reads as if ``--quick true`` were the syntax)."""
+    return typer.Option(*names, metavar="", **kwargs)
+
+
 ForceOpt = Annotated[
-    bool, typer.Option("--force", "-f", help="Re-run even when inputs and config are unchanged.")
+    bool, flag("--force", "-f", help="Re-run even when inputs and config are unchanged.")
 ]
 SeedOpt = Annotated[
     int | None, typer.Option("--seed", help="Random seed (default from config).", show_default=False)

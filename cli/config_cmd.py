@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 from approach_rl import config
-from approach_rl.cli._common import friendly_errors
+from approach_rl.cli._common import flag, friendly_errors
 from approach_rl.console import info
 from approach_rl.settings import Settings
 
@@ -20,8 +20,8 @@ def command(
     out: Annotated[Path, typer.Option("--out", "-o", help="Where to write the file.")] = Path(
         "approach-rl.toml"
     ),
-    show: Annotated[bool, typer.Option("--show", help="Print it instead of writing it.")] = False,
-    force: Annotated[bool, typer.Option("--force", "-f", help="Overwrite an existing file.")] = False,
+    show: Annotated[bool, flag("--show", help="Print it instead of writing it.")] = False,
+    force: Annotated[bool, flag("--force", "-f", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Write approach-rl.toml: every stage's settings at their defaults, each with its meaning.
 

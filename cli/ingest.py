@@ -15,6 +15,7 @@ from ._common import (
     ProcessedDir,
     RawDir,
     default,
+    flag,
     friendly_errors,
     make_paths,
 )
@@ -45,7 +46,7 @@ def command(
                      + default("ingest", IngestConfig(), "bad_frame"), show_default=False),
     ] = None,
     allow_outside_raw: Annotated[
-        bool, typer.Option("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
+        bool, flag("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
     ] = False,
     config_file: ConfigOpt = None,
     force: ForceOpt = False,

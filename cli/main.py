@@ -19,6 +19,7 @@ from approach_rl.cli import (
     train_ar,
     train_policy,
 )
+from approach_rl.cli._common import flag
 from approach_rl.console import set_verbosity
 
 app = typer.Typer(
@@ -61,11 +62,11 @@ def _version(value: bool) -> None:
 def _main(
     version: Annotated[
         bool | None,
-        typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit."),
+        flag("--version", callback=_version, is_eager=True, help="Print the version and exit."),
     ] = None,
-    verbose: Annotated[int, typer.Option("--verbose", "-v", count=True, help="More output (repeatable).")] = 0,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Only errors.")] = False,
-    wait: Annotated[bool, typer.Option("--wait", help="When another command is using the "
+    verbose: Annotated[int, flag("--verbose", "-v", count=True, help="More output (repeatable).")] = 0,
+    quiet: Annotated[bool, flag("--quiet", "-q", help="Only errors.")] = False,
+    wait: Annotated[bool, flag("--wait", help="When another command is using the "
                                        "project folder, wait for it instead of stopping.")] = False,
 ) -> None:
     set_verbosity(-1 if quiet else verbose)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Annotated
 
-import typer
 from approach_rl import runner, settings
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
@@ -13,6 +12,7 @@ from approach_rl.cli._common import (
     ProcessedDir,
     RawDir,
     ReportsDir,
+    flag,
     friendly_errors,
     make_paths,
 )
@@ -26,7 +26,7 @@ COMMAND_KWARGS = {"epilog": "Runs nothing; `approach-rl run` then re-runs exactl
 @friendly_errors
 def command(
     config: ConfigOpt = None,
-    quick: Annotated[bool, typer.Option("--quick", help="As `run --quick` would see it.")] = False,
+    quick: Annotated[bool, flag("--quick", help="As `run --quick` would see it.")] = False,
     raw_dir: RawDir = DEFAULT_PATHS.raw,
     processed_dir: ProcessedDir = DEFAULT_PATHS.processed,
     models_dir: ModelsDir = DEFAULT_PATHS.models,

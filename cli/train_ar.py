@@ -18,6 +18,7 @@ from approach_rl.cli._common import (
     ReportsDir,
     SeedOpt,
     default,
+    flag,
     friendly_errors,
     make_paths,
 )
@@ -39,7 +40,7 @@ def command(
     batch_size: Annotated[int | None, typer.Option("--batch-size", help="Windows per RMSprop step." + default("ar", _AR, "batch_size"), show_default=False)] = None,
     wearable_steps: Annotated[int | None, typer.Option("--wearable-steps", help="Time steps the 1024 E4 samples are read as (a divisor of 1024)." + default("ar", _AR, "wearable_steps"), show_default=False)] = None,
     camera_steps: Annotated[int | None, typer.Option("--camera-steps", help="Time steps the 100 frames are read as (a divisor of 100)." + default("ar", _AR, "camera_steps"), show_default=False)] = None,
-    grid: Annotated[bool | None, typer.Option("--grid/--no-grid", help="Also run the paper's units grid search (long).", show_default=False)] = None,
+    grid: Annotated[bool | None, flag("--grid/--no-grid", help="Also run the paper's units grid search (long).", show_default=False)] = None,
     executor: Annotated[str | None, typer.Option("--executor", help="Where the grid's (pair, fold) fits run: local (worker processes), ray, or inline." + default("ar", _AR, "grid_executor"), show_default=False)] = None,
     workers: Annotated[int | None, typer.Option("--workers", help="Local grid fits at once (default: one per core).", show_default=False)] = None,
     address: Annotated[str | None, typer.Option("--address", help="Ray: auto or HOST:PORT joins a cluster; none starts a local one.", show_default=False)] = None,

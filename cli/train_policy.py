@@ -15,6 +15,7 @@ from approach_rl.cli._common import (
     ReportsDir,
     SeedOpt,
     default,
+    flag,
     friendly_errors,
     make_paths,
 )
@@ -59,7 +60,7 @@ def command(
     ] = None,
     seeds: Annotated[int, typer.Option("--seeds", help="Train K independent seeds; report mean "
                                        "and 95% CI.")] = 1,
-    resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted run from "
+    resume: Annotated[bool, flag("--resume", help="Continue an interrupted run from "
                                          "its last checkpoint.")] = False,
     seed: SeedOpt = None,
     config: ConfigOpt = None,

@@ -76,3 +76,15 @@ def test_train_policy_names_every_policy_it_knows():
     result = runner.invoke(app, ["train-policy", "p3"])
     assert result.exit_code == 2 and "expected p1, p2 or p2-other, got 'p3'" in result.output
     assert "<which>" not in runner.invoke(app, ["train-policy", "--help"]).output
+
+
+def test_on_off_flags_show_no_value_type_in_help():
+    """typer prints ``<bool>`` beside a flag unless told otherwise, which reads as if the flag
+    took a value; only typer's own options (--help, the completion ones) keep it."""
+    typer_own = ("--help", "--install-completion", "--show-completion")
+    for args in ([], *([name] for name in COMMANDS)):
+        result = runner.invoke(app, [*args, "--help"], terminal_width=200)
+        assert result.exit_code == 0, args
+        shown = [line for line in result.output.splitlines()
+                 if "<bool>" in line or ("<int>" in line and "--verbose" in line)]
+        assert shown and all(any(o in line for o in typer_own) for line in shown), (args, shown)
