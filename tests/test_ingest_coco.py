@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -284,10 +285,11 @@ def test_keypoints_too_large_or_frames_numbered_by_timestamp_are_one_line(tmp_pa
     assert len(frames) == 36003 and files == 3 and frames[36000] and not frames[0]
     bad = tmp_path / "bad"
     bad.mkdir()
-    for value in ("1e300", "Infinity", "NaN"):
+    for value, got in (("1e300", "1e+300"), ("Infinity", "inf"), ("NaN", "null or NaN"), ("null", "null or NaN")):
         (bad / "x_000000000000_keypoints.json").write_text(
             '{"people": [{"pose_keypoints_2d": [' + ", ".join(["1.0"] * 74 + [value]) + "]}]}")
-        with pytest.raises(InputError, match=r"person 0: pose_keypoints_2d: expected finite keypoint numbers"):
+        with pytest.raises(InputError, match=r"person 0: pose_keypoints_2d: expected finite keypoint numbers"
+                           + rf" .* got {re.escape(got)} \(value 75 of 75\)"):
             openpose.read_recording(bad)
 
 

@@ -21,8 +21,12 @@ def check_keypoints(where: str, values: np.ndarray) -> np.ndarray:
     """``values`` (keypoints with their confidences) if all finite and within MAX_COORDINATE."""
     bad = ~np.isfinite(values) | (np.abs(values) > MAX_COORDINATE)
     if bad.any():
+        i = int(np.flatnonzero(bad.ravel())[0])
+        v = values.ravel()[i]
+        # a JSON null reads as NaN: name both, since the file shows null
+        got = "null or NaN" if np.isnan(v) else f"{v:g}"
         raise InputError(f"{where} expected finite keypoint numbers of at most {MAX_COORDINATE:g} "
-                         f"in size, got {values[bad][0]:g}")
+                         f"in size, got {got} (value {i + 1} of {values.size})")
     return values
 
 
