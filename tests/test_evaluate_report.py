@@ -102,3 +102,16 @@ def test_a_rate_short_of_100_percent_never_prints_as_100():
     assert percent(100 * 8998 / 9000) == "99.98"  # two failures in 9,000
     assert percent(100.0) == "100.0" and percent(90.84) == "90.8"
     assert percent(100 * 2 / 9000) == "0.02" and percent(None) == "n/a"
+
+
+def test_tables_print_a_rate_short_of_100_percent_as_such():
+    """One failed last step in 9,000 rounds to 100.0 at Table 3's one decimal: the cell and
+    its interval take the decimals that show it; rows of different figures keep their own."""
+    import pandas as pd
+
+    df = pd.DataFrame({"activity": ["All", "PC"], "x_pct": [100 * 8999 / 9000, 100.0],
+                       "x_pct_lo": [99.94, 99.7], "x_pct_hi": [100.0, 100.0]})
+    assert md_table(df).splitlines()[2:] == ["| All | 99.99 [99.94, 100.00] |", "| PC | 100.0 [99.7, 100.0] |"]
+    rows = pd.DataFrame({"figure": ["rate (%)", "share"], "paper": [77.41, float("nan")], "p": [99.989, 0.95123]})
+    rows.attrs["row_digits"] = [2, 3]
+    assert md_table(rows).splitlines()[2:] == ["| rate (%) | 77.41 | 99.99 |", "| share |  | 0.951 |"]

@@ -19,14 +19,17 @@ def number(v: Any, digits: int = 2, blank: str = "") -> str:
     return f"{v:.{digits}f}" if isinstance(v, float) else str(v)
 
 
-def percent(v: Any, digits: int = 1, blank: str = "n/a") -> str:
-    """A rate in %: with as many more decimals (up to 3) as it takes not to print 99.98 as
-    "100.0" or 0.02 as "0.0": two failures in 9,000 must not read as none."""
-    out = number(v, digits, blank)
-    while isinstance(v, float) and 0 < v < 100 and float(out) in (0.0, 100.0) and digits < 4:
+def rate_digits(v: Any, digits: int = 1) -> int:
+    """``digits``, or as many more decimals (up to 4 in all) as it takes not to print a rate
+    of 99.98% as "100.0" or 0.02% as "0.0": two failures in 9,000 must not read as none."""
+    while isinstance(v, float) and 0 < v < 100 and float(f"{v:.{digits}f}") in (0.0, 100.0) and digits < 4:
         digits += 1
-        out = number(v, digits, blank)
-    return out
+    return digits
+
+
+def percent(v: Any, digits: int = 1, blank: str = "n/a") -> str:
+    """A rate in %, to :func:`rate_digits` decimals."""
+    return number(v, rate_digits(v, digits), blank)
 
 
 def _digits(name: str) -> int:
@@ -34,7 +37,10 @@ def _digits(name: str) -> int:
 
 
 def md_table(df: pd.DataFrame, *, digits: int | None = None) -> str:
-    """A pipe table; ``x``, ``x_lo``, ``x_hi`` become one cell ``x [lo, hi]``."""
+    """A pipe table; ``x``, ``x_lo``, ``x_hi`` become one cell ``x [lo, hi]``. Decimals follow
+    each column's unit (``_pct`` rates by :func:`rate_digits`), or each row's where the table
+    lists them in ``df.attrs["row_digits"]`` (a table whose rows are different figures)."""
+    row_digits = df.attrs.get("row_digits")
     cols = list(df.columns)
     shown = [c for c in cols if not c.endswith(_SUFFIXES)]
     headers, cells = [], []
@@ -43,13 +49,17 @@ def md_table(df: pd.DataFrame, *, digits: int | None = None) -> str:
             headers.append(c.split("_", 1)[0])
         else:
             headers.append(c)
-    for _, row in df.iterrows():
+    for i, (_, row) in enumerate(df.iterrows()):
         line = []
         for c in shown:
             base = c.split("_", 1)[1] if c.startswith(("paper_", "diff_")) else c
             d = digits if digits is not None else _digits(base)
             if c.startswith("paper_"):
                 d = 2  # as the paper prints them
+            elif row_digits is not None:
+                d = row_digits[i]
+            elif base.endswith("_pct") and not c.startswith("diff_"):
+                d = rate_digits(row[c], d)
             text = number(row[c], d)
             if f"{c}_lo" in cols and text:
                 lo, hi = number(row[f"{c}_lo"], d), number(row[f"{c}_hi"], d)

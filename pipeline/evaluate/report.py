@@ -33,6 +33,9 @@ class Report:
     headline: dict[str, Any]
     files: list[Path] = field(default_factory=list)
 
+PAPER_COLUMNS = ("Each `paper` column is the paper's value of the column before it, and `diff` ours "
+                 "minus it.")
+
 
 def build_tables(episodes: pd.DataFrame, level: float,
                  ranges_m: dict[str, tuple[float, float]] | None = None) -> dict[str, pd.DataFrame]:
@@ -199,7 +202,7 @@ def render(
         "`diff` is printed for them: the headline sets our training count beside the paper's "
         f"{_fmt(head['paper_p1_training_success_rate_pct'])}% and our test rates beside its Table 4 "
         f"({_fmt(head['paper_p1_test_success_rate_pct'])}% for P1, "
-        f"{_fmt(head['paper_p1p2_test_success_rate_pct'])}% for P1+P2).",
+        f"{_fmt(head['paper_p1p2_test_success_rate_pct'])}% for P1+P2). " + PAPER_COLUMNS,
         "",
         md_table(built["table3"]),
         "",
@@ -210,8 +213,8 @@ def render(
         "`success_rate_pct` over all test episodes, like the paper's (whose `0` row equals P1's "
         "success rate); `last_step_success_rate_pct` over the hand-overs, the paper's implied "
         "figure being its row over its row `0`. `share_*`: the part of the reward gap from "
-        "Random, or from the best constant step, to the Oracle that the row closes. The rows "
-        "the paper does not have:",
+        "Random, or from the best constant step, to the Oracle that the row closes. "
+        + PAPER_COLUMNS + " The rows the paper does not have:",
         "",
         *[f"- `{m}`: {text}" for m, text in BASELINES.items() if m != "Random"],
         "",

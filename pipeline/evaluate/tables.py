@@ -400,7 +400,11 @@ def readings(episodes: dict[str, pd.DataFrame], level: float = 0.95) -> dict[str
     for text, key in (("P2's share of the gap from the best constant last step to the Oracle", "p2_share_best_constant_to_oracle"),
                       ("P2's share of the gap from the Lookup to the Bayes rule", "p2_share_lookup_to_bayes")):
         summary.append({"figure": text, "paper": np.nan, **{k: h[key] for k, h in heads.items()}})
-    out = {"summary": pd.DataFrame(summary),
+    summary_df = pd.DataFrame(summary)
+    # each row its own figure: rates to 2 decimals (the paper's precision, and one failure in
+    # 9,000 shows), metres to 2, disengagement and shares to 3
+    summary_df.attrs["row_digits"] = [2, 2, 2, 3, *[2] * (len(summary) - 6), 3, 3]
+    out = {"summary": summary_df,
            "table3": side_by_side({k: table3(df, level) for k, df in episodes.items()},
                                   "activity", READING_TABLE3),
            "table4": side_by_side(t4, "last_step", READING_TABLE4)}
