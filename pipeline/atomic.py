@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import hashlib
 import json
 import os
 import re
@@ -132,8 +133,20 @@ def read_torch(path: str | os.PathLike[str], expected: str) -> Any:
     except Exception as exc:  # torch raises many types for a foreign, corrupt or crafted file
         text = str(exc)
         reason = text.strip().splitlines()[0] if text.strip() else type(exc).__name__
-        if "central directory" in text or "failed reading" in text:
+        if "central directory" in text or "failed reading" in text or isinstance(exc, OSError):
+            # torch reports a file cut short as the zip reader's error or a bare
+            # "[Errno 22] Invalid argument", depending on where the cut falls
             reason = "the archive is truncated or damaged"
         elif "Unsupported global" in text or "Weights only load failed" in text:
             reason = "it holds objects other than tensors and plain data, which are never loaded"
         raise errors.InputError(f"{path}: expected {expected}; cannot load it: {reason[:200]}") from None
+
+
+def sha256(path: str | os.PathLike[str]) -> str:
+    """The hex sha256 of a file's bytes: what a model's provenance names (an export's sidecar,
+    the P1 a P2 was trained after)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

@@ -167,3 +167,60 @@ def test_a_bad_user_model_stops_export_before_any_file(models):
     with pytest.raises(errors.ApproachRLError):
         export("p1", paths=models, fmt="torchscript")
     assert (models.models / "export" / "p1.torchscript.pt").read_bytes() == before
+
+
+def test_exported_ranges_are_the_ones_the_policy_was_trained_with(models):
+    # the ranges came from the folder's user model at export time, whatever P1 was trained on
+    from approach_rl import ACTIVITIES
+
+    trained = {a: [0.3, 1.5] if a == "PC" else [1.0, 2.0] for a in ACTIVITIES}
+    net = load_policy(models.policy_model("p1"))
+    save_policy(net, models.policy_model("p1"), {**net.meta, "stopping_range_m": trained})
+    models.user_model.parent.mkdir(parents=True, exist_ok=True)
+    models.user_model.write_text("{not json")  # not read: the file holds its ranges
+    export("p1", paths=models, fmt="torchscript")
+    assert json.loads((models.models / "export" / "p1.json").read_text())["stopping_ranges_m"] == trained
+
+
+def test_p1_and_p2_of_two_worlds_are_not_exported_as_a_pair(models):
+    from approach_rl import config
+
+    for which, fov in (("p1", 55.0), ("p2", 90.0)):
+        net = load_policy(models.policy_model(which))
+        save_policy(net, models.policy_model(which), {**net.meta, "sim_config": config.to_dict(SimConfig(fov_deg=fov))})
+    with pytest.raises(errors.InputError, match=r"p2.pt was trained in another world than .*p1.pt "
+                                                r"\(fov_deg 55.0 against 90.0\): .*train-policy p2\)"):
+        export(["p1", "p2"], paths=models, fmt="torchscript")
+    assert not (models.models / "export").exists()
+    export("p2", paths=models, fmt="torchscript")  # alone it says what it was trained in
+
+
+def test_a_p2_trained_after_another_p1_is_warned_of(models, monkeypatch):
+    from approach_rl import atomic
+
+    module = importlib.import_module("approach_rl.policy.exporting")
+    said: list[str] = []
+    monkeypatch.setattr(module, "warn", said.append)
+    net = load_policy(models.policy_model("p2"))
+    for sha, warned in (("0" * 64, True), (atomic.sha256(models.policy_model("p1")), False)):
+        save_policy(net, models.policy_model("p2"), {**net.meta, "navigator": "p1", "navigator_sha256": sha})
+        said.clear()
+        export(["p1", "p2"], paths=models, fmt="torchscript")
+        assert any("trained on the hand-overs of another P1" in s for s in said) is warned
+    assert json.loads((models.models / "export" / "p2.json").read_text())["navigator"] == "p1"
+
+
+def test_an_export_cut_short_leaves_no_old_sidecar_beside_a_new_graph(models, monkeypatch):
+    module = importlib.import_module("approach_rl.policy.exporting")
+    export(["p1", "p2"], paths=models, fmt="torchscript")
+    real = module._torchscript
+
+    def fail_on_p2(mod, target):
+        if target.name.startswith("p2"):
+            raise KeyboardInterrupt  # or a full disk: any stop after P1's files
+        real(mod, target)
+
+    monkeypatch.setattr(module, "_torchscript", fail_on_p2)
+    with pytest.raises(KeyboardInterrupt):
+        export(["p1", "p2"], paths=models, fmt="torchscript")
+    assert sorted(p.name for p in (models.models / "export").iterdir()) == ["p1.json", "p1.torchscript.pt"]

@@ -96,6 +96,10 @@ def test_a_policy_for_other_outputs_or_with_damaged_weights_is_one_line(tmp_path
     blob = torch.load(path, weights_only=True)
     blob["n_actions"] = 3  # weights of four outputs under a header of three
     torch.save(blob, tmp_path / "bad.pt")
+    with pytest.raises(InputError, match=r"bad.pt: expected 3 action names for 3 outputs, got \['last_step"):
+        load_policy(tmp_path / "bad.pt")
+    blob["actions"] = blob["actions"][:3]
+    torch.save(blob, tmp_path / "bad.pt")
     with pytest.raises(InputError, match=r"bad.pt: expected weights for 3 outputs, got weights of another shape"):
         load_policy(tmp_path / "bad.pt")
 
@@ -115,3 +119,43 @@ def test_a_foreign_or_truncated_model_file_says_which(tmp_path):
     cut.write_bytes(whole.read_bytes()[:200])
     with pytest.raises(InputError, match=r"cut.pt: expected a policy; cannot load it: the archive is truncated"):
         atomic.read_torch(cut, "a policy")
+
+
+@pytest.mark.parametrize("cut", [10, 200, 2000])
+def test_a_policy_file_cut_anywhere_is_called_truncated(tmp_path, cut):
+    # a cut near the end gave torch's bare "[Errno 22] Invalid argument"
+    from approach_rl.errors import InputError
+    from approach_rl.policy.net import PolicyNet, load_policy, save_policy
+
+    whole = save_policy(PolicyNet(3), tmp_path / "whole.pt", {"which": "p1", "actions": ["FWD", "L", "R"]})
+    data = whole.read_bytes()
+    (tmp_path / "p1.pt").write_bytes(data[:len(data) - cut])
+    with pytest.raises(InputError, match=r"p1.pt: expected a policy saved by `approach-rl train-policy`; "
+                                         r"cannot load it: the archive is truncated or damaged"):
+        load_policy(tmp_path / "p1.pt")
+
+
+@pytest.mark.parametrize("edit", [
+    {"n_actions": "three"}, {"n_actions": True}, {"n_actions": None}, {"log_proba_floor": float("nan")},
+    {"log_proba_floor": "x"}, {"sim_config": [1, 2]}, {"obs_fields": ["p_PC"] * 12}, {"obs_size": 13}])
+def test_a_hand_edited_policy_file_is_one_line_not_a_traceback(tmp_path, edit):
+    # each of these gave a KeyError / ValueError / AttributeError traceback, or (a NaN log
+    # floor) a net whose every output is NaN, exported without a word
+    from approach_rl.errors import InputError
+    from approach_rl.policy.net import PolicyNet, load_policy, save_policy
+
+    path = save_policy(PolicyNet(3), tmp_path / "p1.pt", {"which": "p1", "actions": ["FWD", "L", "R"]})
+    blob = torch.load(path, weights_only=True)
+    blob.update(edit)
+    torch.save({k: v for k, v in blob.items() if v is not None}, path)
+    with pytest.raises(InputError, match=r"p1.pt: expected .*; the file is damaged or was edited by hand: "
+                                         r"run approach-rl train-policy p1$"):
+        load_policy(path)
+
+
+def test_a_missing_other_reading_names_its_own_command(tmp_path):
+    from approach_rl.errors import ApproachRLError
+    from approach_rl.policy.net import load_policy
+
+    with pytest.raises(ApproachRLError, match="p2_other.pt not found.*train-policy p2-other"):
+        load_policy(tmp_path / "p2_other.pt")

@@ -1,4 +1,5 @@
-"""Export a trained policy for a robot: TorchScript always, ONNX when ``onnx`` is installed.
+"""Export a trained policy for a robot: TorchScript and, when ``onnx`` is installed, ONNX
+(``--format`` picks).
 
 Each export is a module mapping float32 observations (N, 12) to action probabilities (N, k),
 with a sidecar JSON that documents the input vector, the actions and the source model.
@@ -6,7 +7,6 @@ with a sidecar JSON that documents the input vector, the actions and the source 
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import warnings
 from pathlib import Path
@@ -54,11 +54,18 @@ HANDOVER = (
     "P1 has no stop action: the simulation ends its approach when d enters the stopping range of "
     "the user's true activity (an oracle stop signal that the success rates assume). On a robot, "
     "stop P1 when d lies in the stopping range of the activity the recognizer predicts (the "
-    "arg-max of p_*; ranges in stopping_ranges_m) with |alpha_rad| <= fov_deg / 2, then run P2 "
+    "arg-max of p_*; ranges in stopping_ranges_m) with |alpha_rad| <= fov_deg / 2 and the user "
+    "not facing away (the robot within behind_limit_deg of the way the user faces), then run P2 "
     "once on the observation there and move its last step straight ahead (along the robot's "
     "heading)."
 )
 """How the two exported policies hand over on a robot: what the sidecar and docs/policy.md say."""
+
+
+ROBOT_WORLD = ("fov_deg", "behind_limit_deg", "shoulder_width_m", "wearable_above_m",
+               "camera_falloff_m", "wearable_scale")
+"""The ``[sim]`` settings a robot's hand-over and its recognizers follow: P1 and P2 exported
+together must share them, or the two sidecars would give the robot two rules."""
 
 
 def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
@@ -68,12 +75,15 @@ def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
     assert tuple(f["name"] for f in INPUT_DOC) == OBS_FIELDS, "INPUT_DOC out of sync"
     sim = net.meta.get("sim_config") or {}
     kind = net.meta.get("which", which)
-    geometry = ({"actions_move_m_turn_deg": sim.get("actions")} if kind == "p1"
-                else {"last_steps_m": sim.get("last_steps_m")})
+    geometry = ({"actions_move_m_turn_deg": sim.get("actions"),
+                 "actions_order": "each action moves straight ahead first, then turns (+ = left)"}
+                if kind == "p1" else
+                {"last_steps_m": sim.get("last_steps_m"), "navigator": net.meta.get("navigator"),
+                 "navigator_sha256": net.meta.get("navigator_sha256")})
     return {
         "policy": which,
         "source": str(source),
-        "source_sha256": hashlib.sha256(Path(source).read_bytes()).hexdigest(),
+        "source_sha256": atomic.sha256(source),
         "files": files,
         "input": {"name": "obs", "dtype": "float32", "shape": ["N", net.obs_size],
                   "fields": INPUT_DOC,
@@ -84,8 +94,7 @@ def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
                    "meaning": "softmax action probabilities; take the arg-max on the robot"},
         "actions": net.meta.get("actions"),
         **geometry,
-        "world": {k: sim.get(k) for k in ("fov_deg", "shoulder_width_m", "wearable_above_m",
-                                          "camera_falloff_m", "wearable_scale")},
+        "world": {k: sim.get(k) for k in ROBOT_WORLD},
         "recognizer": "p_* come from the project's recognizers (approach-rl train-ar): the wearable's "
                       "when d > wearable_above_m, the camera's otherwise",
         "stopping_ranges_m": stopping_ranges,
@@ -164,12 +173,19 @@ def export(
     if want_onnx and not onnx_available():
         raise errors.ApproachRLError(
             "ONNX export needs the onnx package: pip install onnx (or use --format torchscript)")
-    # every model and its stopping ranges before any file: a failure must not leave a new
-    # export beside an old sidecar
+    # every model, its stopping ranges and the pair's agreement before any file
     loaded = [(w, *_load(w, paths)) for w in dict.fromkeys(names)]
     ranges = {w: _stopping_ranges(paths, net, source) for w, source, net in loaded}
+    _check_pairing(loaded, ranges)
     if fmt == "auto" and not want_onnx:
         warn("onnx not installed: writing TorchScript only (pip install onnx)")
+    # each file is written atomically, but not the set: remove every earlier export of these
+    # names first, so an interruption leaves some complete new exports and no old one beside
+    # them (never a new graph with an old sidecar, or a new P1 with an old P2)
+    for name, _, _ in loaded:
+        for old in (out / f"{name}.json", out / f"{name}.torchscript.pt", out / f"{name}.onnx"):
+            if old.is_file() or old.is_symlink():
+                old.unlink()
     written: list[Path] = []
     for name, source, net in loaded:
         module = ProbsModule(net).eval()
@@ -183,9 +199,6 @@ def export(
                 write(module, target)
                 files[kind] = target.name
                 written.append(target)
-            elif target.is_file() or target.is_symlink():
-                target.unlink()  # an older model's export must not pass for this one's
-                info(f"export {name}: removed {target} (not written this time)")
         written.append(atomic.write_json(out / f"{name}.json",
                                           sidecar(net, name, source, files, ranges[name])))
     for p in written:
@@ -193,12 +206,54 @@ def export(
     return written
 
 
+def _check_pairing(loaded: list[tuple[str, Path, PolicyNet]], ranges: dict[str, dict[str, list[float]]]) -> None:
+    """P1 exported with a P2: both trained in one world (else refused: the robot would get two
+    hand-over rules), and the P2 after this P1 (else a warning: its test metrics describe
+    another pair; evaluate plays them together either way)."""
+    p1 = next(((s, n) for w, s, n in loaded if w == "p1"), None)
+    if p1 is None:
+        return
+    p1_source, p1_net = p1
+    p1_world = p1_net.meta.get("sim_config") or {}
+    for name, source, net in loaded:
+        if name == "p1":
+            continue
+        world = net.meta.get("sim_config") or {}
+        changed = [f"{k} {p1_world.get(k)!r} against {world.get(k)!r}" for k in ROBOT_WORLD
+                   if p1_world.get(k) != world.get(k)]
+        if ranges[name] != ranges["p1"]:
+            changed.append("the stopping ranges")
+        if changed:
+            raise errors.InputError(
+                f"{source} was trained in another world than {p1_source} ({'; '.join(changed)}): "
+                f"their sidecars would give the robot two hand-over rules; retrain it after this P1 "
+                f"(approach-rl train-policy {name}) or export the two separately")
+        trained_after = net.meta.get("navigator_sha256")
+        if net.meta.get("navigator") == "p1" and trained_after and trained_after != atomic.sha256(p1_source):
+            warn(f"{source} was trained on the hand-overs of another P1 than {p1_source} (it changed "
+                 f"since): its test metrics describe that pair; run approach-rl train-policy {name} "
+                 "to retrain it after this one")
+
+
 def _stopping_ranges(paths: Paths, net: PolicyNet, source: Path) -> dict[str, list[float]]:
-    """Each activity's stopping range (m) in the world the policy was trained in: the project's
-    derived user model (else the paper's tables) with the ``[sim.user_model]`` edits it stored."""
+    """Each activity's stopping range (m) in the world the policy was trained in, as its file
+    stores them. A file written before it stored them: the project's derived user model (else
+    the paper's tables) with the ``[sim.user_model]`` edits the file stored, with a warning."""
     from approach_rl.sim import user_model
     from approach_rl.sim.config import ActivityOverride
 
+    stored = net.meta.get("stopping_range_m")
+    if stored is not None:
+        ok = (isinstance(stored, dict) and list(stored) == list(ACTIVITIES)
+              and all(isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                                  for x in v) and v[0] <= v[1] for v in stored.values()))
+        if not ok:
+            raise errors.InputError(f"{source}: expected stopping_range_m as [low, high] metres for "
+                                    f"{', '.join(ACTIVITIES)}, got {str(stored)[:80]}: run approach-rl "
+                                    f"train-policy again")
+        return {a: [float(x) for x in v] for a, v in stored.items()}
+    warn(f"{source} predates the stopping ranges in model files: exporting the ranges of this "
+         f"folder's user model, which may have changed since it was trained")
     edits = (net.meta.get("sim_config") or {}).get("user_model") or {}
     try:  # the stored edits as settings.load builds them: the same types and checks
         overrides = {a: config.build(ActivityOverride, e, where=f"sim.user_model.{a}") for a, e in edits.items()}

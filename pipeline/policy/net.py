@@ -155,16 +155,16 @@ def load_policy(path: str | Path, actions: tuple[str, ...] | None = None) -> Pol
     over ``p2.pt``.
     """
     path = Path(path)
-    if not path.exists():
-        which = path.stem if path.stem in ("p1", "p2") else "p1"
-        raise errors.missing(path, f"train-policy {which}")
-    blob = atomic.read_torch(path, "a policy saved by `approach-rl train-policy`")
-    if not isinstance(blob, dict) or blob.get("format") != "approach-rl-policy/1":
-        raise errors.InputError(f"{path}: expected a policy saved by train-policy, got another file")
     # the command that writes this file: p2_other.pt is p2-other's, p2_seed3.pt a --seeds run's
     stem, _, seed = path.stem.partition("_seed")
     which = {"p2_other": "p2-other"}.get(stem, stem if stem in ("p1", "p2") else "p1")
     which += f" --seeds {int(seed) + 1}" if seed.isdigit() else ""
+    if not path.exists():
+        raise errors.missing(path, f"train-policy {which}")
+    blob = atomic.read_torch(path, "a policy saved by `approach-rl train-policy`")
+    if not isinstance(blob, dict) or blob.get("format") != "approach-rl-policy/1":
+        raise errors.InputError(f"{path}: expected a policy saved by train-policy, got another file")
+    _check_fields(path, blob, which)
     recorded = blob.get("actions")  # files written by hand may name none: then count them
     if actions is not None and (list(recorded) != list(actions) if recorded is not None
                                 else blob["n_actions"] != len(actions)):
@@ -183,3 +183,29 @@ def load_policy(path: str | Path, actions: tuple[str, ...] | None = None) -> Pol
                                 f"damaged: run approach-rl train-policy {which}")
     net.meta = {k: v for k, v in blob.items() if k != "state_dict"}
     return net.eval()
+
+
+def _check_fields(path: Path, blob: dict[str, Any], which: str) -> None:
+    """The fields a policy file's net is built from, checked: a hand-edited or damaged file
+    must stop in one line, not in a traceback or, worse, as a net whose every output is NaN
+    (a NaN log floor) or whose action names do not match its outputs."""
+    def bad(what: str) -> errors.InputError:
+        return errors.InputError(f"{path}: expected {what}; the file is damaged or was edited by hand: "
+                                 f"run approach-rl train-policy {which}")
+
+    n = blob.get("n_actions")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise bad(f"n_actions a positive whole number, got {n!r}")
+    if blob.get("obs_size") != OBS_SIZE:
+        raise bad(f"obs_size {OBS_SIZE}, got {blob.get('obs_size')!r}")
+    floor = blob.get("log_proba_floor", 0.0)
+    if isinstance(floor, bool) or not isinstance(floor, (int, float)) or not 0 <= floor < 1:
+        raise bad(f"log_proba_floor a number in [0, 1), got {floor!r}")
+    if "obs_fields" in blob and list(blob["obs_fields"] or []) != list(OBS_FIELDS):
+        raise bad(f"obs_fields {', '.join(OBS_FIELDS)} in this order, got {blob['obs_fields']!r}")
+    actions = blob.get("actions")
+    if actions is not None and (not isinstance(actions, (list, tuple)) or len(actions) != n):
+        raise bad(f"{n} action names for {n} outputs, got {actions!r}")
+    for key in ("sim_config", "config", "test"):
+        if blob.get(key) is not None and not isinstance(blob[key], dict):
+            raise bad(f"{key} a table, got {type(blob[key]).__name__}")

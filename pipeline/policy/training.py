@@ -109,7 +109,14 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
         meta = {"which": which, "actions": list(action_names(which, world.sim_config)), "fingerprint": f"{fingerprint}:{seed_cfg.seed}",
                 "config": config.to_dict(seed_cfg),
                 "sim_config": config.to_dict(world.sim_config),
-                "navigator": nav if which == "p2" else None, "test": metrics}
+                "navigator": nav if which == "p2" else None,
+                # what export hands a robot: the ranges this policy was trained to stop in, and
+                # the P1 whose hand-overs a P2 learned from (export checks the pair)
+                "stopping_range_m": {a: [float(v) for v in m.stopping_range_m]
+                                     for a, m in world.user_model.activities.items()},
+                "navigator_sha256": (atomic.sha256(paths.policy_model("p1"))
+                                     if which == "p2" and nav == "p1" else None),
+                "test": metrics}
         save_policy(result.net, model, meta)
         per_seed.append(metrics)
         if s == 0:
