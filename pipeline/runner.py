@@ -141,20 +141,31 @@ def _check_train_ar_if_due(cfg: Settings, paths: Paths, force: bool, until: str 
     """What would stop train-ar, checked before synth and ingest run when the run will reach a
     train-ar that is not up to date: ``[ar]``'s device settings against this machine (the stage
     checks again itself), and grouped folds the demo's participants cannot fill."""
-    names = [s.name for s in STAGES]
     stage = next((s for s in STAGES if s.name == ar.STAGE.name), None)
-    if stage is None or (until is not None and names.index(until) < names.index(stage.name)):
+    if stage is None or not reaches(until, stage.name):
         return
     if force or not stages.status(stage.name, stage.spec(cfg, paths), paths).up_to_date:
         from approach_rl.ar.train import check_machine  # torch: imported by the stage anyway
 
         check_machine(cfg.ar)
-        if (not synth.STAGE.left_out(paths) and "grouped" in cfg.ar.split_kinds
-                and cfg.synth.participants < cfg.ar.folds):
-            # else synth and ingest ran, then train-ar refused the folds
-            raise config.bad("synth.participants", cfg.synth.participants,
-                             f"at least [ar] folds = {cfg.ar.folds}: each grouped fold tests its own "
-                             "participants; raise participants or lower folds")
+        check_demo_folds(cfg, paths)
+
+
+def reaches(until: str | None, stage: str) -> bool:
+    """Whether a run stopped after ``until`` (None: every stage) runs ``stage``."""
+    names = [s.name for s in STAGES]
+    return stage in names and (until is None or names.index(until) >= names.index(stage))
+
+
+def check_demo_folds(cfg: Settings, paths: Paths) -> None:
+    """Grouped folds the demo's participants cannot fill, refused before synth runs (else synth
+    and ingest ran, then train-ar refused the folds). A sweep's driver checks it too; the
+    machine checks it leaves to the workers, which may have the GPU it lacks."""
+    if (not synth.STAGE.left_out(paths) and "grouped" in cfg.ar.split_kinds
+            and cfg.synth.participants < cfg.ar.folds):
+        raise config.bad("synth.participants", cfg.synth.participants,
+                         f"at least [ar] folds = {cfg.ar.folds}: each grouped fold tests its own "
+                         "participants; raise participants or lower folds")
 
 
 def _run(cfg: Settings, paths: Paths, force: bool, until: str | None, resume: bool) -> RunResult:

@@ -80,16 +80,16 @@ def check_until(until: str | None, names: list[str]) -> None:
         raise ConfigError(f"--until: expected one of {', '.join(names)}, got {until!r}")
 
 
-def load(config_file: str | Path | None = None, *, quick: bool = False,
+def load(config_file: str | Path | None = None, *, quick: bool = False, origin: str = "command line",
          **tables: Mapping[str, Any]) -> Settings:
     """Defaults <- ``config_file`` (``./approach-rl.toml`` if present) <- :data:`QUICK` when
     ``quick`` <- ``tables`` (``ingest={"camera_stride_frames": 10}``; ``None`` values, flags
-    not given, are left out)."""
+    not given, are left out). An error in ``tables`` names ``origin`` as where it came from."""
     file_doc = config.load_toml(config_file)
     address = file_doc.get("ar", {}).get("grid_address") if isinstance(file_doc.get("ar"), Mapping) else None
     check_file_grid_address(address, str(config_file or config.DEFAULT_CONFIG_FILE))
     flags = _merge({}, tables)
-    layers = [("command line", flags), ("run --quick", QUICK if quick else {}),
+    layers = [(origin, flags), ("run --quick", QUICK if quick else {}),
               (str(config_file or config.DEFAULT_CONFIG_FILE), file_doc)]
     doc = _merge(_merge(file_doc, QUICK if quick else {}), flags)
     known = [f.name for f in dataclasses.fields(Settings)]

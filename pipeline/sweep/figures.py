@@ -4,6 +4,7 @@ values against the headline metrics, averaged over every other key and seed)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +45,8 @@ def effects(per_seed: list[dict[str, Any]], swept: list[str], target: Path) -> P
     fig, axes = plotting.subplots(len(EFFECTS), len(swept), figsize=(2.6 * len(swept) + 0.8, 1.9 * len(EFFECTS)),
                              squeeze=False, sharey="row")
     for j, key in enumerate(swept):
-        values = list(dict.fromkeys(r[key] for r in ok))
+        # keyed by their JSON text: a list value ([0.5, 1.0]) is not hashable
+        values = list({json.dumps(r[key], sort_keys=True): r[key] for r in ok}.values())
         for i, (metric, label) in enumerate(EFFECTS):
             ax = axes[i][j]
             for x, v in enumerate(values):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import os
 import re
 import sys
 from dataclasses import dataclass
@@ -52,23 +53,43 @@ class Variant:
     def id(self) -> str:
         blob = json.dumps({"overrides": self.overrides, "seed": self.seed}, sort_keys=True)
         digest = hashlib.blake2b(blob.encode(), digest_size=4).hexdigest()
-        parts = [f"{k.rsplit('.', 1)[-1]}-{_slug(v)}" for k, v in sorted(self.overrides.items())]
+        # the key's last part is cleaned like the value: a free-form name ([sim] actions) must
+        # not put a '/' or an absolute path into a folder name
+        parts = [f"{_slug(k.rsplit('.', 1)[-1], '_')}-{_slug(v)}" for k, v in sorted(self.overrides.items())]
         slug = "_".join([*parts, f"s{self.seed}"])[:60]
         return f"{slug}-{digest}"
 
 
-def _slug(v: Any) -> str:
+def _slug(v: Any, keep: str = ".") -> str:
     text = json.dumps(v) if not isinstance(v, str) else v
-    return re.sub(r"[^A-Za-z0-9.+-]+", "", text.replace(" ", "")) or "x"
+    return re.sub(rf"[^A-Za-z0-9{re.escape(keep)}+-]+", "", text.replace(" ", "")) or "x"
+
+
+def plain(value: Any, where: str) -> Any:
+    """``value`` if it is what a setting can hold (a string, number, boolean, or a list or table
+    of them); TOML's dates and times are refused here, in one line, not as a traceback later."""
+    ok = (isinstance(value, (str, int, float, bool))
+          or (isinstance(value, list) and all(plain(v, where) is v for v in value))
+          or (isinstance(value, dict) and all(plain(v, where) is v for v in value.values())))
+    if not ok:
+        raise ConfigError(f"{where}: expected a string, number, boolean or a list of them, got "
+                          f"{type(value).__name__} {value}")
+    return value
+
+
+def _check_key(key: str, where: str) -> None:
+    if len(key.split(".")) < 2 or not all(key.split(".")):
+        raise ConfigError(f"{where} {key!r}: expected \"TABLE.KEY\" (e.g. sim.r2_form)")
 
 
 def parse_value(text: str) -> Any:
     """A value as TOML reads it (``0`` int, ``-1.5`` float, ``true``, ``[0.5, 1.0]``), else the
     bare string (``literal``)."""
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text.strip()
+    return plain(value, f"--set value {text.strip()!r}")
 
 
 def split_top(text: str) -> list[str]:
@@ -99,8 +120,7 @@ def parse_sets(sets: list[str]) -> dict[str, list[Any]]:
         key, eq, values = s.partition("=")
         key = key.strip()
         parts = split_top(values) if eq else []
-        table, _, field = key.rpartition(".")
-        if not eq or not table or not field or not parts or not all(p.strip() for p in parts):
+        if not eq or not all(key.split(".")) or "." not in key or not parts or not all(p.strip() for p in parts):
             raise ConfigError(f"--set {s!r}: expected TABLE.KEY=V1,V2,... with no empty value "
                               "(e.g. sim.r2_form=literal,product)")
         grid[key] = [parse_value(v) for v in parts]
@@ -126,11 +146,19 @@ def read_spec(path: Path) -> tuple[dict[str, Any], dict[str, list[Any]]]:
         doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: sweep spec not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: expected a sweep spec (a TOML file), got a folder") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: expected UTF-8 TOML text, got byte {exc.object[exc.start]:#04x} "
+                          f"at offset {exc.start}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from None
     extra = sorted(set(doc) - {"sweep", "grid", "cases"})
     if extra:
         raise ConfigError(f"{path}: unknown table(s) {', '.join(extra)}; expected [sweep], [grid] and [[cases]]")
+    for table in ("sweep", "grid"):
+        if not isinstance(doc.get(table, {}), dict):
+            raise ConfigError(f"{path}: {table} = {config.show(doc[table])}: expected a [{table}] table")
     opts = dict(doc.get("sweep", {}))
     if bad := sorted(set(opts) - set(SPEC_KEYS)):
         raise ConfigError(f"{path}: [sweep] unknown key(s) {', '.join(bad)}; known: {', '.join(sorted(SPEC_KEYS))}")
@@ -141,18 +169,36 @@ def read_spec(path: Path) -> tuple[dict[str, Any], dict[str, list[Any]]]:
             raise ConfigError(f"{path}: [sweep] {key} = {config.show(opts[key])}: expected {what}")
     grid = {k: (v if isinstance(v, list) else [v]) for k, v in doc.get("grid", {}).items()}
     for k, v in grid.items():
-        if "." not in k or not v:
+        _check_key(k, f"{path}: [grid]")
+        if not v:
             raise ConfigError(f"{path}: [grid] {k!r}: expected \"TABLE.KEY\" = [values...]")
+        for value in v:
+            plain(value, f"{path}: [grid] {k!r}")
     cases = doc.get("cases", [])
     if not isinstance(cases, list) or not all(isinstance(c, dict) and c for c in cases):
         raise ConfigError(f"{path}: cases: expected [[cases]] tables of \"TABLE.KEY\" = value")
     for i, c in enumerate(cases, 1):
-        if bad := [k for k in c if "." not in k or k in grid]:
+        if bad := [k for k in c if "." not in k or not all(k.split(".")) or k in grid]:
             raise ConfigError(f"{path}: [[cases]] {i}: {', '.join(map(repr, bad))}: expected \"TABLE.KEY\" keys "
                               "not also in [grid]")
+        for k, value in c.items():
+            plain(value, f"{path}: [[cases]] {i} {k!r}")
     if cases:
         opts["cases"] = cases
     return opts, grid
+
+
+def spec_config(spec: Path, value: str) -> Path:
+    """A spec's ``config = "..."``: read beside the spec (not wherever the command runs), and
+    only inside the spec's folder or the project folder: a spec from someone else is data,
+    not a way to read any file on the machine as settings."""
+    path = Path(value) if Path(value).is_absolute() else Path(spec).parent / value
+    real = Path(os.path.realpath(path))
+    homes = [Path(os.path.realpath(Path(spec).parent)), Path(os.path.realpath("."))]
+    if not any(real == h or h in real.parents for h in homes):
+        raise ConfigError(f"{spec}: [sweep] config = {value!r}: expected a file inside the spec's folder "
+                          "or the project folder; pass another with -c")
+    return path
 
 
 def variants(grid: dict[str, list[Any]], seeds: int, cases: list[dict[str, Any]] | None = None) -> list[Variant]:
@@ -163,9 +209,13 @@ def variants(grid: dict[str, list[Any]], seeds: int, cases: list[dict[str, Any]]
     keys = list(grid)
     out = [Variant({**case, **dict(zip(keys, combo, strict=True))}, k) for case in (cases or [{}])
            for combo in itertools.product(*(grid[key] for key in keys)) for k in range(seeds)]
+    for v in out[:1]:
+        tables(v.overrides)  # a key that is both a setting and a table: one line, before anything
     ids = [v.id for v in out]
     if len(set(ids)) != len(ids):
-        raise ConfigError("the grid repeats a value: two variants would be the same run")
+        twice = next(v for v in out if ids.count(v.id) > 1)
+        raise ConfigError(f"the grid repeats a value: two variants would be the same run "
+                          f"({', '.join(f'{k}={config.show(x)}' for k, x in twice.overrides.items())}, seed {twice.seed})")
     return out
 
 
@@ -175,7 +225,12 @@ def tables(overrides: dict[str, Any]) -> dict[str, Any]:
     for key, value in overrides.items():
         *path, last = key.split(".")
         node = out
-        for p in path:
+        for i, p in enumerate(path):
             node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"sweep: {key!r} and {'.'.join(path[:i + 1])!r} both swept: one is a "
+                                  "setting, so the other cannot be a key inside it")
+        if isinstance(node.get(last), dict):
+            raise ConfigError(f"sweep: {key!r} is swept and so are keys inside it: give one or the other")
         node[last] = value
     return out

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from approach_rl import atomic, config, executors, ingest, runner, settings, stages, synth
+from approach_rl import ar, atomic, config, executors, ingest, runner, settings, stages, synth
 from approach_rl.console import info, progress, warn
 from approach_rl.errors import ConfigError
 from approach_rl.paths import Paths
@@ -59,9 +59,10 @@ def resolve(v: Variant, config_file: Path | None, quick: bool) -> settings.Setti
     each policy seed (the configured value + k, so seed 0 is the configured run)."""
     # each variant reads its settings back from its approach-rl.toml: refused here, before any runs
     settings.check_file_grid_address(v.overrides.get("ar.grid_address"), f"sweep variant {v.id}")
-    cfg = settings.load(config_file, quick=quick, **tables(v.overrides))
+    origin = f"sweep variant {v.id} (its [grid], [[cases]] or --set values)"
+    cfg = settings.load(config_file, quick=quick, origin=origin, **tables(v.overrides))
     seeded = {k: _get(cfg, k) + v.seed for k in SEED_KEYS}
-    return settings.load(config_file, quick=quick, **tables({**v.overrides, **seeded}))
+    return settings.load(config_file, quick=quick, origin=origin, **tables({**v.overrides, **seeded}))
 
 
 def _get(cfg: Any, key: str) -> Any:
@@ -82,6 +83,8 @@ def prepare(name: str, variants: list[Variant], root: Path, config_file: Path | 
     out = []
     for v, cfg in resolved:
         vdir = Path(os.path.abspath(root / name / v.id))
+        if vdir.parent != Path(os.path.abspath(root / name)):  # a variant id is one folder name
+            raise ConfigError(f"sweep variant {v.id!r}: expected a folder name inside {root / name}")
         vdir.mkdir(parents=True, exist_ok=True)
         text = config.template(cfg)
         if not (vdir / CONFIG).exists() or (vdir / CONFIG).read_text(encoding="utf-8") != text:
@@ -116,12 +119,7 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
               config_file: Path | None = None, quick: bool = False, until: str | None = None,
               raw_dir: Path = Paths().raw, swept: list[str] | None = None) -> SweepResult:
     t0 = time.perf_counter()
-    settings.check_until(until, [s.name for s in runner.STAGES])
-    # the name is a folder under runs/ and reports/sweeps/: a spec from someone else must not
-    # name a way out of them
-    if not NAME.fullmatch(name):
-        raise ConfigError(f"sweep name: expected letters, digits, '.', '_' and '-', starting with a letter "
-                          f"or digit (it names a folder under {root}), got {name!r}")
+    check_names(name, until, root)
     planned = prepare(name, variants, root, config_file, quick)
     synth_keys = sorted({k for v in variants for k in v.overrides if k.startswith("synth.")})
     if synth_keys and synth.STAGE.left_out(Paths(raw=raw_dir)):
@@ -160,6 +158,27 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
     return res
 
 
+def check_names(name: str, until: str | None, root: Path) -> None:
+    """``--until`` and the sweep's name, which is a folder under runs/ and reports/sweep/: a
+    spec from someone else must not name a way out of them."""
+    settings.check_until(until, [s.name for s in runner.STAGES])
+    if not NAME.fullmatch(name):
+        raise ConfigError(f"sweep name: expected letters, digits, '.', '_' and '-', starting with a letter "
+                          f"or digit (it names a folder under {root}), got {name!r}")
+
+
+def check(name: str, variants: list[Variant], root: Path, config_file: Path | None, quick: bool,
+          until: str | None, raw_dir: Path = Paths().raw) -> None:
+    """What would stop :func:`run_sweep` before its first variant, checked before any worker
+    process starts (a local pool's workers import torch: an error would wait for them): the
+    names, every variant's settings, and the demo's folds as ``approach-rl run`` checks them."""
+    check_names(name, until, root)
+    for v in variants:
+        cfg = resolve(v, config_file, quick)
+        if runner.reaches(until, ar.STAGE.name):
+            runner.check_demo_folds(cfg, Paths(raw=raw_dir))
+
+
 def reports_root(root: Path) -> Path:
     """reports/sweep/ beside a folder named ``runs`` (``runs`` -> ``reports/sweep``), else inside
     the storage folder: two ``--storage`` folders side by side, or one at ``/scratch``, must not
@@ -181,4 +200,4 @@ def _drive(executor: Any, todo: list[tuple[str, tuple]]) -> dict[str, dict[str, 
     return results
 
 
-__all__ = ["SweepResult", "prepare", "resolve", "run_sweep", "variant_paths"]
+__all__ = ["SweepResult", "check", "prepare", "resolve", "run_sweep", "variant_paths"]

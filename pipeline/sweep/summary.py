@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from approach_rl import atomic
+from approach_rl.evaluate.markdown import rate_digits
 from approach_rl.evaluate.stage import headline_json, tables_dir
 from approach_rl.paths import Paths
 from approach_rl.stats import mean_ci
@@ -106,6 +107,7 @@ def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: l
     for stale in {"tradeoff", "effects"} - set(draws):  # an earlier run's figure is not this one's
         (out / f"{stale}.png").unlink(missing_ok=True)
     for fig, draw in draws.items():
+        (out / f"{fig}.png").unlink(missing_ok=True)  # a figure that fails must not leave the last one
         try:
             files.append(draw(out / f"{fig}.png"))
         except Exception as exc:  # noqa: BLE001 - a figure must not lose the tables
@@ -132,14 +134,16 @@ def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict])
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in per_seed:
         cells = [f"`{r['variant']}`", *(str(r[k]) for k in swept), str(r["seed"]),
-                 *(_n(r[m], d) for _, m, d in SHOWN), f"[report]({r['report']})"]
+                 *(_n(r[m], d, m) for _, m, d in SHOWN),
+                 # a variant that failed or stopped early may hold an earlier run's report
+                 f"[report]({r['report']})" if r["status"] == "ok" else ""]
         lines.append("| " + " | ".join(cells) + " |")
     head = [*swept, "seeds", *(label for label, _, _ in SHOWN)]
     lines += ["", "## Over seeds (mean [95% CI])", "", "| " + " | ".join(head) + " |",
               "|" + "---|" * len(head)]
     for r in agg:
         cells = [*(str(r[k]) for k in swept), str(r["seed"]) + ("" if r["status"] == "ok" else f" ({r['status']})"),
-                 *(_n(r[m], d) + (f" [{_n(r[m + '_lo'], d)}, {_n(r[m + '_hi'], d)}]"
+                 *(_n(r[m], d, m) + (f" [{_n(r[m + '_lo'], d, m)}, {_n(r[m + '_hi'], d, m)}]"
                                   if r.get(m + "_lo") is not None else "")
                    + (f" (n={r[m + '_n']})" if r[m] is not None and r[m + "_n"] != r["seed"] else "")
                    for _, m, d in SHOWN)]
@@ -151,5 +155,9 @@ def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict])
     return "\n".join(lines) + "\n"
 
 
-def _n(v: Any, d: int) -> str:
-    return "n/a" if v is None else f"{v:.{d}f}"
+def _n(v: Any, d: int, metric: str = "") -> str:
+    """``v`` to ``d`` decimals; a rate (``_pct``) to as many more as it takes not to print
+    99.95% as 100.0 (the report's rule)."""
+    if v is None:
+        return "n/a"
+    return f"{v:.{rate_digits(v, d) if metric.endswith('_pct') else d}f}"
