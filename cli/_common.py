@@ -72,8 +72,8 @@ def make_paths(
 
 
 def friendly_errors(fn: F) -> F:
-    """Turn :class:`ApproachRLError`, and an OS error (a full disk, a read-only folder, ...),
-    into a one-line message and a non-zero exit code."""
+    """Turn :class:`ApproachRLError`, an OS error (a full disk, a read-only folder, ...) and
+    running out of memory into a one-line message and a non-zero exit code."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
@@ -86,6 +86,13 @@ def friendly_errors(fn: F) -> F:
             # escaped: messages name config tables such as [sim], which rich would eat as markup
             err_console.print(f"[bold red]error:[/bold red] {escape(str(err))}", highlight=False, soft_wrap=True)
             raise typer.Exit(code=err.exit_code) from None
+        except MemoryError:
+            # a size no check bounds (a huge [synth] minutes, a dataset beyond this machine)
+            err_console.print("[bold red]error:[/bold red] out of memory: lower the sizes this run "
+                              "reads or makes ([synth] minutes and participants, the recordings, "
+                              "[policy] episodes_per_update) or use a machine with more", highlight=False,
+                              soft_wrap=True)
+            raise typer.Exit(code=1) from None
         except KeyboardInterrupt:
             err_console.print("interrupted: nothing half-written was kept")
             raise typer.Exit(code=130) from None

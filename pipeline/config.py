@@ -158,7 +158,9 @@ def unknown(what: str, names: list[str], known: list[str]) -> str:
     """``unknown key(s) fov (did you mean fov_deg?)``, listing every known name only when some
     unknown one has no close match."""
     hints = {n: close(n, known) for n in names}
-    listed = ", ".join(n + (f" (did you mean {m}?)" if m else "") for n, m in hints.items())
+    # a name with spaces around it is quoted, or "episodes " would read as "episodes"
+    listed = ", ".join((repr(n) if n != n.strip() or not n else n) + (f" (did you mean {m}?)" if m else "")
+                       for n, m in hints.items())
     return f"unknown {what}(s) {listed}" + ("" if all(hints.values()) else f"; known: {', '.join(known)}")
 
 
@@ -180,6 +182,8 @@ def load_toml(path: str | Path | None) -> dict[str, Any]:
     path = Path(path)
     if not path.exists():
         raise ConfigError(f"{path}: config file not found (write one with `approach-rl config`)")
+    if path.is_dir():
+        raise ConfigError(f"{path}: expected a config file (TOML), got a folder")
     try:
         with utf8(path, ConfigError):
             return tomllib.loads(path.read_text(encoding="utf-8-sig"))

@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from approach_rl import ar, config, evaluate, ingest, policy, settings, stages, synth
+from approach_rl import ACTIVITIES, ar, config, evaluate, ingest, policy, settings, stages, synth
 from approach_rl.console import console, info
 from approach_rl.errors import ApproachRLError, InputError, MissingArtifactError
 from approach_rl.evaluate.markdown import number, percent
@@ -132,6 +132,8 @@ def run(cfg: Settings, *, paths: Paths = Paths(), force: bool = False,
     interrupted train-policy stage from its checkpoint (:func:`stages.resuming`).
     """
     settings.check_until(until, [s.name for s in STAGES])
+    if reaches(until, "train-policy p1"):
+        check_paper_activities(cfg)
     with stages.folder_lock(paths):  # held throughout: a second run would see half our data
         _check_train_ar_if_due(cfg, paths, force, until)
         return _run(cfg, paths, force, until, resume)
@@ -149,6 +151,15 @@ def _check_train_ar_if_due(cfg: Settings, paths: Paths, force: bool, until: str 
 
         check_machine(cfg.ar)
         check_demo_folds(cfg, paths)
+
+
+def check_paper_activities(cfg: Settings) -> None:
+    """The simulation models the paper's six activities (their stopping ranges, Tables 1-2):
+    a run that will reach it with others is refused before ingest, not after train-ar."""
+    if [a.lower() for a in cfg.ingest.activities] != [a.lower() for a in ACTIVITIES]:
+        raise config.bad("ingest.activities", list(cfg.ingest.activities),
+                         f"the paper's six ({', '.join(ACTIVITIES)}) for the simulation's stages; "
+                         "`approach-rl run --until train-ar` trains recognizers of any activities")
 
 
 def reaches(until: str | None, stage: str) -> bool:

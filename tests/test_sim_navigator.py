@@ -51,13 +51,14 @@ def test_callable_navigator_and_giving_up():
 
 
 def test_a_navigator_that_cannot_succeed_is_named_with_how_it_failed():
-    # max_steps = 1: no approach reaches a stopping range; the message says how they ended
+    # a navigator that only turns: no approach reaches a stopping range (a max_steps too short
+    # for any approach is refused by the config itself); the message says how they ended
+    import numpy as np
     from approach_rl.errors import ApproachRLError
     from approach_rl.sim import core, rollout
     from approach_rl.sim.config import SimConfig
-    from approach_rl.sim.navigator import resolve_navigator
 
-    w = core.World.build(SimConfig(max_steps=1, navigator_max_attempts=3))
+    w = core.World.build(SimConfig(max_steps=5, navigator_max_attempts=3))
     with pytest.raises(ApproachRLError, match=r"failed 3 approaches in a row for 50 of 50 hand-overs "
                        r"\(the last tries ended 100% timeout\).*max_steps"):
-        rollout.generate_handovers(w, rollout.seed_keys(0, 50), resolve_navigator("scripted", w.cfg))
+        rollout.generate_handovers(w, rollout.seed_keys(0, 50), lambda obs: np.ones(len(obs), dtype=np.int64))

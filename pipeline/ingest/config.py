@@ -59,5 +59,8 @@ class IngestConfig:
         check_fields(self)
         if not self.activities:
             raise ValueError("activities: expected at least one activity")
+        if bad := [a for a in self.activities if not a or a != a.strip()]:
+            # the manifest's cells are matched as written: "" or " PC" can never match one
+            raise ValueError(f"activities: expected names without leading or trailing spaces, got {bad}")
         if len({a.lower() for a in self.activities}) != len(self.activities):
             raise ValueError(f"activities: expected distinct names, got {list(self.activities)}")

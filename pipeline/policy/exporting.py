@@ -164,6 +164,8 @@ def export(
     removed from the folder, so no file of an older model stays beside the new ones.
     """
     names = [which] if isinstance(which, str) else list(which)
+    if unknown := [w for w in names if w not in EXPORTS]:  # every name before any model file
+        raise errors.ConfigError(f"export: expected {', '.join(EXPORTS)}, got {unknown[0]!r}")
     if fmt not in ("auto", "torchscript", "onnx", "all"):
         raise errors.ConfigError(f"--format: expected auto, torchscript, onnx or all, got {fmt!r}")
     out = Path(out_dir) if out_dir is not None else paths.models / "export"

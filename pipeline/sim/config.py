@@ -6,6 +6,7 @@ default here and in docs/simulation.md.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Annotated, Literal
 
@@ -140,6 +141,14 @@ class SimConfig:
             (not self.last_steps_m or self.last_steps_m[0] == 0.0,
              f"last_steps_m must start with 0.0 (P2 may stay: Impact and Table 4's \"0\" row count "
              f"the steps beyond it), got {list(self.last_steps_m)}"),
+            # a constrained start lies start_gap_m[0] or more beyond the stopping range: fewer
+            # steps than that gap takes at the longest move can never succeed (P1 would train
+            # for its whole budget, and P2's navigator then fail every approach)
+            (self.start != "constrained" or self.step_m <= 0
+             or self.max_steps >= math.ceil(self.start_gap_m[0] / self.step_m - 1e-9),
+             f"max_steps = {self.max_steps}: expected at least {math.ceil(self.start_gap_m[0] / max(self.step_m, 1e-9) - 1e-9)}, "
+             f"the moves of {self.step_m:g} m it takes to cross start_gap_m[0] = {self.start_gap_m[0]:g} m "
+             "to the nearest stopping range"),
             (self.r1_success > self.r1_failure,
              f"r1_success ({self.r1_success}) must exceed r1_failure ({self.r1_failure}): P1 would learn to fail"),
             # the camera serves d <= wearable_above_m, and no d passes too_far_m + a step

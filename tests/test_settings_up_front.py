@@ -1,0 +1,60 @@
+"""Settings that can only fail are refused before any stage runs, in one line (config review)."""
+
+from __future__ import annotations
+
+import pytest
+import typer
+from approach_rl import runner, settings
+from approach_rl.cli._common import friendly_errors
+from approach_rl.cli.main import app
+from approach_rl.errors import ConfigError
+from approach_rl.sim.config import SimConfig
+from typer.testing import CliRunner
+
+cli = CliRunner()
+SEVEN = '[ingest]\nactivities = ["PC", "Phone", "TV", "Coffee", "Iron", "Couch", "Walk"]\n'
+
+
+def test_a_step_limit_no_approach_can_meet_is_refused():
+    # max_steps = 1 trained P1 for its whole budget, then P2's navigator failed every approach
+    with pytest.raises(ConfigError, match=r"max_steps = 1: expected at least 2, the moves of 0.4 m"):
+        SimConfig(max_steps=1)
+    SimConfig(max_steps=2)
+    SimConfig(max_steps=1, start="room", too_far_m=7.0)  # a room start may begin in range
+
+
+def test_a_run_reaching_the_simulation_needs_the_papers_activities(in_tmp):
+    (in_tmp / "approach-rl.toml").write_text(SEVEN)
+    r = cli.invoke(app, ["run"])
+    assert r.exit_code == 2 and "[ingest] activities = " in r.output and "--until train-ar" in r.output, r.output
+    assert not (in_tmp / "data").exists()  # refused before synth and ingest
+    runner.check_paper_activities(settings.load(None, ingest={"activities": ["pc", "phone", "tv", "coffee", "iron", "couch"]}))
+
+
+@pytest.mark.parametrize("names", [["", "x"], [" PC", "Phone"], ["PC "]])
+def test_activity_names_with_spaces_around_them_are_refused(names):
+    with pytest.raises(ConfigError, match="without leading or trailing spaces"):
+        settings.load(None, ingest={"activities": names})
+
+
+def test_running_out_of_memory_is_one_line():
+    @friendly_errors
+    def huge() -> None:
+        raise MemoryError("Unable to allocate 41.9 TiB")
+
+    with pytest.raises(typer.Exit) as exc:
+        huge()
+    assert exc.value.exit_code == 1
+
+
+def test_config_path_errors_and_key_typos_are_exit_2(in_tmp):
+    r = cli.invoke(app, ["status", "-c", str(in_tmp)])
+    assert r.exit_code == 2 and "expected a config file (TOML), got a folder" in r.output, r.output
+    (in_tmp / "approach-rl.toml").write_text('[policy.p1]\n"episodes " = 16\n')
+    r = cli.invoke(app, ["status"])
+    assert r.exit_code == 2 and "'episodes ' (did you mean episodes?)" in r.output, r.output
+
+
+def test_export_checks_every_name_before_any_model(in_tmp):
+    r = cli.invoke(app, ["export", "p1", "p3"])  # no models at all: the name is the first error
+    assert r.exit_code == 2 and "got 'p3'" in r.output, r.output
