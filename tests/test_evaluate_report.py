@@ -36,9 +36,9 @@ def test_every_table_as_csv_and_json_with_paper_labels(paths):
                                                    "Lookup", "P2", "P2 sampled", "Bayes", "Oracle"]
     rows = json.loads((tdir / "table3.json").read_text())
     assert rows[0]["activity"] == "All" and rows[0]["paper_p1_success_rate_pct"] == 82.11
-    # the paper's Table 3 success rates are training counts: no diff against our test rates
-    assert "diff_p1_success_rate_pct" not in rows[0] and "diff_p1p2_success_rate_pct" not in rows[0]
-    assert rows[0]["diff_p1_mean_distance_m"] == pytest.approx(rows[0]["p1_mean_distance_m"] - 2.63)
+    # the paper's Table 3 counts its training episodes: no diff against our test episodes
+    assert not [k for k in rows[0] if k.startswith("diff_")]
+    assert rows[0]["paper_p1_mean_distance_m"] == 2.63
     episodes = list(csv.DictReader(open(tdir / "episodes.csv")))
     assert len(episodes) == 300
     assert {"activity", "start_d_m", "p1_actions", "p1_end_reason", "ls_p2_distance_m",
@@ -51,9 +51,9 @@ def test_every_table_as_csv_and_json_with_paper_labels(paths):
         assert section in md
     assert PAPER_CITATION in md
     # our test rates beside the paper's test-set figures, Table 3's and the training count beside
-    assert "| 84.19 (Table 4, \"0\": P1 on its test episodes) |" in md and "77.41 (Table 4, P2); Table 3, its training count: 82.46" in md
+    assert "| 84.19 (Table 4, \"0\": P1 on its test episodes) |" in md and "77.41 (Table 4, P2); Table 3, over its training episodes: 82.46" in md
     assert "| 82.11 (Table 3 and Sect. 4.2) |" in md and "scripted navigator on the same episodes" in md
-    assert "so no `diff` is printed for them" in md and "(84.19% for P1, 77.41% for P1+P2)" in md
+    assert "so its values stand beside ours with no `diff`" in md and "(84.19% for P1, 77.41% for P1+P2)" in md
     assert "generated demo data" not in md  # these fake episodes have no synth marker
     assert "+- is the standard deviation over folds" in md or "train-ar and train-policy left no" in md
     assert "figures/fig4.png" in md and (paths.reports / "figures" / "fig4.png").exists()

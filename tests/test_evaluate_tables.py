@@ -64,10 +64,8 @@ def test_table3_rows_columns_and_paper(episodes):
         for col in (m.name, f"{m.name}_lo", f"{m.name}_hi", f"paper_{m.name}"):
             assert col in t.columns
         assert list(t[f"paper_{m.name}"]) == [ref[a][m.name] for a in t["activity"]]
-        if m.name in tables.TABLE3_TRAINING_COUNTS:  # training counts against test rates: no diff
-            assert f"diff_{m.name}" not in t.columns
-        else:
-            assert np.allclose(t[f"diff_{m.name}"], t[m.name] - t[f"paper_{m.name}"])
+        # the paper's training episodes against our test episodes: no diff in any column
+        assert f"diff_{m.name}" not in t.columns
         assert (t[f"{m.name}_lo"] <= t[m.name] + 1e-12).all()
         assert (t[m.name] <= t[f"{m.name}_hi"] + 1e-12).all()
     all_row = t.iloc[0]

@@ -54,12 +54,13 @@ def md_table(df: pd.DataFrame, *, digits: int | None = None) -> str:
         for c in shown:
             base = c.split("_", 1)[1] if c.startswith(("paper_", "diff_")) else c
             d = digits if digits is not None else _digits(base)
-            if c.startswith("paper_"):
+            if c.startswith("paper_") or c == "paper":
                 d = 2  # as the paper prints them
             elif row_digits is not None:
                 d = row_digits[i]
             elif base.endswith("_pct") and not c.startswith("diff_"):
-                d = rate_digits(row[c], d)
+                # the interval's bounds too: 100.0 [99.96, 100.0], not [100.0, 100.0]
+                d = max(rate_digits(row[c], d), *(rate_digits(row.get(f"{c}{b}"), d) for b in ("_lo", "_hi")))
             text = number(row[c], d)
             if f"{c}_lo" in cols and text:
                 lo, hi = number(row[f"{c}_lo"], d), number(row[f"{c}_hi"], d)

@@ -33,6 +33,12 @@ class Report:
     headline: dict[str, Any]
     files: list[Path] = field(default_factory=list)
 
+def _t4(built: dict[str, Any], row: str, col: str) -> float:
+    """One cell of our Table 4."""
+    t4 = built["table4"]
+    return float(t4.loc[t4["last_step"].astype(str) == row, col].iloc[0])
+
+
 PAPER_COLUMNS = ("Each `paper` column is the paper's value of the column before it, and `diff` ours "
                  "minus it.")
 
@@ -145,6 +151,7 @@ def render(
 ) -> str:
     """report.md: readable on its own."""
     pct = int(round(cfg.confidence_level * 100))
+    _paper_t3 = paper.table_rows("table3")["All"]  # the paper's own figures beside its text's
     lines = [
         "# approach-rl evaluation report",
         "",
@@ -168,9 +175,9 @@ def render(
         f"| P1 success rate, test (%) | {percent(head['p1_success_rate_pct'])} | {_fmt(head['paper_p1_test_success_rate_pct'])} (Table 4, \"0\": P1 on its test episodes) |",
         f"| ... the scripted navigator on the same episodes (%) | {percent(head.get('scripted_p1_success_rate_pct'))} | - |",
         f"| P1 success rate over its training episodes, the paper's count (%) | {percent(head['p1_training_success_rate_pct'])} | {_fmt(head['paper_p1_training_success_rate_pct'])} (Table 3 and Sect. 4.2) |",
-        f"| P1+P2 success rate, test (%) | {percent(head['p1p2_success_rate_pct'])} | {_fmt(head['paper_p1p2_test_success_rate_pct'])} (Table 4, P2); Table 3, its training count: {_fmt(head['paper_table3_p1p2_success_rate_pct'])} |",
-        f"| P2 brings successful episodes closer by (m) | {_fmt(head['p2_closer_m'])} | {_fmt(head['paper_p2_closer_m'])} |",
-        f"| Impact: successful episodes where P2 moved closer (%) | {percent(head['impact_pct'])} | {_fmt(head['paper_impact_pct'])} |",
+        f"| P1+P2 success rate, test (%) | {percent(head['p1p2_success_rate_pct'])} | {_fmt(head['paper_p1p2_test_success_rate_pct'])} (Table 4, P2); Table 3, over its training episodes: {_fmt(head['paper_table3_p1p2_success_rate_pct'])} |",
+        f"| P2 brings successful episodes closer by (m) | {_fmt(head['p2_closer_m'])} | {_fmt(head['paper_p2_closer_m'])} (Sect. 4.5, \"see Table 3\"; its Table 3 gives {_fmt(_paper_t3['p1_success_distance_m'] - _paper_t3['p1p2_success_distance_m'])}) |",
+        f"| Impact: successful episodes where P2 moved closer (%) | {percent(head['impact_pct'])} | {_fmt(head['paper_impact_pct'])} (Table 3, its training episodes) |",
         "",
         *([recognizers, ""] if recognizers else []),
         "How good is P2's last step? Mean reward on the same hand-overs, and the share of the "
@@ -187,8 +194,10 @@ def render(
         "the best-constant-to-Oracle gap: what a perfect learner with P2's inputs could reach."
         + (" Here it equals the Oracle: no probability vector of the prediction cache is in two "
            "activities' pools, so P2's inputs name the activity, and a learner reaches this "
-           "ceiling only by telling every vector of the cache apart; the Lookup (one step per "
-           "predicted activity) is the strongest rule that does not."
+           "ceiling only by telling every vector of the cache apart. The Lookup (one step per "
+           "predicted activity) is the simplest rule that reads the probabilities; rules that "
+           "also read the distance (a step per predicted activity and distance band) sit "
+           "between it and the Bayes rule."
            if head.get("bayes_mean_reward") == head.get("oracle_mean_reward") else ""),
         "",
         "## Table 3: P1 alone against P1+P2",
@@ -196,13 +205,16 @@ def render(
         "Success rate and mean final distance over all episodes; success distance over the "
         "successful ones. P1+P2 is P1 followed by P2's last step on the same episodes (where P1 "
         "failed, P2 never ran and P1's end stands). Impact: share of P1+P2's successful episodes "
-        "in which P2 stepped forward (a last step above 0.0 m). The paper's success rates in "
-        "this table count its 180,000 training episodes (Sect. 4.2: \"the number of episodes "
-        "concluded successfully over the total amount executed\"), ours the test episodes, so no "
-        "`diff` is printed for them: the headline sets our training count beside the paper's "
-        f"{_fmt(head['paper_p1_training_success_rate_pct'])}% and our test rates beside its Table 4 "
-        f"({_fmt(head['paper_p1_test_success_rate_pct'])}% for P1, "
-        f"{_fmt(head['paper_p1p2_test_success_rate_pct'])}% for P1+P2). " + PAPER_COLUMNS,
+        "in which P2 stepped forward (a last step above 0.0 m). The paper's Table 3 counts its "
+        "180,000 training episodes (Sect. 4.2 says so of P1's success rate, \"the number of "
+        "episodes concluded successfully over the total amount executed\"; its distances and "
+        "Impact are over \"the episodes executed\", the same ones as far as the text tells), ours "
+        "the test episodes, so its values stand beside ours with no `diff`: its exploring, "
+        "failing training episodes end farther away. The headline sets our training count beside "
+        f"the paper's {_fmt(head['paper_p1_training_success_rate_pct'])}% and our test rates beside "
+        f"its Table 4 ({_fmt(head['paper_p1_test_success_rate_pct'])}% for P1, "
+        f"{_fmt(head['paper_p1p2_test_success_rate_pct'])}% for P1+P2). Each `paper` column is the "
+        "paper's value of the column before it.",
         "",
         md_table(built["table3"]),
         "",
@@ -211,9 +223,16 @@ def render(
         "Each method takes the last step from the same hand-over states (the episodes where P1 "
         "succeeded, `handovers`). Mean distance, disengagement and reward over those hand-overs; "
         "`success_rate_pct` over all test episodes, like the paper's (whose `0` row equals P1's "
-        "success rate); `last_step_success_rate_pct` over the hand-overs, the paper's implied "
-        "figure being its row over its row `0`. `share_*`: the part of the reward gap from "
-        "Random, or from the best constant step, to the Oracle that the row closes. "
+        "success rate); `last_step_success_rate_pct` over the hand-overs, its `paper` column "
+        "derived, not printed by the paper: its row over its row `0`. `share_*`: the part of the "
+        "reward gap from Random, or from the best constant step, to the Oracle that the row "
+        "closes. The paper's row `0` ends at a mean "
+        f"{_fmt(paper.table_rows('table4')['0']['mean_distance_m'])} m, not at its Table 3's P1 "
+        "success distance, so compare each row's distance with row `0`'s rather than with the "
+        "paper's: ours P2 "
+        f"{_fmt(_t4(built, '0', 'mean_distance_m') - _t4(built, 'P2', 'mean_distance_m'))} m closer "
+        "than `0`, the paper's "
+        f"{_fmt(paper.table_rows('table4')['0']['mean_distance_m'] - paper.table_rows('table4')['P2']['mean_distance_m'])} m. "
         + PAPER_COLUMNS + " The rows the paper does not have:",
         "",
         *[f"- `{m}`: {text}" for m, text in BASELINES.items() if m != "Random"],
@@ -266,7 +285,7 @@ def _readings(read: dict[str, pd.DataFrame], figs: dict[str, Path], paths: Paths
         f"{' and '.join(f'`{f}`' for f in forms)}, the first being this run's default) after the "
         "same P1, on the same test episodes; rewards are each form's own, so compare the "
         "behaviour (distances, disengagement, choices) across forms and the rewards within one. "
-        "The paper's Table 3 success rate below is its training count, as in Table 3 above.",
+        "The paper's Table 3 figures below are over its training episodes, as in Table 3 above.",
         "",
         md_table(read["summary"]),
         "",

@@ -158,8 +158,6 @@ TABLE3_METRICS: list[Metric] = [
 ]
 
 
-TABLE3_TRAINING_COUNTS = ("p1_success_rate_pct", "p1p2_success_rate_pct")
-"""Table 3 columns whose published figure is a count over the paper's training episodes."""
 
 
 def table3(df: pd.DataFrame, level: float = 0.95,
@@ -172,9 +170,10 @@ def table3(df: pd.DataFrame, level: float = 0.95,
         by_activity(df), TABLE3_METRICS, label="activity", level=level,
         paper_rows=paper.table_rows("table3"),
     )
-    # The paper's Table 3 success rates count its training episodes (Sect. 4.2); ours count the
-    # test episodes, so a difference between them would compare unlike things.
-    t = t.drop(columns=[f"diff_{c}" for c in TABLE3_TRAINING_COUNTS])
+    # The paper's Table 3 counts its 180,000 training episodes (Sect. 4.2 says so of P1's
+    # success rate; its distances and Impact are over "the episodes executed", the same ones as
+    # far as the text tells), ours the test episodes: a difference would compare unlike things
+    t = t.drop(columns=[c for c in t.columns if c.startswith("diff_")])
     if ranges_m:
         t.insert(1, "range_m", [f"{ranges_m[a][0]:g}-{ranges_m[a][1]:g}" if a in ranges_m else ""
                                 for a in t["activity"]])
