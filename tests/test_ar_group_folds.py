@@ -138,3 +138,29 @@ def test_train_ar_runs_with_a_class_in_fewer_participants_than_folds(tmp_path, c
     pc = [int(r["PC"]) for r in rows if r["count"] == "windows" and r["fold"] != "all"]
     assert sorted(pc) == [0, 0, 2, 2, 2]
     assert (paths.reports / "ar" / "folds_wearable_random.csv").exists()
+
+
+def test_a_class_the_greedy_boxes_into_one_fold_is_spread_by_the_improvement():
+    # 4 participants, 5 classes, 3 folds (review, 2026-12-22): the greedy put p0 and p1 in
+    # one fold, which then held every window of class 2, so that fold's training set had none
+    # of it, though p0 -> 0, p1 -> 1, p2 -> 1, p3 -> 2 spreads every class
+    from approach_rl.ar.folds import check_covered, grouped_folds
+
+    cnt = np.array([[0, 17, 12, 21, 14], [32, 0, 29, 0, 0], [25, 38, 0, 24, 0], [34, 0, 0, 0, 13]])
+    y = np.concatenate([np.repeat(c, n) for p in cnt for c, n in enumerate(p)])
+    g = np.concatenate([np.repeat(f"p{i}", p.sum()) for i, p in enumerate(cnt)])
+    fold = grouped_folds(y, g, 3, np.random.default_rng(1682))
+    for f in range(3):
+        assert set(y[fold != f]) == set(range(5)), f
+    check_covered(y, fold, 3, tuple("abcde"), "x")
+
+
+def test_a_cohort_no_assignment_can_cover_is_refused_in_one_line():
+    # an assignment that leaves class "a" in one fold only (its model would never see it) is
+    # refused, not trained into a recognizer that scores the class near 0
+    from approach_rl.ar.folds import check_covered
+
+    y = np.array([0, 0, 1, 2])
+    fold = np.array([0, 0, 0, 1])
+    with pytest.raises(errors.InputError, match=r"x: class 'a' lands in grouped fold 1 only: .*lower \[ar\] folds"):
+        check_covered(y, fold, 2, tuple("abc"), "x")

@@ -72,6 +72,18 @@ def test_load_rejects_foreign_files_and_other_configs(tmp_path):
     path = _recognizer().save(tmp_path / "ar_wearable.pt")
     with pytest.raises(errors.InputError, match=r"different \[ar\] config \(units differ\)"):
         load_recognizer(path, expect_config={"units": [52, 46]})
+    # where the fits ran is no difference: train-ar calls the model up to date after them too
+    stored = load_recognizer(path).config
+    load_recognizer(path, expect_config={**stored, "fold_workers": 7, "grid_workers": 3})
+
+
+def test_the_ar_report_names_the_model_it_trained():
+    from approach_rl.ar.report import _model_text
+
+    base = {"units": [52, 46], "wearable_steps": 32, "camera_steps": 50, "cnn_channels": 64}
+    assert _model_text({**base, "model": "lstm"}).startswith("Two stacked LSTMs (52 and 46 units)")
+    assert "gradient-boosted trees" in _model_text({**base, "model": "gb"}) and "LSTM" not in _model_text({**base, "model": "gb"})
+    assert _model_text({**base, "model": "cnn"}).startswith("A 1D convolutional net (64 channels)")
 
 
 def test_device_auto_and_cuda_without_a_gpu():

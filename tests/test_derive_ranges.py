@@ -59,6 +59,10 @@ def test_without_csv_writes_the_paper_tables(tmp_path):
         (("p1", "PC", 1.5, 101), r"disengagement.csv:26: expected disengagement in 0-100, got '101'"),
         (("p1", "PC", 1.5, "high"), r"disengagement.csv:26: expected a number for disengagement"),
         (("p1", "PC", -1, 10), r"disengagement.csv:26: expected distance_m > 0"),
+        # a third distance (or a unit slip) is not binned by the midpoint
+        (("p1", "PC", 2.0, 10), r"disengagement.csv:26: expected distance_m within 0.25 m of \[sim\] "
+                                r"near_recording_m = 1.5 or far_recording_m = 2.5 .*got '2.0'"),
+        (("p1", "PC", 150, 10), r"disengagement.csv:26: expected distance_m within 0.25 m"),
     ],
 )
 def test_bad_rows_name_the_line(tmp_path, row, message):
@@ -106,3 +110,12 @@ def test_cli_error_is_one_line(in_tmp):
     result = runner.invoke(app, ["derive-ranges"])
     assert result.exit_code == 2
     assert "expected activity one of" in result.output and "Traceback" not in result.output
+
+
+def test_scores_already_scaled_to_0_1_are_refused(tmp_path):
+    # Table 1's ranges are 0-1: a CSV of such scores made every range 100 times too small
+    path = tmp_path / "disengagement.csv"
+    _csv(path, [(p, a, d, v / 100) for p, a, d, v in _full_rows()])
+    with pytest.raises(InputError, match=r"expected disengagement on Affectiva's 0-100 scale, got every score "
+                                         r"at most 0.9: scores already scaled to 0-1\? multiply them by 100"):
+        derive.read_ranges(path, derive.SimConfig())

@@ -21,6 +21,10 @@ the mean, one band needs at least one."""
 
 Units = Annotated[int, In("[1, 4096]", "the paper's grid spans 40-100")]
 
+WHERE_IT_RUNS = ("fold_workers", "grid_executor", "grid_workers", "grid_address")
+"""[ar] fields that change where the fits run, never a number: changing them re-runs nothing,
+and a model file trained under other values is the same model."""
+
 SPLIT_KINDS: tuple[str, ...] = ("grouped", "random")
 """Participant-grouped folds (honest) and stratified random folds over windows (the paper's)."""
 

@@ -46,14 +46,17 @@ class CvResult:
 
     @property
     def median_best_epoch(self) -> int:
-        return max(1, int(round(float(np.median(self.best_epochs)))))
+        # half up: Python's round() sends 2.5 to 2 and 3.5 to 4
+        return max(1, int(np.floor(float(np.median(self.best_epochs)) + 0.5)))
 
 
 def assign_folds(w: Windows, cfg: ArConfig, kind: str) -> np.ndarray:
     foldlib.check_foldable(w.y, w.participant, w.activities, cfg.folds, kind, str(w.path))
     rng = seeding.rng(cfg.seed, "ar", w.modality, kind, "folds")
     if kind == "grouped":
-        return foldlib.grouped_folds(w.y, w.participant, cfg.folds, rng)
+        fold = foldlib.grouped_folds(w.y, w.participant, cfg.folds, rng)
+        foldlib.check_covered(w.y, fold, cfg.folds, w.activities, str(w.path))
+        return fold
     return foldlib.stratified_folds(w.y, cfg.folds, rng)
 
 

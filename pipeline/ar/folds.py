@@ -102,20 +102,26 @@ def _improve(group_fold: np.ndarray, per_group: np.ndarray, k: int, totals: np.n
              rounds: int = 20) -> np.ndarray:
     """Single moves and pairwise swaps of participants that lower the greedy's cost, until none
     does: the greedy alone can leave a class several participants' worth off where another
-    class's earlier placement boxed it in. Keeps every fold non-empty and every class in at
-    least min(2, its participants) folds. Deterministic: participants in index order."""
+    class's earlier placement boxed it in. Keeps every fold non-empty; a class in fewer than
+    min(2, its participants) folds (its training set would lack it) counts before the cost, so
+    a move that spreads such a class is taken even at a higher cost (the greedy can box one in
+    on a small cohort). Deterministic: participants in index order."""
     group_fold = group_fold.copy()
     in_fold = np.zeros((k, per_group.shape[1]), dtype=np.int64)
     np.add.at(in_fold, group_fold, per_group)
     members = np.bincount(group_fold, minlength=k)
     need = np.minimum((per_group > 0).sum(axis=0), 2)
-    cost = _cost(in_fold, totals)
+
+    def score(fold_counts: np.ndarray) -> tuple[int, float]:
+        return int(((fold_counts > 0).sum(axis=0) < need).sum()), _cost(fold_counts, totals)
+
+    cost = score(in_fold)
 
     def attempt(new: np.ndarray, new_members: np.ndarray) -> bool:
         nonlocal cost
-        if new_members.min() < 1 or ((new > 0).sum(axis=0) < need).any():
+        if new_members.min() < 1:
             return False
-        c = _cost(new, totals)
+        c = score(new)
         if c >= cost:
             return False
         cost = c
@@ -151,6 +157,21 @@ def _improve(group_fold: np.ndarray, per_group: np.ndarray, k: int, totals: np.n
         if not changed:
             break
     return group_fold
+
+
+def check_covered(y: np.ndarray, fold: np.ndarray, k: int, activities: tuple[str, ...], where: str) -> None:
+    """Every fold's training set (the other folds) holds every class: else that fold's model
+    never sees the class and scores it near 0 without a word. No assignment of whole
+    participants may allow it (a class in 2 participants who share another class's only
+    two): then one line says what to do."""
+    for c in np.unique(y):
+        folds_with = np.unique(fold[y == c])
+        if len(folds_with) < 2:
+            raise errors.InputError(
+                f"{where}: class '{activities[c]}' lands in grouped fold {int(folds_with[0]) + 1} only: its "
+                f"participants cannot be spread over {k} folds with every other class's, so that fold's "
+                "model would never see it; lower [ar] folds, record it with more participants, or use "
+                "[ar] split_kinds = [\"random\"] with cache_split = \"random\"")
 
 
 def fold_counts(y: np.ndarray, groups: np.ndarray, fold: np.ndarray, k: int, n_classes: int

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import torch
 from approach_rl import atomic, errors
-from approach_rl.ar.config import SUMMARY_BANDS
+from approach_rl.ar.config import SUMMARY_BANDS, WHERE_IT_RUNS
 from approach_rl.ar.data import as_sequence, input_floats
 from approach_rl.ar.standardised import Standardised
 from torch import nn
@@ -218,7 +218,8 @@ def load_recognizer(path: str | Path, *, device: str = "cpu", expect_config: dic
     if steps * features != input_floats(modality):
         raise errors.InputError(f"{path}: expected a reading of {input_floats(modality)} floats for {modality}, got {steps} x {features}")
     if expect_config is not None:
-        changed = sorted(k for k in set(expect_config) | set(blob["config"]) if expect_config.get(k) != blob["config"].get(k))
+        changed = sorted(k for k in set(expect_config) | set(blob["config"])
+                         if k not in WHERE_IT_RUNS and expect_config.get(k) != blob["config"].get(k))
         if changed:
             raise errors.InputError(f"{path}: trained with a different [ar] config ({', '.join(changed)} differ): rerun `approach-rl train-ar`")
     model = blob.get("model", "lstm")  # files written before [ar] model existed hold an LSTM

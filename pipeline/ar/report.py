@@ -111,15 +111,28 @@ def write_reports(out: Path, results: dict[str, dict[str, CvResult]], activities
     return atomic.write_json(out / "metrics.json", metrics)
 
 
+def _model_text(config: dict[str, Any]) -> str:
+    """What ``[ar] model`` trained, and what it read, in words."""
+    model = config.get("model", "lstm")
+    if model == "cnn":
+        return (f"A 1D convolutional net ({config.get('cnn_channels')} channels) and a softmax layer per "
+                "modality, reading every sample (wearable 1024 x 3, camera 100 frames)")
+    if model == "gb":
+        return ("Window features (level, spread, percentiles and band powers per axis) and gradient-"
+                "boosted trees (scikit-learn's HistGradientBoostingClassifier) per modality, reading "
+                "every sample (wearable 1024 x 3, camera 100 frames)")
+    return (f"Two stacked LSTMs ({config['units'][0]} and {config['units'][1]} units) and a softmax layer per "
+            f"modality. Readings: wearable {config['wearable_steps']} steps"
+            f"{' of step summaries' if config.get('wearable_reading') == 'summary' else ''}, "
+            f"camera {config['camera_steps']} steps")
+
+
 def _markdown(results: dict[str, dict[str, CvResult]], paper: dict[str, dict[str, float]],
               config: dict[str, Any], final: dict[str, dict[str, Any]], skipped: dict[str, str]) -> str:
     lines = [
         "# Activity recognition",
         "",
-        f"Two stacked LSTMs ({config['units'][0]} and {config['units'][1]} units) and a softmax layer per "
-        f"modality, {config['folds']}-fold cross-validation. Readings: wearable {config['wearable_steps']} steps"
-        f"{' of step summaries' if config.get('wearable_reading') == 'summary' else ''}, "
-        f"camera {config['camera_steps']} steps.",
+        f"{_model_text(config)}, {config['folds']}-fold cross-validation.",
         "",
         "| modality | split | accuracy (mean +- std over folds) | macro F1 | windows | participants | paper |",
         "|---|---|---|---|---|---|---|",

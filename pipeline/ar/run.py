@@ -14,13 +14,12 @@ import numpy as np
 import torch
 from approach_rl import atomic, config, errors, executors
 from approach_rl.ar import grid
-from approach_rl.ar.config import ArConfig
+from approach_rl.ar.config import WHERE_IT_RUNS, ArConfig
 from approach_rl.ar.cv import CvResult, cross_validate
 from approach_rl.ar.data import Windows, as_sequence, load_windows, reading
 from approach_rl.ar.model import Recognizer, predict_logits, softmax
 from approach_rl.ar.report import write_grid, write_reports
 from approach_rl.ar.stage import (
-    WHERE_IT_RUNS,
     ArResult,
     input_path,
     modalities_to_train,

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import h5py
 from approach_rl import config, errors, stages
-from approach_rl.ar.config import ArConfig
+from approach_rl.ar.config import WHERE_IT_RUNS, ArConfig
 from approach_rl.hdf5 import open_h5
 from approach_rl.paths import Paths
 
@@ -95,8 +95,5 @@ def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
         outputs=outputs,
     )
 
-
-WHERE_IT_RUNS = ("fold_workers", "grid_executor", "grid_workers", "grid_address")
-"""[ar] fields that change where the fits run, never a number: changing them re-runs nothing."""
 
 STAGE = stages.Stage("train-ar", spec, stages.deferred("approach_rl.ar.run"))

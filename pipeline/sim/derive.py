@@ -67,11 +67,19 @@ def execute(settings: Settings, paths: Paths) -> UserModel:
 
 STAGE = stages.Stage("derive-ranges", spec, execute)
 
+RECORDING_TOLERANCE = 0.25
+"""A row's distance may lie this fraction of the gap between the two recording distances from
+one of them (0.25 m for the paper's 1.5 and 2.5 m): a tape-measured position, not a third
+distance."""
+
 
 @reads_text
 def read_ranges(path: Path, cfg: SimConfig) -> dict[str, dict[str, tuple[float, float]]]:
     """Per activity, the (min, max) scaled disengagement of the near and far recordings."""
     split = 0.5 * (cfg.near_recording_m + cfg.far_recording_m)
+    # the videos were shot at two fixed distances (Sect. 3.1): a row far from both is another
+    # recording, or a unit slip, not a point to bin by the midpoint
+    tol = RECORDING_TOLERANCE * (cfg.far_recording_m - cfg.near_recording_m)
     groups: dict[tuple[str, str], list[float]] = {(a, g): [] for a in ACTIVITIES for g in ("near", "far")}
     with open(path, newline="", encoding="utf-8-sig") as f:  # -sig: Excel's BOM
         reader = csv.reader(f)
@@ -90,10 +98,21 @@ def read_ranges(path: Path, cfg: SimConfig) -> dict[str, dict[str, tuple[float, 
             dist = finite_number(f"{path}:{line}", "distance_m", dist_s)
             if dist <= 0:
                 raise InputError(f"{path}:{line}: expected distance_m > 0, got {dist_s!r}")
+            if min(abs(dist - cfg.near_recording_m), abs(dist - cfg.far_recording_m)) > tol:
+                raise InputError(f"{path}:{line}: expected distance_m within {tol:g} m of [sim] "
+                                 f"near_recording_m = {cfg.near_recording_m:g} or far_recording_m = "
+                                 f"{cfg.far_recording_m:g} (the two recording distances), got {dist_s!r}: "
+                                 "set those two to your recordings' distances")
             score = finite_number(f"{path}:{line}", "disengagement", score_s)
             if not 0.0 <= score <= SCORE_MAX:
                 raise InputError(f"{path}:{line}: expected disengagement in 0-100, got {score_s!r}")
             groups[(activity, "near" if dist < split else "far")].append(score / SCORE_MAX)
+    scores = [v for vs in groups.values() for v in vs]
+    if scores and 0 < max(scores) <= 1.0 / SCORE_MAX:
+        # every score at most 1 of 100: scores already scaled to 0-1 (as in Table 1) would
+        # be divided by 100 again, and every range with them
+        raise InputError(f"{path}: expected disengagement on Affectiva's 0-100 scale, got every score "
+                         f"at most {max(scores) * SCORE_MAX:g}: scores already scaled to 0-1? multiply them by 100")
     empty = [f"{a} {g} ({cfg.near_recording_m if g == 'near' else cfg.far_recording_m} m)"
              for (a, g), v in groups.items() if not v]
     if empty:
