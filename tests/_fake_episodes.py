@@ -43,6 +43,7 @@ def fake_episodes(n: int = 600, *, seed: int = 0, seeds: int = 1) -> pd.DataFram
         choices = {"Random": g.integers(0, 4, n), "0": np.zeros(n, int), "1": np.ones(n, int),
                    "2": np.full(n, 2), "3": np.full(n, 3),
                    "Lookup": np.where(np.isin(act, ["Iron", "Coffee"]), 2, 1),
+                   "Lookup+d": np.where(np.isin(act, ["Iron", "Coffee"]), 2, np.where(d1 - 0.3 > lo, 1, 0)),
                    "P2": np.where(d1 - 0.3 > lo + 0.1, 1, 0),
                    "P2 sampled": np.where(d1 - 0.3 > lo + 0.2, 1, 0),
                    "Bayes": np.where(d1 - 0.6 > lo + 0.05, 2, np.where(d1 - 0.3 > lo, 1, 0)),

@@ -33,7 +33,7 @@ def test_every_table_as_csv_and_json_with_paper_labels(paths):
         assert (tdir / f"{name}.csv").exists() and (tdir / f"{name}.json").exists()
     assert _first_column(tdir / "table3.csv") == ["activity", "All", *ACTIVITIES]
     assert _first_column(tdir / "table4.csv") == ["last_step", "Random", "0", "1", "2", "3",
-                                                   "Lookup", "P2", "P2 sampled", "Bayes", "Oracle"]
+                                                   "Lookup", "Lookup+d", "P2", "P2 sampled", "Bayes", "Oracle"]
     rows = json.loads((tdir / "table3.json").read_text())
     assert rows[0]["activity"] == "All" and rows[0]["paper_p1_success_rate_pct"] == 82.11
     # the paper's Table 3 counts its training episodes: no diff against our test episodes

@@ -134,7 +134,7 @@ def test_evaluate_cli_writes_tables_and_caches(in_tmp, world, monkeypatch):
     t3 = pd.read_csv("reports/tables/table3.csv", keep_default_na=False)
     assert list(t3["range_m"]) == ["", "0.3-1.5", "1.2-2.4", "0.6-1.8", "1.5-2.7", "1.8-3", "0.9-2.1"]
     t4 = pd.read_csv("reports/tables/table4.csv", dtype={"last_step": str})
-    assert list(t4["last_step"]) == ["Random", "0", "1", "2", "3", "Lookup", "P2", "P2 sampled", "Bayes", "Oracle"]
+    assert list(t4["last_step"]) == ["Random", "0", "1", "2", "3", "Lookup", "Lookup+d", "P2", "P2 sampled", "Bayes", "Oracle"]
     published = t4.set_index("last_step")["paper_success_rate_pct"]
     assert list(published[["Random", "0", "1", "2", "3", "P2"]]) == [72.76, 84.19, 79.71, 71.02, 58.04, 77.41]
     assert published[["Lookup", "P2 sampled", "Bayes", "Oracle"]].isna().all()

@@ -201,3 +201,29 @@ def test_the_best_constant_step_is_the_one_with_the_highest_mean_reward(episodes
     df.loc[handed, ls("2", "reward")] = 1.0  # step 2 now beats step 0, the fake table's best
     t4 = tables.table4(df).set_index("last_step")
     assert tables.best_constant(t4) == "2" and tables.headline(df)["best_constant_last_step"] == "2"
+
+
+def test_lookup_by_distance_band_is_at_least_the_lookup_and_reads_the_distance(episodes):
+    from approach_rl.evaluate.rollout import _with_lookup
+    from approach_rl.evaluate.schema import LOOKUP_BAND_M
+
+    df = episodes.drop(columns=[c for c in episodes if c.startswith("ls_lookup")]).copy()
+    near = df["p1_distance_m"] < 1.2  # within one predicted activity, the best step depends on d
+    df.loc[near & (df["handover_predicted"] == "TV"), ls("0", "reward")] = 1.0
+    df.loc[~near & (df["handover_predicted"] == "TV"), ls("3", "reward")] = 1.0
+    df = _with_lookup(df, 4)
+    handed = df["p1_success"].to_numpy(bool)
+    tv = handed & (df["handover_predicted"] == "TV").to_numpy()
+    band = np.floor(df["p1_distance_m"] / LOOKUP_BAND_M)
+    for _, g in df[tv].groupby(band[tv]):  # one step per band, the band's best
+        assert g[ls("Lookup+d", "action")].nunique() == 1
+    assert set(df.loc[tv & near, ls("Lookup+d", "action")]) == {0}
+    assert set(df.loc[tv & ~near, ls("Lookup+d", "action")]) == {3}
+    r = tables.table4(df).set_index("last_step")["mean_reward"]
+    assert r["Lookup+d"] >= r["Lookup"]
+    # the edited rewards put the table above the (unedited) Bayes rule: no gap, no share
+    assert np.isnan(tables.headline(df)["p2_share_lookup_distance_to_bayes"])
+    head = tables.headline(episodes)
+    r = tables.table4(episodes).set_index("last_step")["mean_reward"]
+    assert head["p2_share_lookup_distance_to_bayes"] == pytest.approx(
+        (r["P2"] - r["Lookup+d"]) / (r["Bayes"] - r["Lookup+d"]))

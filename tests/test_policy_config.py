@@ -52,5 +52,5 @@ def test_the_action_table_in_the_toml_alone_changes_both_policies_end_to_end(in_
     assert letters <= set("FLRH") and "H" in letters, letters  # the half step was taken
     assert "ls_a2_action" in df and "ls_a3_action" not in df
     t4 = pd.read_csv(paths.reports / "tables" / "table4.csv")
-    assert list(t4["last_step"]) == ["Random", "0", "1", "2", "Lookup", "P2", "P2 sampled", "Bayes", "Oracle"]
+    assert list(t4["last_step"]) == ["Random", "0", "1", "2", "Lookup", "Lookup+d", "P2", "P2 sampled", "Bayes", "Oracle"]
     assert p1["success_rate"] > 0 and rep.headline["handovers"] > 0

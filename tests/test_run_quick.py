@@ -36,7 +36,7 @@ def test_run_quick_end_to_end_then_cached_then_only_dependents(quick_race, tmp_p
     assert [r[0] for r in csv.reader(open(tables / "table3.csv"))] == ["activity", "All",
                                                                        *ACTIVITIES]
     t4 = [r[0] for r in csv.reader(open(tables / "table4.csv"))]
-    assert t4 == ["last_step", "Random", "0", "1", "2", "3", "Lookup", "P2", "P2 sampled", "Bayes", "Oracle"]
+    assert t4 == ["last_step", "Random", "0", "1", "2", "3", "Lookup", "Lookup+d", "P2", "P2 sampled", "Bayes", "Oracle"]
     head = json.loads((tables / "headline.json").read_text())
     assert head["episodes"] == settings.QUICK["evaluate"]["episodes"]
     md = (in_tmp / "reports" / "report.md").read_text()

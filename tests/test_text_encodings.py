@@ -47,6 +47,6 @@ def test_a_byte_order_mark_is_accepted(in_tmp):
     assert runner.invoke(app, ["status"]).exit_code == 0
     p = in_tmp / "disengagement.csv"
     rows = "".join(f"p1,{a},{d},{s}\n" for a in ("PC", "Phone", "TV", "Coffee", "Iron", "Couch")
-                   for d, s in ((1.0, 20), (2.5, 60)))
+                   for d, s in ((1.5, 20), (2.5, 60)))
     p.write_bytes(b"\xef\xbb\xbf" + ("participant,activity,distance_m,disengagement\n" + rows).encode())
     assert derive.read_ranges(p, derive.SimConfig())["PC"]["far"] == pytest.approx((0.6, 0.6))

@@ -14,7 +14,7 @@ from approach_rl.config import to_dict
 from approach_rl.evaluate import figures, paper, tables
 from approach_rl.evaluate.config import EvaluateConfig
 from approach_rl.evaluate.markdown import md_table, number, percent
-from approach_rl.evaluate.schema import BASELINES
+from approach_rl.evaluate.schema import BASELINES, LOOKUP_BAND_M
 from approach_rl.evaluate.stage import (
     episodes_csv,
     figures_dir,
@@ -188,6 +188,7 @@ def render(
         f"| P2 (greedy / sampled) | {_fmt(head['p2_mean_reward'], 3)} / {_fmt(head['p2_sampled_mean_reward'], 3)} | | |",
         f"| best constant step ({head['best_constant_last_step']}) to Oracle | {_fmt(head['best_constant_mean_reward'], 3)} to {_fmt(head['oracle_mean_reward'], 3)} | {_fmt(head['p2_share_best_constant_to_oracle'], 3)} | {_fmt(head['p2_sampled_share_best_constant_to_oracle'], 3)} |",
         f"| Lookup to Bayes (the ceiling of P2's inputs) | {_fmt(head['lookup_mean_reward'], 3)} to {_fmt(head['bayes_mean_reward'], 3)} | {_fmt(head['p2_share_lookup_to_bayes'], 3)} | {_fmt(head['p2_sampled_share_lookup_to_bayes'], 3)} |",
+        f"| Lookup+d (per activity and {LOOKUP_BAND_M:g} m band, the strongest simple rule) to Bayes | {_fmt(head.get('lookup_distance_mean_reward'), 3)} to {_fmt(head['bayes_mean_reward'], 3)} | {_fmt(head.get('p2_share_lookup_distance_to_bayes'), 3)} | {_fmt(head.get('p2_sampled_share_lookup_distance_to_bayes'), 3)} |",
         f"| Random to Oracle (flatters: a random step often fails) | {_fmt(head['random_mean_reward'], 3)} to {_fmt(head['oracle_mean_reward'], 3)} | {_fmt(head['p2_share_random_to_oracle'], 3)} | {_fmt(head.get('p2_sampled_share_random_to_oracle'), 3)} |",
         "",
         "The Bayes rule closes " + _fmt(head['bayes_share_best_constant_to_oracle'], 3) + " of "
@@ -195,9 +196,9 @@ def render(
         + (" Here it equals the Oracle: no probability vector of the prediction cache is in two "
            "activities' pools, so P2's inputs name the activity, and a learner reaches this "
            "ceiling only by telling every vector of the cache apart. The Lookup (one step per "
-           "predicted activity) is the simplest rule that reads the probabilities; rules that "
-           "also read the distance (a step per predicted activity and distance band) sit "
-           "between it and the Bayes rule."
+           "predicted activity) is the simplest rule that reads the probabilities, Lookup+d "
+           "(one per predicted activity and distance band) the simplest that reads both of "
+           "P2's inputs."
            if head.get("bayes_mean_reward") == head.get("oracle_mean_reward") else ""),
         "",
         "## Table 3: P1 alone against P1+P2",

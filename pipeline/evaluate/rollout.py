@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from approach_rl import ACTIVITIES, seeding
 from approach_rl.evaluate.config import EvaluateConfig
-from approach_rl.evaluate.schema import ZONES_M, last_step_methods, ls
+from approach_rl.evaluate.schema import LOOKUP_BAND_M, ZONES_M, last_step_methods, ls
 from approach_rl.sim import core, oracle, rollout
 from approach_rl.sim.last_step import apply_last_step
 
@@ -77,7 +77,7 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
         predicted[handed] = np.asarray(ACTIVITIES, dtype=object)[states.obs[:, 6:].argmax(axis=1)]
         frame["handover_predicted"] = predicted
         for method in last_step_methods(len(w.last_steps)):
-            if method == "Lookup":  # fitted on every batch's hand-overs: filled in below
+            if method.startswith("Lookup"):  # fitted on every batch's hand-overs: filled in below
                 continue
             actions = _last_step_actions(method, states, w, p2, cfg,
                                          random_actions[done + handed], batch=done)
@@ -111,25 +111,30 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
 
 
 def _with_lookup(df: pd.DataFrame, n_steps: int) -> pd.DataFrame:
-    """The ``Lookup`` method's columns: in every hand-over, the constant last step with the
-    best mean reward over the hand-overs of the same predicted activity. It is fitted on the
-    test hand-overs themselves, which can only flatter the baseline, not P2."""
+    """The lookup methods' columns: in every hand-over, the constant last step with the best
+    mean reward over the hand-overs in the same cell: ``Lookup``'s cells are the predicted
+    activities, ``Lookup+d``'s also the hand-over distance's band (``LOOKUP_BAND_M``). Fitted
+    on the test hand-overs themselves, which can only flatter the baselines, not P2."""
     reward = np.stack([df[ls(str(j), "reward")].to_numpy(float) for j in range(n_steps)], axis=1)
     handed = df["p1_success"].to_numpy(bool)
-    pred = df["handover_predicted"].to_numpy(object)
-    choice = np.full(len(df), -1, dtype=np.int64)
-    for k in pd.unique(pred[handed]):
-        rows = handed & (pred == k)
-        choice[rows] = int(np.argmax(reward[rows].mean(axis=0)))
-    rows = np.flatnonzero(choice >= 0)
+    pred = df["handover_predicted"].to_numpy(object).astype(str)
+    band = np.floor(df["p1_distance_m"].to_numpy(float) / LOOKUP_BAND_M).astype(np.int64)
+    values = {fld: np.stack([df[ls(str(j), fld)].to_numpy(object) for j in range(n_steps)], axis=1)
+              for fld in ("action", "end_reason", "success", "distance_m", "disengagement", "A", "reward")}
     cols = {}
-    for fld in ("action", "end_reason", "success", "distance_m", "disengagement", "A", "reward"):
-        values = np.stack([df[ls(str(j), fld)].to_numpy(object) for j in range(n_steps)], axis=1)
-        col = _empty(fld, len(df))
-        col[rows] = values[rows, choice[rows]]
-        cols[ls("Lookup", fld)] = col
+    for method, cell in (("Lookup", pred), ("Lookup+d", np.char.add(pred, "@" + band.astype(str)))):
+        choice = np.full(len(df), -1, dtype=np.int64)
+        for k in pd.unique(cell[handed]):
+            rows = handed & (cell == k)
+            choice[rows] = int(np.argmax(reward[rows].mean(axis=0)))
+        rows = np.flatnonzero(choice >= 0)
+        for fld, v in values.items():
+            col = _empty(fld, len(df))
+            col[rows] = v[rows, choice[rows]]
+            cols[ls(method, fld)] = col
     out = df.assign(**cols)
-    out[ls("Lookup", "action")] = pd.array(out[ls("Lookup", "action")], dtype="Int64")
+    for method in ("Lookup", "Lookup+d"):
+        out[ls(method, "action")] = pd.array(out[ls(method, "action")], dtype="Int64")
     return out
 
 

@@ -17,13 +17,20 @@ One row per test episode (written to ``reports/tables/episodes.csv``). Columns:
 
 from __future__ import annotations
 
-_KEYS = {"Random": "random", "Lookup": "lookup", "P2": "p2", "P2 sampled": "p2_sampled",
-         "Bayes": "bayes", "Oracle": "oracle"}
+_KEYS = {"Random": "random", "Lookup": "lookup", "Lookup+d": "lookup_d", "P2": "p2",
+         "P2 sampled": "p2_sampled", "Bayes": "bayes", "Oracle": "oracle"}
+
+LOOKUP_BAND_M = 0.1
+"""``Lookup+d``'s distance bands: a tenth of a metre, the scale of a last step's own choices
+(0.3 m apart), fine enough that a band holds one stopping-range edge at most."""
 
 BASELINES: dict[str, str] = {
     "Random": "a last step uniform at random (the paper's baseline)",
     "Lookup": "the best constant last step per predicted activity (argmax of the observed "
               "probabilities), chosen on these hand-overs: a 6-entry table",
+    "Lookup+d": f"the same per predicted activity and {LOOKUP_BAND_M:g} m band of the hand-over "
+                "distance, chosen on these hand-overs: a larger table that reads both of P2's "
+                "inputs, the strongest simple rule here",
     "P2 sampled": "P2 sampling its last step from its probabilities instead of taking the likeliest",
     "Bayes": "the best expected reward given only what P2 observes (position and probabilities), "
              "exact under the simulator: the ceiling of any learner with P2's inputs",
@@ -34,8 +41,8 @@ BASELINES: dict[str, str] = {
 
 def last_step_methods(n_last_steps: int) -> list[str]:
     """Table 4's rows: the paper's (Random, each constant step 0..n-1, P2), then ours."""
-    return ["Random", *map(str, range(n_last_steps)), "Lookup", "P2", "P2 sampled", "Bayes",
-            "Oracle"]
+    return ["Random", *map(str, range(n_last_steps)), "Lookup", "Lookup+d", "P2", "P2 sampled",
+            "Bayes", "Oracle"]
 
 
 def constant_steps(df) -> int:
