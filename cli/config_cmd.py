@@ -10,6 +10,7 @@ import typer
 from approach_rl import config
 from approach_rl.cli._common import flag, friendly_errors
 from approach_rl.console import info
+from approach_rl.errors import ConfigError
 from approach_rl.settings import Settings
 
 COMMAND_KWARGS = {"epilog": "Every stage reads its own table; unknown keys are errors."}
@@ -29,6 +30,8 @@ def command(
     only P2 and what follows; `approach-rl config --show | less` to read it.
     """
     text = config.template(Settings())
+    if show and out != Path("approach-rl.toml"):
+        raise ConfigError("config: --show prints the file and --out writes it: give one of them")
     if show:
         typer.echo(text, nl=False)  # plain: rich would wrap long comment lines
         return

@@ -43,7 +43,8 @@ def command(
     device: Annotated[str | None, typer.Option("--device", help="cuda: each Ray task also asks for one GPU.",
                                                show_default=False)] = None,
     storage: Annotated[Path, typer.Option("--storage", help="Where runs/ and the shared store live (on a cluster: a shared file system).")] = Path("runs"),
-    quick: Annotated[bool, flag("--quick", help="Every variant under run --quick's settings.")] = False,
+    quick: Annotated[bool | None, flag("--quick/--no-quick", help="Every variant under run --quick's settings "
+                                       "(default: the spec's quick, else off).", show_default=False)] = None,
     config: ConfigOpt = None,
     raw_dir: RawDir = DEFAULT_PATHS.raw,
 ) -> None:
@@ -68,7 +69,7 @@ def command(
         raise ConfigError("sweep: nothing to vary: give --set TABLE.KEY=V1,V2 or a SPEC.toml with a [grid]")
     vs = grid.variants(axes, seeds if seeds is not None else int(opts.get("seeds", 1)), cases)
     until = until or opts.get("until")
-    quick = quick or bool(opts.get("quick", False))
+    quick = quick if quick is not None else bool(opts.get("quick", False))
     config = config or (grid.spec_config(spec, opts["config"]) if "config" in opts else None)
     executor = executor or opts.get("executor", "local")
     name = name or opts.get("name", "sweep")

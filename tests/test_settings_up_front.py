@@ -58,3 +58,15 @@ def test_config_path_errors_and_key_typos_are_exit_2(in_tmp):
 def test_export_checks_every_name_before_any_model(in_tmp):
     r = cli.invoke(app, ["export", "p1", "p3"])  # no models at all: the name is the first error
     assert r.exit_code == 2 and "got 'p3'" in r.output, r.output
+
+
+def test_room_radius_is_checked_only_where_it_is_used():
+    SimConfig(room_radius_m=0.3)  # constrained starts never read it
+    with pytest.raises(ConfigError, match=r"room_radius_m \(0.3\) must exceed shoulder_width_m \(0.4\) under start"):
+        SimConfig(room_radius_m=0.3, start="room")
+
+
+def test_config_show_and_out_together_are_refused(in_tmp):
+    r = cli.invoke(app, ["config", "--show", "--out", "x.toml"])
+    assert r.exit_code == 2 and "give one of them" in r.output
+    assert not (in_tmp / "x.toml").exists()

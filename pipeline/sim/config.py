@@ -168,7 +168,9 @@ class SimConfig:
              f"p2_failure_reward = {self.p2_failure_reward} is above {self.lowest_success_reward}, "
              f"the lowest reward a successful last step earns under r2_form = "
              f"{self.r2_form!r}: P2 would learn to fail"),
-            (self.room_radius_m > self.shoulder_width_m, "room_radius_m must exceed shoulder_width_m"),
+            (self.start != "room" or self.room_radius_m > self.shoulder_width_m,  # room starts only
+             f"room_radius_m ({self.room_radius_m}) must exceed shoulder_width_m ({self.shoulder_width_m}) "
+             "under start = \"room\""),
         ]
         for ok, message in checks:
             if not ok:
