@@ -70,3 +70,23 @@ def test_config_show_and_out_together_are_refused(in_tmp):
     r = cli.invoke(app, ["config", "--show", "--out", "x.toml"])
     assert r.exit_code == 2 and "give one of them" in r.output
     assert not (in_tmp / "x.toml").exists()
+
+
+def test_greedy_exploitation_without_exploration_is_refused():
+    # P2's default has no epsilon: every sample was the arg-max, and only the entropy trained
+    with pytest.raises(ConfigError, match=r"exploit = \"greedy\" needs epsilon_start > 0"):
+        settings.load(None, policy={"p2": {"exploit": "greedy"}})
+    settings.load(None, policy={"p2": {"exploit": "greedy", "epsilon_start": 0.2}})
+    settings.load(None, policy={"p1": {"exploit": "greedy"}})  # P1 explores by default
+
+
+def test_thread_count_and_checkpoint_interval_do_not_stale_a_policy(tmp_path):
+    from approach_rl import policy
+    from approach_rl.paths import Paths
+
+    paths = Paths(raw=tmp_path / "raw", processed=tmp_path / "p", models=tmp_path / "m", reports=tmp_path / "r")
+    base = policy.spec(settings.load(None), paths, which="p1").config
+    other = policy.spec(settings.load(None, policy={"p1": {"num_threads": 2, "checkpoint_every_updates": 3}}),
+                        paths, which="p1").config
+    assert base == other
+    assert policy.spec(settings.load(None, policy={"p1": {"lr": 0.02}}), paths, which="p1").config != base

@@ -81,14 +81,15 @@ def test_same_step_autoreset_and_final_state():
         if ended.size:
             break
     assert ended.size
-    assert set(info) >= {"end_code", "activity", "distance", "A", "disengagement", "final_obs", "final_state"}
+    assert set(info) >= {"end_code", "activity", "distance", "A", "disengagement", "final_obs"}
+    assert all(isinstance(v, np.ndarray) for v in info.values() if not isinstance(v, dict))
     assert np.array_equal(info["_final_obs"], info["end_code"] != 0)
     assert all(o is None for o in info["final_obs"][info["end_code"] == 0])
     final = np.stack(info["final_obs"][ended])
     # the returned row is already the next episode's first observation
     assert not np.array_equal(final, obs[ended])
     assert np.allclose(final[:, 0], info["distance"][ended], atol=1e-5)
-    states = info["final_state"].take(ended)
+    states = vec.final_state.take(ended)
     assert isinstance(states, HandoverStates) and len(states) == ended.size
     assert np.allclose(states.distance, info["distance"][ended])
     # a last step of 0 m from a successful handover is a success
@@ -97,7 +98,7 @@ def test_same_step_autoreset_and_final_state():
     assert out["success"].all()
     assert prev.shape == obs.shape
     # rows where nothing ended are zero (Gymnasium's convention), the ended rows' activity is kept
-    fs = info["final_state"]
+    fs = vec.final_state
     running = np.flatnonzero(info["end_code"] == 0)
     assert len(fs) == 64 and np.all(fs.x[running] == 0) and np.all(fs.key[running] == 0)
     assert np.array_equal(fs.activity[ended], info["activity"][ended])

@@ -26,6 +26,11 @@ LogFloor = Annotated[float, In("[0, 1)", "at 1 or above every probability input 
 """``log_proba_floor``: 0 (raw probabilities) or a floor below 1."""
 
 
+WHERE_IT_RUNS = ("num_threads", "checkpoint_every_updates")
+"""Policy settings that change how a run is carried out, never a weight (tested bit-identical
+across thread counts): left out of the stage hash and of a checkpoint's fingerprint."""
+
+
 @dataclass(frozen=True)
 class PolicyConfig:
     """REINFORCE settings for one policy (P1 navigates, P2 picks the last step)."""
@@ -91,6 +96,12 @@ class PolicyConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)  # config.build turns its errors into one line naming the table
+        if self.exploit == "greedy" and self.epsilon_start == 0 and self.epsilon_end == 0:
+            # every action is then the arg-max: no choice to weigh, so the policy gradient is
+            # zero and only the entropy bonus trains (P2's samples all agree)
+            raise ValueError("exploit = \"greedy\" needs epsilon_start > 0 (the Sect. 3.2 "
+                             "exploration): without it every training action is the arg-max and "
+                             "the policy gradient is zero")
 
     @property
     def n_updates(self) -> int:

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from approach_rl import config, errors, stages
 from approach_rl.paths import Paths
-from approach_rl.policy.config import Which
+from approach_rl.policy.config import WHERE_IT_RUNS, Which
 from approach_rl.sim.config import SimConfig
 
 if TYPE_CHECKING:  # annotations only: settings imports this package
@@ -83,7 +83,8 @@ def spec(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
         # checked here, before the first seed trains and replaces models/<which>.pt
         raise config.bad(f"policy.{which}.seed", first, f"at most {config.WORLD_SEED_MAX - seeds + 1} with --seeds "
                          f"{seeds} (seeds {first} .. {first + seeds - 1}; the largest is {config.WORLD_SEED_MAX})")
-    conf: dict[str, Any] = {"policy": config.to_dict(settings.policy.get(which)),
+    policy_conf = {k: v for k, v in config.to_dict(settings.policy.get(which)).items() if k not in WHERE_IT_RUNS}
+    conf: dict[str, Any] = {"policy": policy_conf,
                             "sim": sim_hash_config(settings.sim, which), "seeds": seeds}
     inputs = [paths.user_model] + ([paths.ar_predictions] if paths.ar_predictions.exists() else [])
     if which == "p2":

@@ -33,10 +33,13 @@ except ImportError as e:  # pragma: no cover - the dev extra installs it
 class SB3VecEnv(VecEnv):
     """A Gymnasium ``VecEnv`` with same-step autoreset (``ApproachVectorEnv``,
     ``LastStepVectorEnv``) in SB3's ``VecEnv`` API: ``step_wait`` returns (obs, rewards,
-    dones, infos) with ``dones = terminated | truncated``, ``infos[i]["TimeLimit.truncated"]``
-    (truncated and not terminated, as SB3's ``DummyVecEnv`` sets it: PPO bootstraps those) and,
-    on rows that ended, ``terminal_observation``, ``end_reason`` and ``is_success`` (SB3's
-    logger reports the success rate from it).
+    dones, infos) with ``dones = terminated | truncated``; ``infos[i]`` holds the single env's
+    step info (``end_reason``, ``distance``, ``A``, ...), ``"TimeLimit.truncated"`` (truncated
+    and not terminated, as SB3's ``DummyVecEnv`` sets it: PPO bootstraps those) and, on rows
+    that ended, ``terminal_observation`` and ``is_success`` (SB3's logger reports the success
+    rate from it). ``set_options`` gives every row an activity (or none) for the next reset's
+    episodes only; a row without a seed continues its own episodes. ``reset_infos`` are the
+    explicit reset's: an auto-reset's new episode does not refresh them.
 
     Attributes and methods are the one batch env's: ``get_attr`` and ``env_method`` answer
     once per requested index with the same object.
@@ -51,14 +54,28 @@ class SB3VecEnv(VecEnv):
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
 
     def reset(self) -> np.ndarray:
-        seeds = None if all(s is None for s in self._seeds) else [0 if s is None else int(s) for s in self._seeds]
-        options = self._options[0] or None
-        obs, info = self.venv.reset(seed=seeds, options=options)
+        # a row without a seed continues its own episodes, as DummyVecEnv's env.reset(seed=None)
+        seeds = None if all(s is None for s in self._seeds) else [None if s is None else int(s) for s in self._seeds]
+        obs, info = self.venv.reset(seed=seeds, options=self._batch_options())
         self.reset_infos = _rows(info, self.num_envs)
         # as SB3's DummyVecEnv: seeds and options hold for one reset
         self._reset_seeds()
         self._reset_options()
         return obs
+
+    def _batch_options(self) -> dict[str, Any] | None:
+        """The rows' ``set_options`` as the one batch env's reset options: each row's activity
+        (all rows or none), for this reset's episodes only (``keep_activity=False``: the
+        auto-resets draw theirs, as DummyVecEnv's envs reset without options)."""
+        rows = [dict(o or {}) for o in self._options]
+        if unknown := sorted({k for o in rows for k in o} - {"activity"}):
+            raise ValueError(f"set_options: expected 'activity', got {', '.join(unknown)}")
+        given = [o.get("activity") for o in rows]
+        if all(a is None for a in given):
+            return None
+        if any(a is None for a in given):
+            raise ValueError("set_options: give every row an activity, or none (the rows share one batch env)")
+        return {"activity": np.asarray(given, dtype=np.int64), "keep_activity": False}
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions).reshape(self.num_envs)
@@ -67,14 +84,19 @@ class SB3VecEnv(VecEnv):
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         dones = np.asarray(terminated) | np.asarray(truncated)
         time_limit = np.asarray(truncated) & ~np.asarray(terminated)
-        infos: list[dict[str, Any]] = [{"TimeLimit.truncated": bool(t)} for t in time_limit]
+        # each row's step info, as DummyVecEnv's rows carry the single env's (the top-level
+        # arrays describe the step just taken, ended rows included)
+        infos = _rows(info, self.num_envs)
+        for row, t in zip(infos, time_limit, strict=True):
+            row.pop("end_code", None)
+            row.pop("final_obs", None)  # terminal_observation below, as SB3 names it
+            row["TimeLimit.truncated"] = bool(t)
         if dones.any():
             final = info["final_obs"]
             reasons = info.get("end_reason")
             for i in np.flatnonzero(dones):
                 infos[i]["terminal_observation"] = final[i]
                 if reasons is not None:
-                    infos[i]["end_reason"] = reasons[i]
                     infos[i]["is_success"] = reasons[i] == "success"
         return obs, np.asarray(reward, dtype=np.float32), dones, infos
 

@@ -6,10 +6,13 @@ single envs: the returned observation row of an ended episode is already the nex
 first observation; ``info["final_obs"]`` (an object array, None where nothing ended) and
 ``info["final_info"]`` (the single env's step info as arrays) hold the ended episodes' last
 step, each with its ``_final_obs`` / ``_final_info`` mask, and every info key has a ``_key``
-mask. One deliberate difference: the top-level arrays (``end_code``, ``end_reason``,
+mask. Two deliberate differences: the top-level arrays (``end_code``, ``end_reason``,
 ``distance``, ``A``, ...) describe the step just taken in every row, ended rows included,
-where SyncVectorEnv would give the new episode's reset info there; the project's trainers and
-evaluation read the ended episodes' values from them.
+where SyncVectorEnv would give the new episode's reset info there (the project's trainers and
+evaluation read the ended episodes' values from them); and ``options={"activity": k}`` holds
+for the auto-resets after that reset too, unless ``"keep_activity": False`` (a list of single
+envs would draw the activity again on each auto-reset). ``reset()`` without a seed continues
+each env's episodes, as each single env's would.
 """
 
 from __future__ import annotations
@@ -85,6 +88,9 @@ class _Base(VectorEnv):
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: the vector envs render nothing (render_modes "
+                             f"{self.metadata['render_modes']}), got {render_mode!r}; render a single env")
         self.world = core.World.build(config, user_model, predictions, project_dir)
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
@@ -94,24 +100,52 @@ class _Base(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._base = rng.seed_key(np.zeros(self.num_envs, dtype=np.int64))
         self._episode = np.zeros(self.num_envs, dtype=np.uint64)
+        self._started = np.zeros(self.num_envs, dtype=bool)
         self._activity: np.ndarray | None = None
 
-    def _reset_keys(self, seed: int | list[int] | None, options: dict[str, Any] | None) -> np.ndarray:
-        """Per-env base keys: env i seeded with seed + i, as a list of single envs would be."""
-        if seed is None:
-            seeds = self.np_random.integers(0, 2**63, size=self.num_envs)
-        elif isinstance(seed, (list, tuple, np.ndarray)):
-            if len(seed) != self.num_envs:
-                raise ValueError(f"expected {self.num_envs} seeds, got {len(seed)}")
-            seeds = np.asarray(seed, dtype=object)
+    def _reset_keys(self, seed: int | list[int | None] | None, options: dict[str, Any] | None) -> np.ndarray:
+        """The reset's episode keys, as a list of single envs would play them: env i seeded
+        with seed + i (or its own entry of a list) starts at episode 0 of that seed; an env
+        given no seed plays the next episode of its own stream, or, never seeded, one of a
+        seed drawn from this env's generator."""
+        n = self.num_envs
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            if len(seed) != n:
+                raise ValueError(f"expected {n} seeds, got {len(seed)}")
+            seeds = list(seed)
+        elif seed is None:
+            seeds = [None] * n
         else:
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
-            seeds = np.asarray([int(seed) + i for i in range(self.num_envs)], dtype=object)
-        self._base = rng.seed_key(seeds)
-        self._episode = np.zeros(self.num_envs, dtype=np.uint64)
-        act = (options or {}).get("activity")
-        self._activity = None if act is None else np.broadcast_to(np.asarray(act, dtype=np.int64), (self.num_envs,)).copy()
+            seeds = [int(seed) + i for i in range(n)]
+        given = np.array([s is not None for s in seeds])
+        fresh = given | ~self._started
+        if fresh.any():
+            drawn = iter(self.np_random.integers(0, 2**63, size=int((fresh & ~given).sum())).tolist())
+            chosen = [seeds[i] if given[i] else next(drawn) for i in np.flatnonzero(fresh)]
+            self._base[fresh] = rng.seed_key(np.asarray(chosen, dtype=object))
+        self._episode = np.where(fresh, np.uint64(0), self._episode + np.uint64(1)).astype(np.uint64)
+        self._started[:] = True
+        opts = dict(options or {})
+        if unknown := sorted(set(opts) - {"activity", "keep_activity"}):
+            # a reset_mask (Gymnasium's partial reset) would reset every row here: say so
+            raise ValueError(f"options: expected 'activity' and 'keep_activity', got {', '.join(unknown)}")
+        act = opts.get("activity")
+        self._activity = None if act is None else np.broadcast_to(np.asarray(act, dtype=np.int64), (n,)).copy()
+        self._keep_activity = bool(opts.get("keep_activity", True))
         return rng.episode_keys(self._base, self._episode)
+
+    def _release_activity(self) -> None:
+        """After a reset's own episodes: ``keep_activity=False`` lets auto-resets draw it."""
+        if not self._keep_activity:
+            self._activity = None
+
+    def _check_actions(self, actions: Any, k: int, names: str) -> np.ndarray:
+        a = np.asarray(actions)
+        # a float or string would be cast (0.4 -> 0): the single envs' Discrete space refuses it
+        if a.shape != (self.num_envs,) or a.dtype.kind not in "iu" or (a.size and (a.min() < 0 or a.max() >= k)):
+            raise ValueError(f"actions: expected {self.num_envs} integers in 0..{k - 1} ({names}), got {actions!r}")
+        return a.astype(np.int64, copy=False)
 
     def _next_keys(self, idx: np.ndarray) -> np.ndarray:
         self._episode[idx] += np.uint64(1)
@@ -136,8 +170,9 @@ class ApproachVectorEnv(_Base):
     running), ``activity``, ``activity_name``, ``distance``, ``A``, ``disengagement`` (of the
     step just taken, so for ended rows the ended episode's final values) and ``steps``. On a
     step where some row ended, also ``final_obs`` / ``final_info`` with their masks (see the
-    module docstring) and ``final_state`` (a :class:`HandoverStates`: the ended episodes'
-    final states where ``end_code != 0``, zero elsewhere; ``final_state.take(rows)`` hands
+    module docstring). After such a step, ``env.final_state`` (an attribute: ``info`` holds
+    arrays only, as Gymnasium's info wrappers expect) is a :class:`HandoverStates` of the ended
+    episodes' final states where ``end_code != 0``, zero elsewhere; ``final_state.take(rows)`` hands
     them to ``apply_last_step``).
 
     ``max_episode_steps`` (what ``gymnasium.make_vec`` passes from the registration) is the
@@ -171,9 +206,10 @@ class ApproachVectorEnv(_Base):
         self._ahead: tuple[core.Batch, np.ndarray] | None = None
         self._stale = np.zeros(0, dtype=bool)
 
-    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         keys = self._reset_keys(seed, options)
         self._batch, obs, a, dis = core.start(self.world, keys, self._fixed())
+        self._release_activity()
         b = self._batch
         n = self.num_envs
         self._stale = np.ones(n, dtype=bool)
@@ -199,11 +235,7 @@ class ApproachVectorEnv(_Base):
         b = self._batch
         if b is None:
             raise RuntimeError("call reset() before step()")
-        actions = np.asarray(actions, dtype=np.int64)
-        k = len(self.world.move)
-        if actions.shape != (self.num_envs,) or actions.min() < 0 or actions.max() >= k:
-            raise ValueError(f"actions: expected {self.num_envs} values in 0..{k - 1} "
-                             f"({', '.join(self.world.cfg.actions)}), got {actions!r}")
+        actions = self._check_actions(actions, len(self.world.move), ", ".join(self.world.cfg.actions))
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
         n = self.num_envs
@@ -223,8 +255,8 @@ class ApproachVectorEnv(_Base):
             idx = np.flatnonzero(done)
             final = obs[idx]  # a copy: obs[idx] is overwritten by the new episodes below
             _final(info, final, idx, done, {k: info[k][idx] for k in _STEP_INFO})
-            info["final_state"] = HandoverStates.zeros(n)
-            info["final_state"].put(idx, HandoverStates.from_batch(b, idx, final))
+            self.final_state = HandoverStates.zeros(n)
+            self.final_state.put(idx, HandoverStates.from_batch(b, idx, final))
             if self._stale[idx].any():
                 self._start_ahead()
             ahead, ahead_obs = self._ahead
@@ -259,8 +291,12 @@ class LastStepVectorEnv(_Base):
         predictions=None,
         project_dir=None,
         navigator: str | Navigator = "scripted",
+        max_episode_steps: int | None = None,
         render_mode=None,
     ) -> None:
+        # accepted as gymnasium.make_vec passes it: every episode ends on its one step
+        if max_episode_steps is not None and max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps: expected at least 1, got {max_episode_steps}")
         super().__init__(
             num_envs,
             config=config,
@@ -276,9 +312,10 @@ class LastStepVectorEnv(_Base):
     def _handovers(self, keys: np.ndarray, idx: np.ndarray | None = None) -> HandoverStates:
         return generate_handovers(self.world, keys, self.navigator, activity=self._fixed(idx))
 
-    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         keys = self._reset_keys(seed, options)
         self._states = self._handovers(keys)
+        self._release_activity()
         st = self._states
         info = {"end_reason": np.full(self.num_envs, "", dtype=object), "activity": st.activity.copy(),
                 "activity_name": _NAMES[st.activity], "distance": st.distance}
@@ -287,7 +324,9 @@ class LastStepVectorEnv(_Base):
     def step(self, actions):
         if self._states is None:
             raise RuntimeError("call reset() before step()")
-        out = apply_last_step(self._states, np.asarray(actions, dtype=np.int64), world=self.world)
+        actions = self._check_actions(actions, len(self.world.last_steps),
+                                      ", ".join(f"{m:g} m" for m in self.world.last_steps))
+        out = apply_last_step(self._states, actions, world=self.world)
         act = self._states.activity
         n = self.num_envs
         info: dict[str, Any] = _masked({
