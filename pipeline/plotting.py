@@ -27,3 +27,11 @@ def save(fig: Any, target: Path, *, dpi: int = 110, tight: bool = True) -> Path:
     with atomic.atomic_path(target) as tmp:
         fig.savefig(tmp, format="png", dpi=dpi, bbox_inches="tight" if tight else None)
     return Path(target)
+
+
+def ordered_color(i: int, n: int) -> tuple[float, float, float, float]:
+    """Colour ``i`` of ``n`` ordered values (step sizes, distance zones) on one perceptually
+    ordered, colour-blind-safe scale (viridis, its pale yellow end left out)."""
+    from matplotlib import colormaps
+
+    return colormaps["viridis"](0.85 * i / max(1, n - 1))

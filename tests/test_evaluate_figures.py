@@ -20,7 +20,7 @@ def _fig4_rows(episodes_of_action_3: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _drawn(monkeypatch, tmp_path, df):
+def _drawn(monkeypatch, tmp_path, df, reading=None):
     seen = {}
 
     def keep(fig, target, **_):
@@ -28,7 +28,7 @@ def _drawn(monkeypatch, tmp_path, df):
         return target
 
     monkeypatch.setattr(plotting, "save", keep)
-    figures.plot_fig4(df, tmp_path / "fig4.png", (0.0, 0.3, 0.6, 0.9))
+    figures.plot_fig4(df, tmp_path / "fig4.png", (0.0, 0.3, 0.6, 0.9), reading=reading)
     return seen["fig"]
 
 
@@ -39,7 +39,8 @@ def test_fig4_hatches_bars_of_few_episodes(monkeypatch, tmp_path):
         hatched = [p for p in ax.patches if p.get_hatch()]
         # action 3 in both activities: 1 episode each
         assert len(hatched) == 2 and all(p.get_height() in (4.0, 0.5) for p in hatched)
-    assert not any(p.get_hatch() for p in freq.patches)
+    # the frequency bar of so few episodes too: its share is as uncertain as its mean
+    assert len([p for p in freq.patches if p.get_hatch()]) == 2
     assert "hatched: fewer than 10 episodes" in fig._suptitle.get_text()
     # the frequencies carry their interval: one error bar per bar
     assert sum(isinstance(c, ErrorbarContainer) and c.has_yerr for c in freq.containers) == 4
@@ -55,3 +56,27 @@ def test_fig4_says_nothing_of_hatching_for_actions_never_taken(monkeypatch, tmp_
     # an action of 0 episodes draws no bar: the title must not announce a hatched one
     fig = _drawn(monkeypatch, tmp_path, _fig4_rows(0))
     assert "hatched" not in fig._suptitle.get_text()
+
+
+def test_fig4_names_the_reading_p2_was_trained_under(monkeypatch, tmp_path):
+    # fig4_literal.png had fig4.png's title: copied alone, it passed for the default P2
+    fig = _drawn(monkeypatch, tmp_path, _fig4_rows(15), reading="literal")
+    assert "P2 trained with r2_form = literal" in fig._suptitle.get_text()
+
+
+def test_trajectories_draw_p2s_step_apart_from_p1s_path(monkeypatch, tmp_path):
+    # P2's step was one more dot on P1's line: P1 seemed to drive deep into the range itself
+    import numpy as np
+    from approach_rl.sim.config import SimConfig
+    from approach_rl.sim.user_model import UserModel
+
+    seen = {}
+    monkeypatch.setattr(plotting, "save", lambda fig, target, **_: seen.setdefault("fig", fig) and target)
+    ex = {"activity": "Couch", "start_obs": [4.0, 0.0, 4.0, -0.2, 4.0, 0.2] + [0.0] * 6,
+          "p1_actions": "FFFF", "p2_action": 3, "end_reason": "success"}
+    figures.plot_trajectories([ex], sim_cfg=SimConfig(), user_model=UserModel.paper(), target=tmp_path / "t.png")
+    ax = seen["fig"].axes[0]
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    assert np.allclose(lines["P1's path"].get_xdata()[-1], 1.6)  # four 0.4 m moves
+    assert np.allclose(lines["P2's last step"].get_xdata(), [1.6, 2.5])  # then 0.9 m
+    assert "P2 step 0.9 m" in ax.get_title()

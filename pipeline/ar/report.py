@@ -35,7 +35,10 @@ def _csv(target: Path, header: list[str], rows: list[list[Any]]) -> None:
 def _plot_confusion(cm: np.ndarray, activities: tuple[str, ...], title: str, target: Path) -> None:
     rates = cm / np.maximum(cm.sum(axis=1, keepdims=True), 1)
     fig, ax = plotting.subplots(figsize=(5.2, 4.4))
-    im = ax.imshow(rates, vmin=0, vmax=1, cmap="Blues")
+    from matplotlib.colors import PowerNorm
+
+    # a power scale: on a linear one an 11% confusion is near white and the errors vanish
+    im = ax.imshow(rates, norm=PowerNorm(0.4, vmin=0, vmax=1), cmap="Blues")
     n = len(activities)
     ax.set_xticks(range(n), activities, rotation=45, ha="right")
     ax.set_yticks(range(n), activities)
@@ -57,7 +60,7 @@ def _plot_curves(res: CvResult, title: str, target: Path) -> None:
         ax_loss.plot(epochs, h["train_loss"], label=f"fold {f + 1}")
         (line,) = ax_acc.plot(epochs, h["train_acc"], ls="--", lw=0.8)
         if "val_acc" in h:
-            ax_acc.plot(epochs, h["val_acc"], color=line.get_color(), label=f"fold {f + 1} validation")
+            ax_acc.plot(epochs, h["val_acc"], color=line.get_color(), label=f"fold {f + 1}, early-stopping hold-out")
     ax_loss.set_xlabel("epoch")
     ax_loss.set_ylabel("training cross-entropy")
     ax_acc.set_xlabel("epoch")
@@ -99,7 +102,10 @@ def write_reports(out: Path, results: dict[str, dict[str, CvResult]], activities
             cm = np.asarray(mt["confusion"])
             _csv(out / f"confusion_{m}_{k}.csv", ["true \\ predicted", *acts],
                  [[a, *map(int, cm[i])] for i, a in enumerate(acts)])
-            title = f"{m}, {k} folds: accuracy {mt['accuracy_mean']:.2%} +- {mt['accuracy_std']:.2%}"
+            # the figure may be copied alone: it says what +- is, and that random folds flatter
+            flatters = "; overlapping windows in train and test flatter it" if k == "random" else ""
+            title = (f"{m}, {k} folds: accuracy {mt['accuracy_mean']:.2%} +- {mt['accuracy_std']:.2%} "
+                     f"(mean +- sd over {len(mt['fold_accuracy'])} folds{flatters})")
             _plot_confusion(cm, acts, title, out / f"confusion_{m}_{k}.png")
             _plot_curves(r, f"{m}, {k} folds", out / f"curves_{m}_{k}.png")
     _csv(out / "summary.csv", ["modality", "split", "accuracy_mean", "accuracy_std", "macro_f1", "n_windows",

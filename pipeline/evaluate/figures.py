@@ -14,11 +14,14 @@ FEW_EPISODES = 10
 make a bar as tall as a thousand do, and its sd is missing or meaningless."""
 
 
-def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | None = None) -> Path:
+def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | None = None,
+              reading: str | None = None) -> Path:
     """Like the paper's Fig. 4: per activity, one bar per P2 action, three panels; ``steps_m``
-    (``[sim] last_steps_m``) names each action by its size in the legend. Frequencies carry
-    their Wilson interval; the distance and probability bars of an action taken in fewer than
-    :data:`FEW_EPISODES` episodes are hatched."""
+    (``[sim] last_steps_m``) names each action by its size in the legend; ``reading`` (the
+    ``r2_form`` P2 was trained under) goes in the title, so a copied figure still says it.
+    Frequencies carry their Wilson interval; the bars of an action taken in fewer than
+    :data:`FEW_EPISODES` episodes are hatched. The steps are ordered sizes, so their colours
+    run along one ordered (colour-blind safe) scale."""
     data = fig4[fig4["activity"] != "All"]
     acts = list(dict.fromkeys(data["activity"]))
     fig, axes = plotting.subplots(1, 3, figsize=(13, 3.6))
@@ -34,15 +37,18 @@ def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | Non
         # clipped: at 0% or 100% the interval's edge and the share differ by a rounding step
         ci = np.clip(np.nan_to_num([freq - sub["freq_pct_lo"].to_numpy(float),
                                     sub["freq_pct_hi"].to_numpy(float) - freq]), 0.0, None)
-        bars = axes[0].bar(off, freq, width, label=label, yerr=ci, capsize=2, error_kw={"lw": 0.7})
-        color = bars.patches[0].get_facecolor()
+        color = plotting.ordered_color(a, len(actions))
+        bars = axes[0].bar(off, freq, width, label=label, yerr=ci, capsize=2, error_kw={"lw": 0.7},
+                           color=color)
         episodes = sub["episodes"].fillna(0).to_numpy()
         thin = (episodes > 0) & (episodes < FEW_EPISODES)  # 0 episodes: no bar to hatch
         thin_any |= bool(thin.any())
+        drawn_all = [bars]
         for ax, col, err in ((axes[1], "mean_distance_m", sub["sd_distance_m"].fillna(0)),
                              (axes[2], "mean_pred_prob", None)):
-            drawn = ax.bar(off, sub[col], width, yerr=err, capsize=2 if err is not None else 0,
-                           color=color)
+            drawn_all.append(ax.bar(off, sub[col], width, yerr=err, capsize=2 if err is not None else 0,
+                                    color=color))
+        for drawn in drawn_all:
             for patch, few in zip(drawn.patches, thin, strict=True):
                 if few:
                     patch.set_alpha(0.35)
@@ -56,33 +62,28 @@ def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | Non
                "P2's action (0 = stay; [sim] last_steps_m gives the sizes)",
                fontsize=8, loc="lower center", ncol=len(labels), bbox_to_anchor=(0.5, -0.12))
     note = f"; hatched: fewer than {FEW_EPISODES} episodes" if thin_any else ""
-    fig.suptitle(f"P2's last step per activity (successful episodes{note})")
+    trained = f"; P2 trained with r2_form = {reading}" if reading else ""
+    fig.suptitle(f"P2's last step per activity (successful episodes{note}{trained})", y=1.04)
     return plotting.save(fig, target)
 
 
-def plot_proxemics(prox: pd.DataFrame, reasons: pd.DataFrame, target: Path) -> Path:
-    """Share of steps per proxemic zone, and how episodes ended, per activity (P1+P2)."""
-    fig, axes = plotting.subplots(1, 2, figsize=(12, 3.8))
+def plot_proxemics(prox: pd.DataFrame, target: Path) -> Path:
+    """Share of steps per proxemic zone, per activity (P1+P2): zones from near to far along one
+    ordered colour scale, the legend in the stacks' order. (The end reasons are a table: a few
+    failures in 9,000 do not show in a 100% stack.)"""
+    fig, ax = plotting.subplots(1, 1, figsize=(8, 3.8))
     labels = list(prox["activity"])
     bottom = np.zeros(len(labels))
-    for zone, (lo, hi) in ZONES_M.items():
+    for i, (zone, (lo, hi)) in enumerate(ZONES_M.items()):
         v = prox[f"share_{zone}_pct"].to_numpy(float)
         edge = f"{lo:g}-{hi:g} m" if np.isfinite(hi) else f"> {lo:g} m"
-        axes[0].bar(labels, v, bottom=bottom, label=f"{zone} ({edge})")
+        ax.bar(labels, v, bottom=bottom, label=f"{zone} ({edge})", color=plotting.ordered_color(i, len(ZONES_M)))
         bottom += np.nan_to_num(v)
-    axes[0].set_ylabel("share of steps (%)")
-    # beside the bars, not on them: the stacks reach 100%
-    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    axes[0].set_title("Where the robot stood (P1+P2)")
-    sub = reasons[reasons["system"] == "P1+P2"]
-    bottom = np.zeros(len(sub))
-    for col in [c for c in sub.columns if c.endswith("_pct") and not c.endswith(("_lo", "_hi"))]:
-        v = sub[col].to_numpy(float)
-        axes[1].bar(list(sub["activity"]), v, bottom=bottom, label=col[: -len("_pct")])
-        bottom += np.nan_to_num(v)
-    axes[1].set_ylabel("episodes (%)")
-    axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    axes[1].set_title("End reasons (P1+P2)")
+    ax.set_ylabel("share of steps (%)")
+    # beside the bars, not on them: the stacks reach 100%; top to bottom as the stack
+    handles, names = ax.get_legend_handles_labels()
+    ax.legend(handles[::-1], names[::-1], fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    ax.set_title("Where the robot stood (P1+P2)")
     fig.tight_layout()
     return plotting.save(fig, target)
 
@@ -118,25 +119,34 @@ def plot_trajectories(examples: list[dict], *, sim_cfg, user_model, target: Path
         rs, lsh = o[2:4], o[4:6]
         centre = (rs + lsh) / 2
         step = 0.0 if ex["p2_action"] is None else float(sim_cfg.last_steps_m[ex["p2_action"]])
-        path = robot_path(ex["p1_actions"], step, actions=sim_cfg.actions)
+        # P1's path and P2's step drawn apart: where P1 handed over is what the report is about
+        path = robot_path(ex["p1_actions"], 0.0, actions=sim_cfg.actions)
+        whole = robot_path(ex["p1_actions"], step, actions=sim_cfg.actions)
         lo, hi = user_model.activities[ex["activity"]].stopping_range_m
         theta = np.linspace(0, 2 * np.pi, 200)
         ring = np.concatenate([np.c_[hi * np.cos(theta), hi * np.sin(theta)],
                                np.c_[lo * np.cos(theta[::-1]), lo * np.sin(theta[::-1])]])
         ax.fill(centre[0] + ring[:, 0], centre[1] + ring[:, 1], color="orange", alpha=0.3, lw=0,
-                label="stopping range")
-        ax.plot(path[:, 0], path[:, 1], "k--", marker=".", label="robot path")
+                label="stopping range (inside it: too close)")
+        ax.plot(path[:, 0], path[:, 1], "k--", marker=".", label="P1's path")
         ax.plot(*path[0], "bs", label="robot start")
+        ax.plot(*path[-1], "kD", markersize=5, label="P1 hands over")
+        if step > 0:
+            ax.plot(whole[-2:, 0], whole[-2:, 1], "-", color="tab:green", lw=2.5, label="P2's last step")
         ax.plot([rs[0], lsh[0]], [rs[1], lsh[1]], "r-", lw=3, label="shoulders")
         side = lsh - rs
         facing = np.array([side[1], -side[0]]) / max(np.linalg.norm(side), 1e-9)
         ax.annotate("", centre + 0.5 * facing, centre, arrowprops={"arrowstyle": "->", "color": "r"})
         ax.plot([], [], "r", marker=r"$\rightarrow$", ls="none", markersize=10, label="user's facing")
         ax.set_aspect("equal")
-        ax.set_xlabel("x, ahead of the robot's start (m)", fontsize=8)
-        ax.set_ylabel("y, to its left (m)", fontsize=8)
-        ax.set_title(f"{ex['activity']}: {ex['end_reason']}", fontsize=10)
-    axes.flat[0].legend(fontsize=7, loc="best")
-    fig.suptitle("Example test episodes (P1 then P2), robot starting at (0, 0) facing +x")
+        ax.set_xlabel("x, ahead of the robot's start (m)", fontsize=9)
+        ax.set_ylabel("y, to its left (m)", fontsize=9)
+        p2 = f", P2 step {step:g} m" if ex["p2_action"] is not None else ""
+        ax.set_title(f"{ex['activity']}: {ex['end_reason']}{p2}", fontsize=10)
+    # below the panels: inside one it covered that episode's path
+    handles, names = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, names, fontsize=9, loc="lower center", ncol=4, bbox_to_anchor=(0.5, -0.06))
+    fig.suptitle("The first successful test episode of each activity (a failure where none "
+                 "succeeded): P1, then P2's step; robot starting at (0, 0) facing +x")
     fig.tight_layout(rect=(0, 0, 1, 0.96))  # the axis labels must not run into the next row's titles
     return plotting.save(fig, target)

@@ -102,11 +102,10 @@ def write_report(
 
     figs: dict[str, Path] = {}
     if "fig4" in cfg.figures:
-        figs["fig4"] = figures.plot_fig4(built["fig4"], figures_dir(paths) / "fig4.png", last_steps_m)
+        figs["fig4"] = figures.plot_fig4(built["fig4"], figures_dir(paths) / "fig4.png", last_steps_m,
+                                         reading=next(iter(readings or {}), None))
     if "proxemics" in cfg.figures:
-        figs["proxemics"] = figures.plot_proxemics(
-            built["proxemics"], built["end_reasons"], figures_dir(paths) / "proxemics.png"
-        )
+        figs["proxemics"] = figures.plot_proxemics(built["proxemics"], figures_dir(paths) / "proxemics.png")
     if trajectory_figure is not None and "trajectories" in cfg.figures:
         figs["trajectories"] = trajectory_figure
     read: dict[str, pd.DataFrame] = {}
@@ -117,7 +116,7 @@ def write_report(
         if "fig4" in cfg.figures:
             for form in list(readings)[1:]:  # the first is this run's default: Fig. 4 above
                 figs[f"fig4_{form}"] = figures.plot_fig4(
-                    read[f"fig4_{form}"], figures_dir(paths) / f"fig4_{form}.png", last_steps_m)
+                    read[f"fig4_{form}"], figures_dir(paths) / f"fig4_{form}.png", last_steps_m, reading=form)
     files += list(figs.values())
 
     text = render(built, head, cfg=cfg, paths=paths, figs=figs, readings=read, recognizers=recognizers)
@@ -304,10 +303,12 @@ def _readings(read: dict[str, pd.DataFrame], figs: dict[str, Path], paths: Paths
         if f"fig4_{form}" in figs:
             lines += [f"![Fig. 4, {form}]({_rel(figs[f'fig4_{form}'], paths)})", ""]
         lines += [md_table(read[f"fig4_{form}"]), ""]
+    study = paths.reports / "sweep" / "paper-readings" / "summary.md"
+    where = ("[reports/sweep/paper-readings/summary.md](sweep/paper-readings/summary.md)" if study.is_file()
+             else "reports/sweep/paper-readings/summary.md (not run in this folder yet)")  # no dead link
     lines += ["### More readings, and seeds", "",
               "Each form with other failure rewards, both start distributions and both view checks, "
-              "three policy seeds each: `approach-rl sweep --study paper-readings` writes "
-              "[reports/sweep/paper-readings/summary.md](sweep/paper-readings/summary.md) (once run); "
+              f"three policy seeds each: `approach-rl sweep --study paper-readings` writes {where}; "
               "its result on the demo data is in approach-rl's source tree, docs/study-paper-readings.md.", ""]
     return lines
 

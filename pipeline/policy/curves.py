@@ -27,13 +27,30 @@ def write_csv(curve: list[dict[str, float]], target: Path) -> Path:
     return target
 
 
-def write_png(curve: list[dict[str, float]], target: Path, title: str) -> Path:
+def write_png(curve: list[dict[str, float]], target: Path, title: str,
+              paper_success: float | None = None) -> Path:
+    """The curves, one panel each; the success panel also draws the running mean over every
+    training episode so far (the paper's count, the headline's training figure) and, given
+    ``paper_success`` (a fraction), the paper's figure for that count."""
     # a panel whose curve cannot move says nothing (P2's episodes are one step long)
     panels = [(k, label) for k, label in PANELS if len({r[k] for r in curve}) > 1 or k != "mean_length"]
-    fig, axes = plotting.subplots(1, len(panels), figsize=(4 * len(panels), 3.2))
+    # two by two where there are four: four in a row came out ~1,760 px wide, its text
+    # unreadable once a report scales it to a page
+    cols = 2 if len(panels) == 4 else len(panels)
+    fig, axes = plotting.subplots(len(panels) // cols, cols, figsize=(4 * cols, 3.2 * (len(panels) // cols)),
+                                  squeeze=False)
     x = [r["episodes"] for r in curve]
-    for ax, (key, label) in zip(axes, panels, strict=True):
-        ax.plot(x, [r[key] for r in curve], lw=1.2)
+    for ax, (key, label) in zip(axes.flat, panels, strict=True):
+        ax.plot(x, [r[key] for r in curve], lw=1.2, label="per update")
+        if key == "success_rate":
+            running = [sum(r["success_rate"] for r in curve[:i + 1]) / (i + 1) for i in range(len(curve))]
+            ax.plot(x, running, lw=1.0, ls="--", color="black", label="mean so far (the paper's count)")
+            if paper_success is not None:
+                ax.axhline(paper_success, ls=":", color="tab:red", lw=1.0,
+                           label=f"paper: {paper_success:.2%} over its training episodes")
+            ax.legend(fontsize=7, loc="lower right")
+            if any(r.get("epsilon", 0) > 0 for r in curve):
+                label = "success rate (training episodes, exploring)"
         ax.set_xlabel("episodes")
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))  # 1e6, not 1000000 run together
         ax.xaxis.get_major_locator().set_params(nbins=5)

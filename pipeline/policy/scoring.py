@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 from approach_rl import ACTIVITIES
+from approach_rl.evaluate import paper, tables
 from approach_rl.evaluate import rollout as test_episodes
-from approach_rl.evaluate import tables
 from approach_rl.evaluate.config import EvaluateConfig
 from approach_rl.policy.config import PolicyConfig
 from approach_rl.policy.net import PolicyNet
@@ -110,3 +110,11 @@ def headline(which: str, m: dict[str, Any], stage: str = "") -> str:
             f"{m['best_constant_mean_reward']:.4f}, oracle {m['oracle_mean_reward']:.4f}): "
             f"share of that gap closed {m['p2_share_best_constant_to_oracle']:.3f}, "
             f"of lookup-to-Bayes {m['p2_share_lookup_to_bayes']:.3f}")
+
+
+def paper_training_success(which: str) -> float | None:
+    """The paper's success over its training episodes, a fraction (P1: 82.11%, Sect. 4.2); it
+    gives none for P2."""
+    if which != "p1":
+        return None
+    return paper.load()["text"]["p1_final_training_success_rate_pct"] / 100.0

@@ -125,7 +125,8 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
             curves.write_png(result.curve, rep / f"{stem}_curves.png",
                              f"{which.upper()} REINFORCE ({world.sim_config.r2_form} r2), "
                              f"seed {seed_cfg.seed}" if which == "p2" else
-                             f"P1 REINFORCE, seed {seed_cfg.seed}")
+                             f"P1 REINFORCE, seed {seed_cfg.seed}",
+                             paper_success=scoring.paper_training_success(which))
             curves.write_tensorboard(result.curve, rep / "tensorboard" / f"{stem}_seed{seed_cfg.seed}")
         _checkpoint(paths, stem, seed_cfg.seed).unlink(missing_ok=True)
     atomic.write_json(rep / f"{stem}_test.json", first)

@@ -63,7 +63,10 @@ def effects(per_seed: list[dict[str, Any]], swept: list[str], target: Path) -> P
             if i == 0:
                 ax.set_title(key, fontsize=8)
             ax.tick_params(axis="y", labelsize=7)
-    fig.suptitle("Effect of each swept key (mean and 95% CI over the other keys and seeds; grey: each run)",
-                 fontsize=9)
+    # a marginal view: where keys go together ([[cases]]), one key's column shows the other's
+    # effect too, and the bar is a spread over unlike variants, not a sampling interval
+    fig.suptitle("Mean over the runs with each value of a swept key (grey: each run; bar: t interval over "
+                 "those runs, a spread over variants).\nKeys swept together ([[cases]]) show each "
+                 "other's effect: read the summary table for the cells", fontsize=9)
     fig.tight_layout()
     return plotting.save(fig, target, dpi=120)
