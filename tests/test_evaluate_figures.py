@@ -80,3 +80,18 @@ def test_trajectories_draw_p2s_step_apart_from_p1s_path(monkeypatch, tmp_path):
     assert np.allclose(lines["P1's path"].get_xdata()[-1], 1.6)  # four 0.4 m moves
     assert np.allclose(lines["P2's last step"].get_xdata(), [1.6, 2.5])  # then 0.9 m
     assert "P2 step 0.9 m" in ax.get_title()
+
+
+def test_table4_figure_puts_rows_on_the_change_from_always_staying(monkeypatch, tmp_path):
+    from _fake_episodes import fake_episodes
+    from approach_rl.evaluate import tables
+
+    seen = {}
+    monkeypatch.setattr(plotting, "save", lambda fig, target, **_: seen.setdefault("fig", fig) and target)
+    t4 = tables.table4(fake_episodes(200))
+    figures.plot_table4(t4, tmp_path / "t4.png")
+    ax = seen["fig"].axes[0]
+    texts = {t.get_text().split(" (")[0]: t.xy for t in ax.texts}  # the annotated point
+    assert set(t4["last_step"].astype(str)) <= set(texts)  # every row named
+    assert texts["0"][0] == 0.0  # always staying is the origin of the distance axis
+    assert "paper 0" in texts and texts["paper 0"][0] == 0.0  # the paper's rows from its own row 0

@@ -7,7 +7,7 @@ from typing import Annotated
 
 from approach_rl.config import Episodes, In, NonNegInt, PosInt, WorldSeed, check_fields
 
-FIGURES: tuple[str, ...] = ("trajectories", "fig4", "proxemics", "training_curves", "confusion")
+FIGURES: tuple[str, ...] = ("trajectories", "fig4", "table4", "proxemics", "training_curves", "confusion")
 """Every figure the report can hold (``EvaluateConfig.figures`` picks among them)."""
 
 

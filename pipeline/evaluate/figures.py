@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from approach_rl import plotting
+from approach_rl.evaluate.markdown import percent
 from approach_rl.evaluate.schema import ZONES_M
 
 FEW_EPISODES = 10
@@ -64,6 +65,44 @@ def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | Non
     note = f"; hatched: fewer than {FEW_EPISODES} episodes" if thin_any else ""
     trained = f"; P2 trained with r2_form = {reading}" if reading else ""
     fig.suptitle(f"P2's last step per activity (successful episodes{note}{trained})", y=1.04)
+    return plotting.save(fig, target)
+
+
+def plot_table4(t4: pd.DataFrame, target: Path) -> Path:
+    """Table 4 as the trade-off the paper argues (Sect. 4.4): each last-step method's mean final
+    distance, as its change from always staying (row ``0``), against its mean disengagement,
+    with their 95% intervals; each point names the method and the share of its last steps that
+    succeeded. The paper's rows are hollow, on the same change-from-row-0 basis: its row 0 ends
+    at another distance than its Table 3's P1, so only the changes compare."""
+    fig, ax = plotting.subplots(1, 1, figsize=(8, 5))
+    rows = t4.set_index(t4["last_step"].astype(str))
+    base, paper_base = rows.loc["0", "mean_distance_m"], rows.loc["0"].get("paper_mean_distance_m")
+    placed: list[tuple[float, float]] = []
+    for name, r in rows.iterrows():
+        dx = r["mean_distance_m"] - base
+        ax.errorbar(dx, r["mean_disengagement"], fmt="o", color="tab:blue", ms=5, capsize=2, lw=0.8,
+                    xerr=[[r["mean_distance_m"] - r["mean_distance_m_lo"]], [r["mean_distance_m_hi"] - r["mean_distance_m"]]],
+                    yerr=[[r["mean_disengagement"] - r["mean_disengagement_lo"]],
+                          [r["mean_disengagement_hi"] - r["mean_disengagement"]]])
+        # rows that end alike (Bayes and Oracle, P2 beside them) would print over each other:
+        # each label near an earlier point goes one line lower
+        near = sum(abs(dx - x) < 0.06 and abs(r["mean_disengagement"] - y) < 0.008 for x, y in placed)
+        placed.append((dx, r["mean_disengagement"]))
+        ax.annotate(f"{name} ({percent(r['last_step_success_rate_pct'])}%)", (dx, r["mean_disengagement"]),
+                    fontsize=8, xytext=(4, 4 - 10 * near), textcoords="offset points")
+        if pd.notna(r.get("paper_mean_distance_m")) and pd.notna(paper_base):
+            px = r["paper_mean_distance_m"] - paper_base
+            ax.plot(px, r["paper_mean_disengagement"], "o", mfc="none", color="tab:red", ms=6)
+            ax.annotate(f"paper {name}", (px, r["paper_mean_disengagement"]), fontsize=7, color="tab:red",
+                        xytext=(4, -10), textcoords="offset points")
+    ax.plot([], [], "o", color="tab:blue", label="ours, 95% CI (last-step success in brackets)")
+    ax.plot([], [], "o", mfc="none", color="tab:red", label="the paper's Table 4")
+    ax.axvline(0.0, color="grey", lw=0.6, ls=":")
+    ax.set_xlabel("mean final distance minus always staying's (m): left is closer")
+    ax.set_ylabel("mean disengagement (higher: the user less drawn to the robot)")
+    ax.set_title("Table 4: how close each last step ends against how little it distracts", fontsize=10)
+    ax.legend(fontsize=8, loc="lower left")
+    ax.grid(alpha=0.3)
     return plotting.save(fig, target)
 
 

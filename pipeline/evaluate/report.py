@@ -104,6 +104,8 @@ def write_report(
     if "fig4" in cfg.figures:
         figs["fig4"] = figures.plot_fig4(built["fig4"], figures_dir(paths) / "fig4.png", last_steps_m,
                                          reading=next(iter(readings or {}), None))
+    if "table4" in cfg.figures:
+        figs["table4"] = figures.plot_table4(built["table4"], figures_dir(paths) / "table4.png")
     if "proxemics" in cfg.figures:
         figs["proxemics"] = figures.plot_proxemics(built["proxemics"], figures_dir(paths) / "proxemics.png")
     if trajectory_figure is not None and "trajectories" in cfg.figures:
@@ -239,6 +241,10 @@ def render(
         "",
         md_table(built["table4"]),
         "",
+        *([f"![Table 4 as a trade-off]({_rel(figs['table4'], paths)})", "",
+           "The same rows as a picture: left is closer than always staying, up is a less distracted "
+           "user; the paper's rows hollow, their distances also from the paper's row `0`.", ""]
+          if "table4" in figs else []),
         "## Fig. 4: P2's choices per activity",
         "",
         "Over P1+P2's successful episodes: how often P2 chose each last step, the mean final "
