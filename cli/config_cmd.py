@@ -18,9 +18,8 @@ COMMAND_KWARGS = {"epilog": "Every stage reads its own table; unknown keys are e
 
 @friendly_errors
 def command(
-    out: Annotated[Path, typer.Option("--out", "-o", help="Where to write the file.")] = Path(
-        "approach-rl.toml"
-    ),
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Where to write the file (default: "
+                                              "approach-rl.toml).", show_default=False)] = None,
     show: Annotated[bool, flag("--show", help="Print it instead of writing it.")] = False,
     force: Annotated[bool, flag("--force", "-f", help="Overwrite an existing file.")] = False,
 ) -> None:
@@ -30,8 +29,9 @@ def command(
     only P2 and what follows; `approach-rl config --show | less` to read it.
     """
     text = config.template(Settings())
-    if show and out != Path("approach-rl.toml"):
+    if show and out is not None:
         raise ConfigError("config: --show prints the file and --out writes it: give one of them")
+    out = out if out is not None else Path("approach-rl.toml")
     if show:
         typer.echo(text, nl=False)  # plain: rich would wrap long comment lines
         return

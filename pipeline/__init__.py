@@ -15,6 +15,12 @@ __version__ = "0.1.0"
 ACTIVITIES: tuple[str, ...] = ("PC", "Phone", "TV", "Coffee", "Iron", "Couch")
 """The paper's six activities of daily living, in the order used for probability vectors."""
 
+
+def paper_activities(names: tuple[str, ...] | list[str]) -> bool:
+    """Whether ``names`` are the paper's six in its order (case aside): the simulation reads
+    activities by position, its stopping ranges and Tables 1-2 are theirs."""
+    return [str(a).lower() for a in names] == [a.lower() for a in ACTIVITIES]
+
 PAPER_CITATION = (
     "L. Raggioli, F. A. D'Asaro, S. Rossi, \"Deep Reinforcement Learning for Robotic Approaching "
     "Behavior Influenced by User Activity and Disengagement\", International Journal of Social "

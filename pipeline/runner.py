@@ -14,7 +14,18 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from approach_rl import ACTIVITIES, ar, config, evaluate, ingest, policy, settings, stages, synth
+from approach_rl import (
+    ACTIVITIES,
+    ar,
+    config,
+    evaluate,
+    ingest,
+    paper_activities,
+    policy,
+    settings,
+    stages,
+    synth,
+)
 from approach_rl.console import console, info
 from approach_rl.errors import ApproachRLError, InputError, MissingArtifactError
 from approach_rl.evaluate.markdown import number, percent
@@ -153,10 +164,20 @@ def _check_train_ar_if_due(cfg: Settings, paths: Paths, force: bool, until: str 
         check_demo_folds(cfg, paths)
 
 
+def check_up_front(cfg: Settings, paths: Paths, until: str | None) -> None:
+    """What a sweep's driver checks of each variant before any runs, as ``run`` checks them:
+    the simulation's activities and the demo's folds (not the machine: the workers may have
+    the GPU the driver lacks)."""
+    if reaches(until, "train-policy p1"):
+        check_paper_activities(cfg)
+    if reaches(until, ar.STAGE.name):
+        check_demo_folds(cfg, paths)
+
+
 def check_paper_activities(cfg: Settings) -> None:
     """The simulation models the paper's six activities (their stopping ranges, Tables 1-2):
     a run that will reach it with others is refused before ingest, not after train-ar."""
-    if [a.lower() for a in cfg.ingest.activities] != [a.lower() for a in ACTIVITIES]:
+    if not paper_activities(cfg.ingest.activities):
         raise config.bad("ingest.activities", list(cfg.ingest.activities),
                          f"the paper's six ({', '.join(ACTIVITIES)}) for the simulation's stages; "
                          "`approach-rl run --until train-ar` trains recognizers of any activities")

@@ -88,8 +88,9 @@ def test_table4_figure_puts_rows_on_the_change_from_always_staying(monkeypatch, 
 
     seen = {}
     monkeypatch.setattr(plotting, "save", lambda fig, target, **_: seen.setdefault("fig", fig) and target)
-    t4 = tables.table4(fake_episodes(200))
-    figures.plot_table4(t4, tmp_path / "t4.png")
+    df = fake_episodes(200)
+    t4 = tables.table4(df)
+    figures.plot_table4(t4, df, tmp_path / "t4.png")
     ax = seen["fig"].axes[0]
     texts = {t.get_text().split(" (")[0]: t.xy for t in ax.texts}  # the annotated point
     assert set(t4["last_step"].astype(str)) <= set(texts)  # every row named

@@ -227,3 +227,12 @@ def test_lookup_by_distance_band_is_at_least_the_lookup_and_reads_the_distance(e
     r = tables.table4(episodes).set_index("last_step")["mean_reward"]
     assert head["p2_share_lookup_distance_to_bayes"] == pytest.approx(
         (r["P2"] - r["Lookup+d"]) / (r["Bayes"] - r["Lookup+d"]))
+
+
+def test_a_per_episode_table_from_before_lookup_d_still_makes_the_tables(episodes):
+    # methods_in listed every method of today, so an older episodes.csv stopped on a KeyError
+    old = episodes.drop(columns=[c for c in episodes if c.startswith("ls_lookup_d_")])
+    t4 = tables.table4(old)
+    assert "Lookup+d" not in set(t4["last_step"]) and "Lookup" in set(t4["last_step"])
+    head = tables.headline(old)
+    assert np.isnan(head["p2_share_lookup_distance_to_bayes"]) and np.isfinite(head["p2_share_lookup_to_bayes"])

@@ -90,3 +90,9 @@ def test_thread_count_and_checkpoint_interval_do_not_stale_a_policy(tmp_path):
                         paths, which="p1").config
     assert base == other
     assert policy.spec(settings.load(None, policy={"p1": {"lr": 0.02}}), paths, which="p1").config != base
+
+
+def test_config_show_with_the_default_out_named_is_refused_too(in_tmp):
+    r = cli.invoke(app, ["config", "--show", "-o", "approach-rl.toml"])
+    assert r.exit_code == 2 and "give one of them" in r.output
+    assert cli.invoke(app, ["config"]).exit_code == 0 and (in_tmp / "approach-rl.toml").exists()

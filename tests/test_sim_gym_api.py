@@ -48,12 +48,14 @@ def test_info_is_arrays_only_so_gymnasiums_info_wrappers_work():
     env = gym.wrappers.vector.DictInfoToList(ApproachVectorEnv(8))
     env.reset(seed=0)
     ended = 0
+    assert env.unwrapped.final_state is None  # nothing has ended yet
     for _ in range(60):
         _, _, term, trunc, infos = env.step(np.zeros(8, dtype=np.int64))
         ended += int((term | trunc).sum())
         assert len(infos) == 8
+        # the ended rows' states of this step, or None: never an earlier step's
+        assert (env.unwrapped.final_state is not None) == bool((term | trunc).any())
     assert ended  # the wrapper met steps where episodes ended
-    assert env.unwrapped.final_state is not None
 
 
 def test_unsupported_options_and_render_modes_are_refused():
@@ -75,7 +77,7 @@ def test_keep_activity_false_holds_for_the_resets_episodes_only():
     assert later - {2}  # the auto-resets drew their own
 
 
-def test_last_step_make_vec_takes_the_registered_limit():
+def test_last_step_make_vec_accepts_max_episode_steps():
     env = gym.make_vec("approach_rl/LastStep-v0", num_envs=2, vectorization_mode="vector_entry_point",
                        max_episode_steps=5)
     obs, _ = env.reset(seed=0)
@@ -102,3 +104,16 @@ def test_sb3_rows_carry_step_info_and_per_row_activities():
     venv.set_options([{"activity": 0}, {}, {}])
     with pytest.raises(ValueError, match="give every row an activity, or none"):
         venv.reset()
+
+
+def test_a_refused_reset_leaves_the_env_as_it_was():
+    # the seeds and episode counters used to change before the options were checked
+    a, b = ApproachVectorEnv(3), ApproachVectorEnv(3)
+    for env in (a, b):
+        env.reset(seed=0)
+        _steps(env, 3)
+    with pytest.raises(ValueError, match="reset_mask"):
+        a.reset(seed=5, options={"reset_mask": np.ones(3, dtype=bool)})
+    with pytest.raises(ValueError, match="activity must be in 0..5"):
+        a.reset(seed=5, options={"activity": 9})
+    assert np.array_equal(a.reset()[0], b.reset()[0])

@@ -108,3 +108,11 @@ def test_summary_of_list_valued_axes_rates_and_failed_rows(tmp_path):
     md = (out / "s" / "summary.md").read_text()
     assert "99.95" in md and "| 100.0 |" not in md
     assert md.count("[report](") == 1  # the failed variant links no report (it may be an old one)
+
+
+def test_a_variant_whose_activities_the_simulation_cannot_model_is_refused_up_front(in_tmp):
+    # run refused it before ingest; a sweep ran synth, ingest and train-ar in every variant first
+    seven = '["PC","Phone","TV","Coffee","Iron","Couch","Walk"]'
+    r = cli.invoke(app, ["sweep", "--set", f"ingest.activities={seven}", "--set", "sim.r2_form=literal"])
+    assert r.exit_code == 2 and "[ingest] activities = " in r.output, r.output
+    assert not (in_tmp / "runs").exists()

@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 from approach_rl import plotting
 from approach_rl.evaluate.markdown import percent
-from approach_rl.evaluate.schema import ZONES_M
+from approach_rl.evaluate.schema import ZONES_M, ls
+from approach_rl.stats import mean_ci
 
 FEW_EPISODES = 10
 """Fig. 4 draws a mean over fewer episodes than this hatched and pale: one or two episodes
@@ -68,22 +69,25 @@ def plot_fig4(fig4: pd.DataFrame, target: Path, steps_m: tuple[float, ...] | Non
     return plotting.save(fig, target)
 
 
-def plot_table4(t4: pd.DataFrame, target: Path) -> Path:
+def plot_table4(t4: pd.DataFrame, episodes: pd.DataFrame, target: Path, level: float = 0.95) -> Path:
     """Table 4 as the trade-off the paper argues (Sect. 4.4): each last-step method's mean final
-    distance, as its change from always staying (row ``0``), against its mean disengagement,
-    with their 95% intervals; each point names the method and the share of its last steps that
-    succeeded. The paper's rows are hollow, on the same change-from-row-0 basis: its row 0 ends
-    at another distance than its Table 3's P1, so only the changes compare."""
+    distance, as its change from always staying (row ``0``), against its mean disengagement;
+    the distance interval is the paired one (every method steps from the same hand-overs), the
+    disengagement one the table's. Each point names the method and the share of its last steps
+    that succeeded. The paper's rows are hollow, on the same change-from-row-0 basis: its row 0
+    ends at another distance than its Table 3's P1, so only the changes compare."""
     fig, ax = plotting.subplots(1, 1, figsize=(8, 5))
     rows = t4.set_index(t4["last_step"].astype(str))
-    base, paper_base = rows.loc["0", "mean_distance_m"], rows.loc["0"].get("paper_mean_distance_m")
+    paper_base = rows.loc["0"].get("paper_mean_distance_m")
+    handed = episodes["p1_success"].to_numpy(bool)
+    stay = episodes[ls("0", "distance_m")].to_numpy(float)[handed]
     placed: list[tuple[float, float]] = []
     for name, r in rows.iterrows():
-        dx = r["mean_distance_m"] - base
+        dx, lo, hi = mean_ci(episodes[ls(name, "distance_m")].to_numpy(float)[handed] - stay, level)
+        xerr = None if not np.isfinite(lo) or hi - lo == 0 else [[dx - lo], [hi - dx]]  # row 0: exactly 0
         ax.errorbar(dx, r["mean_disengagement"], fmt="o", color="tab:blue", ms=5, capsize=2, lw=0.8,
-                    xerr=[[r["mean_distance_m"] - r["mean_distance_m_lo"]], [r["mean_distance_m_hi"] - r["mean_distance_m"]]],
-                    yerr=[[r["mean_disengagement"] - r["mean_disengagement_lo"]],
-                          [r["mean_disengagement_hi"] - r["mean_disengagement"]]])
+                    xerr=xerr, yerr=[[r["mean_disengagement"] - r["mean_disengagement_lo"]],
+                                     [r["mean_disengagement_hi"] - r["mean_disengagement"]]])
         # rows that end alike (Bayes and Oracle, P2 beside them) would print over each other:
         # each label near an earlier point goes one line lower
         near = sum(abs(dx - x) < 0.06 and abs(r["mean_disengagement"] - y) < 0.008 for x, y in placed)
@@ -95,7 +99,7 @@ def plot_table4(t4: pd.DataFrame, target: Path) -> Path:
             ax.plot(px, r["paper_mean_disengagement"], "o", mfc="none", color="tab:red", ms=6)
             ax.annotate(f"paper {name}", (px, r["paper_mean_disengagement"]), fontsize=7, color="tab:red",
                         xytext=(4, -10), textcoords="offset points")
-    ax.plot([], [], "o", color="tab:blue", label="ours, 95% CI (last-step success in brackets)")
+    ax.plot([], [], "o", color="tab:blue", label="ours, 95% CI, paired in distance (last-step success in brackets)")
     ax.plot([], [], "o", mfc="none", color="tab:red", label="the paper's Table 4")
     ax.axvline(0.0, color="grey", lw=0.6, ls=":")
     ax.set_xlabel("mean final distance minus always staying's (m): left is closer")

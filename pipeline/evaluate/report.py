@@ -33,6 +33,7 @@ class Report:
     headline: dict[str, Any]
     files: list[Path] = field(default_factory=list)
 
+
 def _t4(built: dict[str, Any], row: str, col: str) -> float:
     """One cell of our Table 4."""
     t4 = built["table4"]
@@ -105,7 +106,7 @@ def write_report(
         figs["fig4"] = figures.plot_fig4(built["fig4"], figures_dir(paths) / "fig4.png", last_steps_m,
                                          reading=next(iter(readings or {}), None))
     if "table4" in cfg.figures:
-        figs["table4"] = figures.plot_table4(built["table4"], figures_dir(paths) / "table4.png")
+        figs["table4"] = figures.plot_table4(built["table4"], episodes, figures_dir(paths) / "table4.png", level)
     if "proxemics" in cfg.figures:
         figs["proxemics"] = figures.plot_proxemics(built["proxemics"], figures_dir(paths) / "proxemics.png")
     if trajectory_figure is not None and "trajectories" in cfg.figures:

@@ -117,12 +117,14 @@ def _with_lookup(df: pd.DataFrame, n_steps: int) -> pd.DataFrame:
     on the test hand-overs themselves, which can only flatter the baselines, not P2."""
     reward = np.stack([df[ls(str(j), "reward")].to_numpy(float) for j in range(n_steps)], axis=1)
     handed = df["p1_success"].to_numpy(bool)
-    pred = df["handover_predicted"].to_numpy(object).astype(str)
-    band = np.floor(df["p1_distance_m"].to_numpy(float) / LOOKUP_BAND_M).astype(np.int64)
+    pred = pd.factorize(df["handover_predicted"])[0].astype(np.int64)  # -1 where P1 failed
+    band = np.floor(np.nan_to_num(df["p1_distance_m"].to_numpy(float)) / LOOKUP_BAND_M).astype(np.int64)
     values = {fld: np.stack([df[ls(str(j), fld)].to_numpy(object) for j in range(n_steps)], axis=1)
               for fld in ("action", "end_reason", "success", "distance_m", "disengagement", "A", "reward")}
     cols = {}
-    for method, cell in (("Lookup", pred), ("Lookup+d", np.char.add(pred, "@" + band.astype(str)))):
+    # a cell per predicted activity, and per activity and band (codes, not strings: numpy 1.x
+    # has no str + str array loop)
+    for method, cell in (("Lookup", pred), ("Lookup+d", pred * (1 << 20) + band)):
         choice = np.full(len(df), -1, dtype=np.int64)
         for k in pd.unique(cell[handed]):
             rows = handed & (cell == k)

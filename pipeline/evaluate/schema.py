@@ -51,8 +51,9 @@ def constant_steps(df) -> int:
 
 
 def methods_in(df) -> list[str]:
-    """The last-step methods of a per-episode table."""
-    return last_step_methods(constant_steps(df))
+    """The last-step methods of a per-episode table: those whose columns it holds (one written
+    before a method existed, such as Lookup+d, has the others' tables still)."""
+    return [m for m in last_step_methods(constant_steps(df)) if ls(m, "action") in df.columns]
 
 
 LAST_STEP_FIELDS: tuple[str, ...] = (

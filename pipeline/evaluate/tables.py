@@ -158,8 +158,6 @@ TABLE3_METRICS: list[Metric] = [
 ]
 
 
-
-
 def table3(df: pd.DataFrame, level: float = 0.95,
            ranges_m: dict[str, tuple[float, float]] | None = None) -> pd.DataFrame:
     """Table 3: P1 alone against P1+P2, for all episodes and per activity.
@@ -208,7 +206,10 @@ def _paper_table4() -> dict[str, dict[str, Any]]:
 
 
 def _share(r: pd.Series, method: str, low: str, high: str) -> float:
-    """How much of the reward gap from method ``low`` to ``high`` ``method`` closes."""
+    """How much of the reward gap from method ``low`` to ``high`` ``method`` closes (nan where
+    the table lacks one: a per-episode table written before the method existed)."""
+    if not {method, low, high} <= set(r.index):
+        return np.nan
     gap = r[high] - r[low]
     return float((r[method] - r[low]) / gap) if gap > 0 else np.nan
 
@@ -346,7 +347,7 @@ def headline(df: pd.DataFrame, level: float = 0.95,
         "best_constant_last_step": best,
         "best_constant_mean_reward": float(r[best]),
         "lookup_mean_reward": float(r["Lookup"]),
-        "lookup_distance_mean_reward": float(r["Lookup+d"]),
+        "lookup_distance_mean_reward": float(r.get("Lookup+d", np.nan)),
         "bayes_mean_reward": float(r["Bayes"]),
         "oracle_mean_reward": float(r["Oracle"]),
         "p2_share_best_constant_to_oracle": _share(r, "P2", best, "Oracle"),
@@ -390,24 +391,24 @@ def readings(episodes: dict[str, pd.DataFrame], level: float = 0.95) -> dict[str
     t4 = {k: table4(df, level) for k, df in episodes.items()}
     f4 = {k: fig4(df, level) for k, df in episodes.items()}
     ref = next(iter(heads.values()))
-    rows = [("P1+P2 success rate, test (%; paper: Table 4, P2)", "p1p2_success_rate_pct", "paper_p1p2_test_success_rate_pct"),
-            ("Impact: successes where P2 moved closer (%)", "impact_pct", "paper_impact_pct"),
-            ("P2 brings successes closer by (m)", "p2_closer_m", "paper_p2_closer_m")]
-    summary = [{"figure": text, "paper": ref[ref_key], **{k: h[key] for k, h in heads.items()}}
-               for text, key, ref_key in rows]
-    summary.append({"figure": "P2 mean disengagement (Table 4)", "paper": paper.table_rows("table4")["P2"]["mean_disengagement"],
-                    **{k: float(t.set_index("last_step").loc["P2", "mean_disengagement"]) for k, t in t4.items()}})
+    # each row its own figure and decimals: rates to 2 (the paper's precision, and one failure in
+    # 9,000 shows), metres to 2, disengagement and shares to 3
+    rows = [("P1+P2 success rate, test (%; paper: Table 4, P2)", "p1p2_success_rate_pct", "paper_p1p2_test_success_rate_pct", 2),
+            ("Impact: successes where P2 moved closer (%)", "impact_pct", "paper_impact_pct", 2),
+            ("P2 brings successes closer by (m)", "p2_closer_m", "paper_p2_closer_m", 2)]
+    summary = [({"figure": text, "paper": ref[ref_key], **{k: h[key] for k, h in heads.items()}}, d)
+               for text, key, ref_key, d in rows]
+    summary.append(({"figure": "P2 mean disengagement (Table 4)", "paper": paper.table_rows("table4")["P2"]["mean_disengagement"],
+                     **{k: float(t.set_index("last_step").loc["P2", "mean_disengagement"]) for k, t in t4.items()}}, 3))
     for a in range(constant_steps(next(iter(episodes.values())))):
-        summary.append({"figure": f"P2 chose last step {a} (% of successes)", "paper": np.nan,
-                        **{k: float(f[(f["activity"] == "All") & (f["action"] == a)]["freq_pct"].iloc[0])
-                           for k, f in f4.items()}})
+        summary.append(({"figure": f"P2 chose last step {a} (% of successes)", "paper": np.nan,
+                         **{k: float(f[(f["activity"] == "All") & (f["action"] == a)]["freq_pct"].iloc[0])
+                            for k, f in f4.items()}}, 2))
     for text, key in (("P2's share of the gap from the best constant last step to the Oracle", "p2_share_best_constant_to_oracle"),
                       ("P2's share of the gap from the Lookup to the Bayes rule", "p2_share_lookup_to_bayes")):
-        summary.append({"figure": text, "paper": np.nan, **{k: h[key] for k, h in heads.items()}})
-    summary_df = pd.DataFrame(summary)
-    # each row its own figure: rates to 2 decimals (the paper's precision, and one failure in
-    # 9,000 shows), metres to 2, disengagement and shares to 3
-    summary_df.attrs["row_digits"] = [2, 2, 2, 3, *[2] * (len(summary) - 6), 3, 3]
+        summary.append(({"figure": text, "paper": np.nan, **{k: h[key] for k, h in heads.items()}}, 3))
+    summary_df = pd.DataFrame([row for row, _ in summary])
+    summary_df.attrs["row_digits"] = [d for _, d in summary]
     out = {"summary": summary_df,
            "table3": side_by_side({k: table3(df, level) for k, df in episodes.items()},
                                   "activity", READING_TABLE3),

@@ -135,9 +135,7 @@ EXPORTS: dict[str, tuple[str, str]] = {"p1": ("p1", "p1"), "p2": ("p2", "p2"),
 def _load(which: str, paths: Paths) -> tuple[Path, PolicyNet]:
     """The model ``which`` exports, checked: a P2 file copied over p1.pt would otherwise be
     exported as P1, four outputs a P1 driver reads as moves."""
-    if which not in EXPORTS:
-        raise errors.ConfigError(f"export: expected {', '.join(EXPORTS)}, got {which!r}")
-    stem, kind = EXPORTS[which]
+    stem, kind = EXPORTS[which]  # the name is checked by export, with every other
     source = paths.policy_model(stem)
     net = load_policy(source)
     held = net.meta.get("which")

@@ -124,7 +124,8 @@ class SimConfig:
     near_recording_m: PosFloat = 1.5
     """derive-ranges: the closer recording distance of disengagement.csv (Sect. 3.1)."""
     far_recording_m: PosFloat = 2.5
-    """derive-ranges: the farther recording distance; rows are split at the midpoint."""
+    """derive-ranges: the farther recording distance; a row within a quarter of the gap of one of
+    the two is that recording's, a row farther from both is refused."""
     user_model: dict[str, ActivityOverride] = field(default_factory=dict)
     """Per-activity edits applied on top of the derived user model (``[sim.user_model.PC]``)."""
 

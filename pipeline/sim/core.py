@@ -222,18 +222,26 @@ gives the same bits at any batch size)."""
     return np.sqrt(x * x + y * y)
 
 
+def fixed_activities(activity: np.ndarray | int | None, n: int) -> np.ndarray | None:
+    """``activity`` (an int or one per row) as ``n`` checked activity indices; None stays None
+    (each episode draws its own)."""
+    if activity is None:
+        return None
+    act = np.broadcast_to(np.asarray(activity, dtype=np.int64), (n,)).copy()
+    if act.size and (act.min() < 0 or act.max() >= N_ACT):
+        raise ValueError(f"activity must be in 0..{N_ACT - 1}, got {np.unique(act).tolist()}")
+    return act
+
+
 def start(world: World, keys: np.ndarray, activity: np.ndarray | int | None = None) -> tuple[Batch, np.ndarray, np.ndarray, np.ndarray]:
     """New episodes for ``keys``: the batch, its first observations, A(0) and disengagement(0)."""
     cfg = world.cfg
     keys = np.asarray(keys, dtype=np.uint64)
     n = len(keys)
     u_act, u_gap, u_bear, u_face = rng.uniforms16(rng.mix(keys, rng.RESET_COUNTER))
-    if activity is None:
+    act = fixed_activities(activity, n)
+    if act is None:
         act = np.minimum((u_act * N_ACT).astype(np.int64), N_ACT - 1)
-    else:
-        act = np.broadcast_to(np.asarray(activity, dtype=np.int64), (n,)).copy()
-        if act.size and (act.min() < 0 or act.max() >= N_ACT):
-            raise ValueError(f"activity must be in 0..{N_ACT - 1}, got {np.unique(act).tolist()}")
     if cfg.start == "room":  # uniform over the disc's area, any bearing, any facing
         r_lo, r_hi = cfg.shoulder_width_m, cfg.room_radius_m
         d0 = np.sqrt(r_lo * r_lo + u_gap * (r_hi * r_hi - r_lo * r_lo))

@@ -17,7 +17,7 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from approach_rl import ACTIVITIES, seeding
+from approach_rl import ACTIVITIES, paper_activities, seeding
 from approach_rl.errors import InputError, missing
 from approach_rl.sim import rng
 
@@ -142,7 +142,7 @@ class PredictionPools:
                 if not isinstance(f.get(m), h5py.Group) or "proba" not in f[m] or "y" not in f[m]:
                     raise InputError(f"{path}: expected group {m}/ with datasets proba and y, got {sorted(f)}")
                 names = [str(a) for a in f[m].attrs.get("activities", ACTIVITIES)]
-                if [a.lower() for a in names] != [a.lower() for a in ACTIVITIES]:
+                if not paper_activities(names):
                     # the simulation's user model, Tables 1-2 and P2's inputs are the paper's
                     # six activities by position: other labels would drive the wrong ranges
                     raise InputError(f"{path}: {m}: expected predictions for the paper's activities "

@@ -102,6 +102,8 @@ class _Base(VectorEnv):
         self._episode = np.zeros(self.num_envs, dtype=np.uint64)
         self._started = np.zeros(self.num_envs, dtype=bool)
         self._activity: np.ndarray | None = None
+        self.final_state: HandoverStates | None = None
+        """After a step where some row ended: those rows' final states (else None)."""
 
     def _reset_keys(self, seed: int | list[int | None] | None, options: dict[str, Any] | None) -> np.ndarray:
         """The reset's episode keys, as a list of single envs would play them: env i seeded
@@ -109,6 +111,12 @@ class _Base(VectorEnv):
         given no seed plays the next episode of its own stream, or, never seeded, one of a
         seed drawn from this env's generator."""
         n = self.num_envs
+        # everything checked before any state changes: a refused reset leaves the env as it was
+        opts = dict(options or {})
+        if unknown := sorted(set(opts) - {"activity", "keep_activity"}):
+            # a reset_mask (Gymnasium's partial reset) would reset every row here: say so
+            raise ValueError(f"options: expected 'activity' and 'keep_activity', got {', '.join(unknown)}")
+        act = core.fixed_activities(opts.get("activity"), n)
         if isinstance(seed, (list, tuple, np.ndarray)):
             if len(seed) != n:
                 raise ValueError(f"expected {n} seeds, got {len(seed)}")
@@ -126,13 +134,9 @@ class _Base(VectorEnv):
             self._base[fresh] = rng.seed_key(np.asarray(chosen, dtype=object))
         self._episode = np.where(fresh, np.uint64(0), self._episode + np.uint64(1)).astype(np.uint64)
         self._started[:] = True
-        opts = dict(options or {})
-        if unknown := sorted(set(opts) - {"activity", "keep_activity"}):
-            # a reset_mask (Gymnasium's partial reset) would reset every row here: say so
-            raise ValueError(f"options: expected 'activity' and 'keep_activity', got {', '.join(unknown)}")
-        act = opts.get("activity")
-        self._activity = None if act is None else np.broadcast_to(np.asarray(act, dtype=np.int64), (n,)).copy()
+        self._activity = act
         self._keep_activity = bool(opts.get("keep_activity", True))
+        self.final_state = None
         return rng.episode_keys(self._base, self._episode)
 
     def _release_activity(self) -> None:
@@ -236,6 +240,7 @@ class ApproachVectorEnv(_Base):
         if b is None:
             raise RuntimeError("call reset() before step()")
         actions = self._check_actions(actions, len(self.world.move), ", ".join(self.world.cfg.actions))
+        self.final_state = None
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
         n = self.num_envs
@@ -296,7 +301,7 @@ class LastStepVectorEnv(_Base):
     ) -> None:
         # accepted as gymnasium.make_vec passes it: every episode ends on its one step
         if max_episode_steps is not None and max_episode_steps < 1:
-            raise ValueError(f"max_episode_steps: expected at least 1, got {max_episode_steps}")
+            raise ConfigError(f"max_episode_steps: expected at least 1, got {max_episode_steps}")
         super().__init__(
             num_envs,
             config=config,

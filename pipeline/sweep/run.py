@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from approach_rl import ar, atomic, config, executors, ingest, runner, settings, stages, synth
+from approach_rl import atomic, config, executors, ingest, runner, settings, stages, synth
 from approach_rl.console import info, progress, warn
 from approach_rl.errors import ConfigError
 from approach_rl.paths import Paths
@@ -174,9 +174,7 @@ def check(name: str, variants: list[Variant], root: Path, config_file: Path | No
     names, every variant's settings, and the demo's folds as ``approach-rl run`` checks them."""
     check_names(name, until, root)
     for v in variants:
-        cfg = resolve(v, config_file, quick)
-        if runner.reaches(until, ar.STAGE.name):
-            runner.check_demo_folds(cfg, Paths(raw=raw_dir))
+        runner.check_up_front(resolve(v, config_file, quick), Paths(raw=raw_dir), until)
 
 
 def reports_root(root: Path) -> Path:
