@@ -160,7 +160,8 @@ def check(cfg: Settings) -> None:
             table, _, name = key.rpartition(".")
             raise config.keyed(ConfigError(
                 f"[{table}] {name} = {_lookup(cfg, key)}: one batch needs at least {_gib(need)} ({how}), "
-                f"more than the {_gib(limit)} of memory available"), key)
+                f"more than the {_gib(limit)} of memory available: lower it, or [sim] max_steps = "
+                f"{h:,}, the steps every episode holds room for"), key)
 
 
 def _lookup(cfg: Any, key: str) -> Any:

@@ -96,3 +96,9 @@ def test_config_show_with_the_default_out_named_is_refused_too(in_tmp):
     r = cli.invoke(app, ["config", "--show", "-o", "approach-rl.toml"])
     assert r.exit_code == 2 and "give one of them" in r.output
     assert cli.invoke(app, ["config"]).exit_code == 0 and (in_tmp / "approach-rl.toml").exists()
+
+
+def test_a_batch_too_large_for_memory_names_max_steps_too():
+    # the key the message names is the batch's, but max_steps is often the one that changed
+    with pytest.raises(ConfigError, match=r"more than the .* of memory available: lower it, or \[sim\] max_steps = 100,000,000"):
+        settings.load(None, sim={"max_steps": 10**8})
