@@ -143,17 +143,15 @@ def run(cfg: Settings, *, paths: Paths = Paths(), force: bool = False,
     interrupted train-policy stage from its checkpoint (:func:`stages.resuming`).
     """
     settings.check_until(until, [s.name for s in STAGES])
-    if reaches(until, "train-policy p1"):
-        check_paper_activities(cfg)
+    check_up_front(cfg, paths, until)
     with stages.folder_lock(paths):  # held throughout: a second run would see half our data
         _check_train_ar_if_due(cfg, paths, force, until)
         return _run(cfg, paths, force, until, resume)
 
 
 def _check_train_ar_if_due(cfg: Settings, paths: Paths, force: bool, until: str | None) -> None:
-    """What would stop train-ar, checked before synth and ingest run when the run will reach a
-    train-ar that is not up to date: ``[ar]``'s device settings against this machine (the stage
-    checks again itself), and grouped folds the demo's participants cannot fill."""
+    """``[ar]``'s device settings against this machine, checked before synth and ingest run when
+    the run will reach a train-ar that is not up to date (the stage checks again itself)."""
     stage = next((s for s in STAGES if s.name == ar.STAGE.name), None)
     if stage is None or not reaches(until, stage.name):
         return
@@ -161,13 +159,12 @@ def _check_train_ar_if_due(cfg: Settings, paths: Paths, force: bool, until: str 
         from approach_rl.ar.train import check_machine  # torch: imported by the stage anyway
 
         check_machine(cfg.ar)
-        check_demo_folds(cfg, paths)
 
 
 def check_up_front(cfg: Settings, paths: Paths, until: str | None) -> None:
-    """What a sweep's driver checks of each variant before any runs, as ``run`` checks them:
-    the simulation's activities and the demo's folds (not the machine: the workers may have
-    the GPU the driver lacks)."""
+    """What ``run`` and a sweep's driver (for each variant) check before any stage runs: the
+    simulation's activities and the demo's folds. Not the machine: ``run`` checks that when
+    train-ar is due, and a sweep's workers may have the GPU its driver lacks."""
     if reaches(until, "train-policy p1"):
         check_paper_activities(cfg)
     if reaches(until, ar.STAGE.name):

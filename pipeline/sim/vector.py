@@ -100,7 +100,7 @@ class _Base(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._base = rng.seed_key(np.zeros(self.num_envs, dtype=np.int64))
         self._episode = np.zeros(self.num_envs, dtype=np.uint64)
-        self._started = np.zeros(self.num_envs, dtype=bool)
+        self._seeded = False  # every row is seeded by the first reset, so one flag for all
         self._activity: np.ndarray | None = None
         self.final_state: HandoverStates | None = None
         """After a step where some row ended: those rows' final states (else None)."""
@@ -127,13 +127,13 @@ class _Base(VectorEnv):
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
             seeds = [int(seed) + i for i in range(n)]
         given = np.array([s is not None for s in seeds])
-        fresh = given | ~self._started
+        fresh = given | (not self._seeded)
         if fresh.any():
             drawn = iter(self.np_random.integers(0, 2**63, size=int((fresh & ~given).sum())).tolist())
             chosen = [seeds[i] if given[i] else next(drawn) for i in np.flatnonzero(fresh)]
             self._base[fresh] = rng.seed_key(np.asarray(chosen, dtype=object))
         self._episode = np.where(fresh, np.uint64(0), self._episode + np.uint64(1)).astype(np.uint64)
-        self._started[:] = True
+        self._seeded = True
         self._activity = act
         self._keep_activity = bool(opts.get("keep_activity", True))
         self.final_state = None
