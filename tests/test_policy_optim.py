@@ -1,4 +1,4 @@
-"""The policies' Adam against torch.optim.Adam: the same weights, interchangeable state."""
+"""The policies' Adam against torch.optim.Adam(fused=True): the same weights, interchangeable state."""
 
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def test_the_weights_are_torch_adams_bit_for_bit_and_the_states_swap():
     torch.manual_seed(0)
     ours, theirs = PolicyNet(4), PolicyNet(4)
     theirs.load_state_dict(ours.state_dict())
-    mine, ref = Adam(ours.parameters(), lr=0.05), torch.optim.Adam(theirs.parameters(), lr=0.05)
+    mine, ref = Adam(ours.parameters(), lr=0.05), torch.optim.Adam(theirs.parameters(), lr=0.05, fused=True)
     for k in range(20):
         lr = 0.05 * (1 - k / 40)  # a schedule, as lr_at sets one per update
         update(ours, mine, _batch(k), lr=lr, entropy_coef=0.1)
@@ -41,7 +41,7 @@ def test_the_weights_are_torch_adams_bit_for_bit_and_the_states_swap():
     for a, b in zip(ours.parameters(), theirs.parameters(), strict=True):
         assert torch.equal(a, b)
     # each resumes from the other's state dict and stays equal
-    swapped_mine, swapped_ref = Adam(ours.parameters(), lr=0.0), torch.optim.Adam(theirs.parameters())
+    swapped_mine, swapped_ref = Adam(ours.parameters(), lr=0.0), torch.optim.Adam(theirs.parameters(), fused=True)
     swapped_mine.load_state_dict(ref.state_dict())
     swapped_ref.load_state_dict(mine.state_dict())
     for k in range(20, 25):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+from itertools import accumulate
 from pathlib import Path
 
 from approach_rl import atomic, plotting
@@ -43,7 +44,8 @@ def write_png(curve: list[dict[str, float]], target: Path, title: str,
     for ax, (key, label) in zip(axes.flat, panels, strict=True):
         ax.plot(x, [r[key] for r in curve], lw=1.2, label="per update")
         if key == "success_rate":
-            running = [sum(r["success_rate"] for r in curve[:i + 1]) / (i + 1) for i in range(len(curve))]
+            # cumulative, not a sum per row: P2's 4,688 rows made the quadratic form cost 3 s
+            running = [s / (i + 1) for i, s in enumerate(accumulate(r["success_rate"] for r in curve))]
             ax.plot(x, running, lw=1.0, ls="--", color="black", label="mean so far (the paper's count)")
             if paper_success is not None:
                 ax.axhline(paper_success, ls=":", color="tab:red", lw=1.0,

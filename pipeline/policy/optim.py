@@ -4,9 +4,14 @@ Making a ``torch.optim.Optimizer`` imports ``torch._dynamo`` (its ``add_param_gr
 wrapped to keep the compiler out), about 1 s here: the largest fixed cost of a
 ``train-policy p2`` that issue 11 wants done in 15 s. The policy nets need none of what that
 class adds (hooks, closures, graph capture), so this one calls ``torch.optim.adam.adam`` with the
-arguments ``torch.optim.Adam.step`` passes it on CPU. The weights are the same bit for bit
-(tests/test_policy_optim.py), and the state dict has ``torch.optim.Adam``'s layout, so a
-checkpoint written by either resumes with the other.
+arguments ``torch.optim.Adam(fused=True).step`` passes it on CPU. The weights are the same bit
+for bit as that optimizer's (tests/test_policy_optim.py), and the state dict has
+``torch.optim.Adam``'s layout, so a checkpoint written by either resumes with the other.
+
+Fused: one kernel over each tensor instead of a dozen elementwise calls. On P2's net it measured
+74 us a step against 354 us for the per-tensor loop (torch's CPU default), about 1.3 s of the
+4,688 updates of a ``train-policy p2``. Its rounding differs from the loop's in the last bits,
+so weights trained before the change are not reproduced bit for bit by it.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ class Adam:
         self.lr = float(lr)
         self.exp_avg = [torch.zeros_like(p, memory_format=torch.preserve_format) for p in self.params]
         self.exp_avg_sq = [torch.zeros_like(p, memory_format=torch.preserve_format) for p in self.params]
-        # float32 on the CPU, as torch.optim.Adam keeps it when neither fused nor capturable
+        # float32 on the CPU, as torch.optim.Adam(fused=True) keeps it there
         self.steps = [torch.tensor(0.0) for _ in self.params]
 
     def zero_grad(self) -> None:
@@ -43,7 +48,7 @@ class Adam:
         adam([self.params[i] for i in live], [self.params[i].grad for i in live],
              [self.exp_avg[i] for i in live], [self.exp_avg_sq[i] for i in live], [],
              [self.steps[i] for i in live], foreach=False, capturable=False, differentiable=False,
-             fused=None, grad_scale=None, found_inf=None, has_complex=False,
+             fused=True, grad_scale=None, found_inf=None, has_complex=False,
              decoupled_weight_decay=False, amsgrad=False, beta1=BETAS[0], beta2=BETAS[1],
              lr=self.lr, weight_decay=0.0, eps=EPS, maximize=False)
 
@@ -54,7 +59,7 @@ class Adam:
                  if float(s) > 0}
         group = {"lr": self.lr, "betas": BETAS, "eps": EPS, "weight_decay": 0, "amsgrad": False,
                  "maximize": False, "foreach": None, "capturable": False, "differentiable": False,
-                 "fused": None, "decoupled_weight_decay": False,
+                 "fused": True, "decoupled_weight_decay": False,
                  "params": list(range(len(self.params)))}
         return {"state": state, "param_groups": [group]}
 
