@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+import sys
+from typing import Annotated, Any
 
 import typer
+from rich.markup import escape
+from typer.core import TyperGroup
+
+try:  # typer 0.2x carries its own click
+    from typer._click.exceptions import ClickException
+except ImportError:  # pragma: no cover - older typer, with click beside it
+    from click.exceptions import ClickException
 from approach_rl import __version__, stages
 from approach_rl.cli import (
     config_cmd,
@@ -20,10 +28,37 @@ from approach_rl.cli import (
     train_policy,
 )
 from approach_rl.cli._common import flag
-from approach_rl.console import set_verbosity
+from approach_rl.console import err_console, set_verbosity
+
+
+class _OneLineErrors(TyperGroup):
+    """A usage error (an unknown option, a missing argument, a value of the wrong type) in one
+    line, as every other error this tool prints, instead of typer's usage line, hint and
+    boxed panel: a script's log or a sweep's output keeps it on one line too."""
+
+    def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        try:
+            # not standalone: typer returns an Exit's code, and raises click's errors to here
+            code = super().main(*args, standalone_mode=False, **kwargs)
+        except ClickException as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":  # typer printed the help already
+                sys.exit(exc.exit_code)
+            ctx = getattr(exc, "ctx", None)
+            where = f" (see `{ctx.command_path} --help`)" if ctx is not None else ""
+            err_console.print(f"[bold red]error:[/bold red] {escape(exc.format_message())}{escape(where)}",
+                              highlight=False, soft_wrap=True)
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            err_console.print("aborted", highlight=False)
+            sys.exit(1)
+        sys.exit(code if isinstance(code, int) else 0)
+
 
 app = typer.Typer(
     name="approach-rl",
+    cls=_OneLineErrors,
     help=(
         "Train a robot to approach a user doing a daily activity, close enough to monitor them "
         "without distracting them (Raggioli et al., Int J Soc Robot 2023).\n\n"

@@ -88,3 +88,25 @@ def test_on_off_flags_show_no_value_type_in_help():
         shown = [line for line in result.output.splitlines()
                  if "<bool>" in line or ("<int>" in line and "--verbose" in line)]
         assert shown and all(any(o in line for o in typer_own) for line in shown), (args, shown)
+
+
+def test_usage_errors_are_one_line_naming_the_command():
+    """An unknown option, a missing argument and a badly typed value: one line each, exit 2,
+    naming the command whose --help explains it (typer's own form is a usage line, a hint and
+    a boxed panel)."""
+    cases = {
+        ("train-ar", "--bogus"): "No such option: --bogus",
+        ("train-policy",): "Missing argument 'which'",
+        ("train-policy", "p1", "--episodes", "abc"): "Invalid value for '--episodes'",
+    }
+    for args, expected in cases.items():
+        r = runner.invoke(app, list(args), terminal_width=80)
+        lines = r.output.strip().splitlines()
+        assert r.exit_code == 2 and len(lines) == 1, r.output
+        assert lines[0].startswith("error: ") and expected in lines[0], r.output
+        assert f"`approach-rl {args[0]} --help`" in lines[0], r.output
+
+
+def test_no_arguments_still_print_the_help():
+    r = runner.invoke(app, [])
+    assert r.exit_code == 2 and "train-policy" in r.output and "error:" not in r.output
