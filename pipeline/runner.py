@@ -33,6 +33,7 @@ from approach_rl.evaluate.stage import headline_json
 from approach_rl.paths import Paths
 from approach_rl.settings import Settings
 from approach_rl.sim import derive
+from approach_rl.synth.disengagement import DISTANCES_M as DEMO_DISTANCES_M
 from rich.markup import escape
 from rich.table import Table
 
@@ -169,6 +170,26 @@ def check_up_front(cfg: Settings, paths: Paths, until: str | None) -> None:
         check_paper_activities(cfg)
     if reaches(until, ar.STAGE.name):
         check_demo_folds(cfg, paths)
+    if reaches(until, derive.STAGE.name):
+        check_recording_distances(cfg, paths)
+
+
+def check_recording_distances(cfg: Settings, paths: Paths) -> None:
+    """``[sim] near_recording_m`` / ``far_recording_m`` against the scores derive-ranges will
+    read, before synth, ingest and train-ar run: the demo's, recorded at synth's fixed
+    distances, or the user's ``disengagement.csv``, read in full (it is small)."""
+    if synth.STAGE.left_out(paths):
+        derive.read_scores(cfg, paths)
+        return
+    sim = cfg.sim
+    if off := [d for d in DEMO_DISTANCES_M if not derive.near_a_recording(d, sim)]:
+        # blame the one of the two that no longer holds the demo's near recording
+        key = "near_recording_m" if not derive.near_a_recording(DEMO_DISTANCES_M[0], sim) else "far_recording_m"
+        raise config.bad(f"sim.{key}", getattr(sim, key),
+                         f"{' and '.join(f'{d:g}' for d in DEMO_DISTANCES_M)} m to hold the demo's "
+                         f"recordings: with near_recording_m = {sim.near_recording_m:g} and far_recording_m = "
+                         f"{sim.far_recording_m:g}, derive-ranges would refuse its disengagement.csv rows at "
+                         f"{' and '.join(f'{d:g}' for d in off)} m; leave the two at their defaults for the demo")
 
 
 def check_paper_activities(cfg: Settings) -> None:

@@ -205,3 +205,28 @@ def test_more_grouped_folds_than_demo_participants_is_refused_before_synth(in_tm
     assert res.exit_code == 2 and "Traceback" not in res.output
     assert "[synth] participants = 3: expected at least [ar] folds = 5" in " ".join(res.output.split())
     assert not (in_tmp / "data" / "raw").exists()
+
+
+def test_recording_distances_the_demo_cannot_meet_are_refused_before_synth(in_tmp):
+    # derive-ranges used to refuse the demo's 1.5 m rows after synth, ingest and train-ar
+    (in_tmp / "approach-rl.toml").write_text("[sim]\nnear_recording_m = 1.0\n")
+    res = CliRunner().invoke(app, ["run", "--quick"])
+    out = " ".join(res.output.split())
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    assert "[sim] near_recording_m = 1.0: expected 1.5 and 2.5 m to hold the demo's recordings" in out, out
+    assert not (in_tmp / "data" / "raw").exists()
+    # stopped before train-ar, the run does not check those keys
+    assert CliRunner().invoke(app, ["run", "--quick", "--until", "ingest"]).exit_code == 0
+
+
+def test_a_bad_disengagement_row_of_users_data_stops_run_before_ingest(in_tmp):
+    raw = in_tmp / "data" / "raw"
+    raw.mkdir(parents=True)
+    (raw / "manifest.csv").write_text("participant,activity,modality,path\np1,PC,wearable,p1/ACC.csv\n")
+    (raw / "disengagement.csv").write_text("participant,activity,distance_m,disengagement\n"
+                                          "p1,PC,1.5,20\np1,PC,3.4,30\n")
+    res = CliRunner().invoke(app, ["run"])
+    out = " ".join(res.output.split())
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    assert "disengagement.csv:3: expected distance_m within 0.25 m of [sim] near_recording_m" in out, out
+    assert not (in_tmp / "data" / "processed").exists()

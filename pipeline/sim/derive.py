@@ -49,10 +49,7 @@ def execute(settings: Settings, paths: Paths) -> UserModel:
     cfg = settings.sim
     paper = UserModel.paper()
     csv_path = paths.disengagement_csv
-    if csv_path.exists():
-        if not settings.ingest.allow_outside_raw:
-            contained(str(csv_path), csv_path, paths.raw.resolve(), "the disengagement scores")
-        ranges = read_ranges(csv_path, cfg)
+    if (ranges := read_scores(settings, paths)) is not None:
         acts = {a: replace(paper.activities[a], near=ranges[a]["near"], far=ranges[a]["far"]) for a in ACTIVITIES}
         model = replace(paper, activities=acts, source=str(csv_path))
         where = f"ranges from {csv_path}, thresholds and stopping ranges from the paper"
@@ -67,6 +64,29 @@ def execute(settings: Settings, paths: Paths) -> UserModel:
 
 STAGE = stages.Stage("derive-ranges", spec, execute)
 
+
+def read_scores(settings: Settings, paths: Paths) -> dict[str, dict[str, tuple[float, float]]] | None:
+    """The ranges of ``paths.disengagement_csv`` (:func:`read_ranges`), None without the file;
+    it must lie in the raw folder unless ``[ingest] allow_outside_raw``. ``run`` calls this
+    before any stage runs too, so a bad row stops it before train-ar, not after."""
+    csv_path = paths.disengagement_csv
+    if not csv_path.exists():
+        return None
+    if not settings.ingest.allow_outside_raw:
+        contained(str(csv_path), csv_path, paths.raw.resolve(), "the disengagement scores")
+    return read_ranges(csv_path, settings.sim)
+
+
+def recording_tolerance_m(cfg: SimConfig) -> float:
+    """How far (m) a row's distance may lie from one of the two recording distances."""
+    return RECORDING_TOLERANCE * (cfg.far_recording_m - cfg.near_recording_m)
+
+
+def near_a_recording(distance_m: float, cfg: SimConfig) -> bool:
+    """Whether ``distance_m`` is one of the two recordings' (within the tolerance)."""
+    return min(abs(distance_m - cfg.near_recording_m),
+               abs(distance_m - cfg.far_recording_m)) <= recording_tolerance_m(cfg)
+
 RECORDING_TOLERANCE = 0.25
 """A row's distance may lie this fraction of the gap between the two recording distances from
 one of them (0.25 m for the paper's 1.5 and 2.5 m): a tape-measured position, not a third
@@ -79,7 +99,7 @@ def read_ranges(path: Path, cfg: SimConfig) -> dict[str, dict[str, tuple[float, 
     split = 0.5 * (cfg.near_recording_m + cfg.far_recording_m)
     # the videos were shot at two fixed distances (Sect. 3.1): a row far from both is another
     # recording, or a unit slip, not a point to bin by the midpoint
-    tol = RECORDING_TOLERANCE * (cfg.far_recording_m - cfg.near_recording_m)
+    tol = recording_tolerance_m(cfg)
     groups: dict[tuple[str, str], list[float]] = {(a, g): [] for a in ACTIVITIES for g in ("near", "far")}
     with open(path, newline="", encoding="utf-8-sig") as f:  # -sig: Excel's BOM
         reader = csv.reader(f)
@@ -98,7 +118,7 @@ def read_ranges(path: Path, cfg: SimConfig) -> dict[str, dict[str, tuple[float, 
             dist = finite_number(f"{path}:{line}", "distance_m", dist_s)
             if dist <= 0:
                 raise InputError(f"{path}:{line}: expected distance_m > 0, got {dist_s!r}")
-            if min(abs(dist - cfg.near_recording_m), abs(dist - cfg.far_recording_m)) > tol:
+            if not near_a_recording(dist, cfg):
                 raise InputError(f"{path}:{line}: expected distance_m within {tol:g} m of [sim] "
                                  f"near_recording_m = {cfg.near_recording_m:g} or far_recording_m = "
                                  f"{cfg.far_recording_m:g} (the two recording distances), got {dist_s!r}: "
