@@ -117,3 +117,39 @@ def test_a_refused_reset_leaves_the_env_as_it_was():
     with pytest.raises(ValueError, match="activity must be in 0..5"):
         a.reset(seed=5, options={"activity": 9})
     assert np.array_equal(a.reset()[0], b.reset()[0])
+
+
+def test_sb3_reset_infos_follow_the_auto_resets_as_dummy_vec_env_does():
+    # they used to keep the explicit reset's info for the whole run
+    pytest.importorskip("stable_baselines3")
+    from approach_rl.sim.sb3 import make_vec_env
+
+    venv = make_vec_env(n_envs=3, seed=0, monitor=False)
+    venv.reset()
+    singles = [ApproachEnv() for _ in range(3)]
+    for i, env in enumerate(singles):
+        _, info = env.reset(seed=i)
+        assert venv.reset_infos[i]["activity"] == info["activity"]
+    refreshed = 0
+    for _ in range(60):
+        venv.step_async(np.zeros(3, dtype=np.int64))
+        _, _, dones, _ = venv.step_wait()
+        for env in singles:
+            env.step(0)
+        for i in np.flatnonzero(dones):
+            _, info = singles[i].reset()  # the single env's next episode
+            got = venv.reset_infos[i]
+            assert got["activity"] == info["activity"] and got["steps"] == 0 and got["end_reason"] == ""
+            for key in ("distance", "A", "disengagement"):
+                assert np.isclose(got[key], info[key], rtol=0, atol=1e-9), key
+            refreshed += 1
+    assert refreshed >= 3
+
+
+def test_reset_info_of_fresh_rows_is_the_resets_own():
+    for env in (ApproachVectorEnv(5), LastStepVectorEnv(5)):
+        _, info = env.reset(seed=3)
+        again = env.reset_info(np.arange(5))
+        assert set(again) == {k for k in info if not k.startswith("_")}
+        for key, value in again.items():
+            assert np.array_equal(value, info[key]), (type(env).__name__, key)

@@ -38,8 +38,9 @@ class SB3VecEnv(VecEnv):
     and not terminated, as SB3's ``DummyVecEnv`` sets it: PPO bootstraps those) and, on rows
     that ended, ``terminal_observation`` and ``is_success`` (SB3's logger reports the success
     rate from it). ``set_options`` gives every row an activity (or none) for the next reset's
-    episodes only; a row without a seed continues its own episodes. ``reset_infos`` are the
-    explicit reset's: an auto-reset's new episode does not refresh them.
+    episodes only; a row without a seed continues its own episodes. ``reset_infos[i]`` is
+    the info of row i's current episode's reset, explicit or automatic (as DummyVecEnv
+    refreshes it on an auto-reset).
 
     Attributes and methods are the one batch env's: ``get_attr`` and ``env_method`` answer
     once per requested index with the same object.
@@ -94,10 +95,13 @@ class SB3VecEnv(VecEnv):
         if dones.any():
             final = info["final_obs"]
             reasons = info.get("end_reason")
-            for i in np.flatnonzero(dones):
+            ended = np.flatnonzero(dones)
+            for i in ended:
                 infos[i]["terminal_observation"] = final[i]
                 if reasons is not None:
                     infos[i]["is_success"] = reasons[i] == "success"
+            for i, row in zip(ended, _rows(self.venv.reset_info(ended), len(ended)), strict=True):
+                self.reset_infos[i] = row
         return obs, np.asarray(reward, dtype=np.float32), dones, infos
 
     def close(self) -> None:

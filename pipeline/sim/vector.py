@@ -218,10 +218,16 @@ class ApproachVectorEnv(_Base):
         n = self.num_envs
         self._stale = np.ones(n, dtype=bool)
         self._start_ahead()
-        info = {"end_reason": np.full(n, "", dtype=object), "activity": b.activity.copy(),
-                "activity_name": _NAMES[b.activity], "distance": b.d.copy(), "A": a,
-                "disengagement": dis, "steps": np.zeros(n, dtype=np.int64)}
-        return obs, _masked(info, n)
+        return obs, _masked(_reset_info(b, a, dis), n)
+
+    def reset_info(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """The reset info (without masks) of the episodes now running in ``rows``, as their
+        reset gave it or, for an auto-reset's, as a single env's ``reset()`` would have: the
+        step info of an ended row describes the episode that ended (the module docstring), so
+        SB3's ``reset_infos`` read the new one's here. Valid before their first step."""
+        b = self._batch.take(np.asarray(rows, dtype=np.int64))
+        _, a, dis = core.observe(self.world, b)  # the draws are hashes of (key, step): the same
+        return _reset_info(b, a, dis)
 
     def _start_ahead(self) -> None:
         """Start the next episode of every env whose started-ahead episode was used."""
@@ -273,6 +279,13 @@ class ApproachVectorEnv(_Base):
         return obs, reward, done & ~truncated, truncated, info
 
 
+def _reset_info(b: core.Batch, a: np.ndarray, dis: np.ndarray) -> dict[str, np.ndarray]:
+    n = len(b)
+    return {"end_reason": np.full(n, "", dtype=object), "activity": b.activity.copy(),
+            "activity_name": _NAMES[b.activity], "distance": b.d.copy(), "A": a,
+            "disengagement": dis, "steps": np.zeros(n, dtype=np.int64)}
+
+
 _STEP_INFO = ("end_reason", "activity", "activity_name", "distance", "A", "disengagement", "steps")
 """The keys of :class:`ApproachEnv`'s step info: what ``final_info`` holds."""
 
@@ -321,10 +334,14 @@ class LastStepVectorEnv(_Base):
         keys = self._reset_keys(seed, options)
         self._states = self._handovers(keys)
         self._release_activity()
-        st = self._states
-        info = {"end_reason": np.full(self.num_envs, "", dtype=object), "activity": st.activity.copy(),
+        return self._states.obs.copy(), _masked(self.reset_info(np.arange(self.num_envs)), self.num_envs)
+
+    def reset_info(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """The reset info (without masks) of the hand-overs now waiting in ``rows``: every step
+        starts new ones, so SB3's ``reset_infos`` read them here after each step."""
+        st = self._states.take(np.asarray(rows, dtype=np.int64))
+        return {"end_reason": np.full(len(st), "", dtype=object), "activity": st.activity.copy(),
                 "activity_name": _NAMES[st.activity], "distance": st.distance}
-        return st.obs.copy(), _masked(info, self.num_envs)
 
     def step(self, actions):
         if self._states is None:
