@@ -11,7 +11,9 @@ def rng(seed: int, *stream: str | int) -> np.random.Generator:
     """An independent numpy generator for ``seed`` and a named stream.
 
     Different stream names give statistically independent generators from one seed, so adding a
-    draw in one place never shifts the numbers another place sees.
+    draw in one place never shifts the numbers another place sees. One exception, numpy's:
+    ``SeedSequence`` ignores trailing zeros, so ``rng(s, "a")`` and ``rng(s, "a", 0)`` are one
+    generator; a stream that ends in a counter must not also be used without it.
     """
     keys = [zlib.crc32(s.encode()) if isinstance(s, str) else int(s) for s in stream]
     return np.random.default_rng(np.random.SeedSequence([int(seed), *keys]))
