@@ -55,7 +55,7 @@ def test_every_table_as_csv_and_json_with_paper_labels(paths):
     assert "| 82.11 (Table 3 and Sect. 4.2) |" in md and "scripted navigator on the same episodes" in md
     assert "so its values stand beside ours with no `diff`" in md and "(84.19% for P1, 77.41% for P1+P2)" in md
     assert "generated demo data" not in md  # these fake episodes have no synth marker
-    assert "+- is the standard deviation over folds" in md or "train-ar and train-policy left no" in md
+    assert "train-ar and train-policy left no" in md  # this folder has no recognizer reports
     assert "figures/fig4.png" in md and (paths.reports / "figures" / "fig4.png").exists()
     assert "<table>" in (paths.reports / "report.html").read_text()
 
@@ -115,3 +115,16 @@ def test_tables_print_a_rate_short_of_100_percent_as_such():
     rows = pd.DataFrame({"figure": ["rate (%)", "share"], "paper": [77.41, float("nan")], "p": [99.989, 0.95123]})
     rows.attrs["row_digits"] = [2, 3]
     assert md_table(rows).splitlines()[2:] == ["| rate (%) | 77.41 | 99.99 |", "| share |  | 0.951 |"]
+
+
+def test_confidence_level_sets_every_interval(tmp_path):
+    df = fake_episodes(300)
+    widths = {}
+    for level in (0.9, 0.99):
+        p = Paths(raw=tmp_path / "raw", processed=tmp_path / "processed",
+                  models=tmp_path / "models", reports=tmp_path / f"reports{level}")
+        report.write_report(df, cfg=EvaluateConfig(figures=(), confidence_level=level), paths=p)
+        row = json.loads((p.reports / "tables" / "table3.json").read_text())[0]
+        widths[level] = (row["p1_success_rate_pct_hi"] - row["p1_success_rate_pct_lo"],
+                         row["p1_mean_distance_m_hi"] - row["p1_mean_distance_m_lo"])
+    assert widths[0.9][0] < widths[0.99][0] and widths[0.9][1] < widths[0.99][1]

@@ -87,9 +87,34 @@ def test_each_slot_plays_one_episode_and_batches_do_not_matter(tmp_path, world):
         for z, (lo, hi) in ZONES_M.items():
             assert a.loc[i, f"steps_{z}"] == sum(lo <= d < hi for d in stood), (i, z)
     assert a["steps_social"].sum() > 0 and a["steps_public"].sum() > 0
+    # the path length, by hand: each forward move P1 made, then P2's last step (1 = 0.3 m)
+    fwd = {letter: m for letter, m in zip(w.sim_config.action_letters, w.sim.move, strict=True)}
+    for i in range(40):
+        walked = sum(fwd[c] for c in a.loc[i, "p1_actions"]) + (w.sim.last_steps[1] if ok[i] else 0.0)
+        assert a.loc[i, "path_length_m"] == pytest.approx(walked), i
     zones = a[["steps_intimate", "steps_personal", "steps_social", "steps_public"]].sum(axis=1)
     assert (zones == a["p1_steps"] + ok.astype(int)).all()
     assert set(a["activity"]) <= set(ACTIVITIES)
+
+
+class Recording:
+    """A P2 that answers greedy calls with 1 and sampling ones with 2, so a method that
+    should sample is seen to."""
+
+    meta: dict = {}
+
+    def act(self, obs, greedy=True, rng=None):
+        assert greedy or rng is not None
+        return np.full(len(obs), 1 if greedy else 2, dtype=np.int64)
+
+
+def test_p2_is_greedy_and_p2_sampled_samples(tmp_path, world):
+    w = world(Paths(processed=tmp_path))
+    a = rollout.play(EvaluateConfig(episodes=200, batch_episodes=200), world=w, p1=Scripted(),
+                     p2=Recording()).episodes
+    ok = a["p1_success"]
+    assert (a.loc[ok, "ls_p2_action"] == 1).all()
+    assert (a.loc[ok, "ls_p2_sampled_action"] == 2).all()
 
 
 TINY_P2 = ('[policy]\nnavigator = "scripted"\n'
@@ -228,3 +253,16 @@ def test_a_policy_trained_in_another_world_is_named(in_tmp, world, monkeypatch):
     check_policies(paths, SimConfig(fov_deg=30.0), other=False)
     assert [s.split(" was ")[0] for s in said] == ["models/p1.pt", "models/p2.pt"]
     assert "fov_deg 55.0 -> 30.0" in said[0] and "approach-rl train-policy p1" in said[0]
+
+
+def test_a_new_prediction_cache_makes_evaluate_stale(tmp_path):
+    from approach_rl import settings
+    from approach_rl.evaluate.stage import spec
+
+    p = Paths(raw=tmp_path / "raw", processed=tmp_path / "processed",
+              models=tmp_path / "models", reports=tmp_path / "reports")
+    cfg = settings.load(quick=True)
+    assert p.ar_predictions not in spec(cfg, p).inputs  # the stand-in recognizer: no file
+    p.processed.mkdir(parents=True)
+    p.ar_predictions.write_bytes(b"cache")
+    assert p.ar_predictions in spec(cfg, p).inputs

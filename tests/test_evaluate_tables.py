@@ -236,3 +236,44 @@ def test_a_per_episode_table_from_before_lookup_d_still_makes_the_tables(episode
     assert "Lookup+d" not in set(t4["last_step"]) and "Lookup" in set(t4["last_step"])
     head = tables.headline(old)
     assert np.isnan(head["p2_share_lookup_distance_to_bayes"]) and np.isfinite(head["p2_share_lookup_to_bayes"])
+
+
+def test_the_over_seeds_interval_is_the_t_interval_of_the_per_seed_rates():
+    df = fake_episodes(300, seeds=3, seed=5)
+    t = tables.table3(df).set_index("activity")
+    per_seed = [100.0 * g["p1_success"].astype(bool).mean() for _, g in df.groupby("seed", sort=True)]
+    assert len(set(per_seed)) > 1  # else a collapsed interval would pass too
+    _, lo, hi = stats.mean_ci(np.asarray(per_seed), 0.95)
+    assert t.loc["All", "p1_success_rate_pct_seeds_lo"] == pytest.approx(max(0.0, lo))
+    assert t.loc["All", "p1_success_rate_pct_seeds_hi"] == pytest.approx(min(100.0, hi))
+    assert t.loc["All", "p1_success_rate_pct_seeds_lo"] < t.loc["All", "p1_success_rate_pct_seeds_hi"]
+
+
+def test_end_reasons_count_p2s_end_where_p1_handed_over(episodes):
+    df = episodes.copy()
+    handed = df["p1_success"].astype(bool).to_numpy()
+    # some of P2's last steps fail, so P1+P2's row must differ from P1's and from step 0's
+    fails = np.flatnonzero(handed)[::7]
+    df.loc[df.index[fails], ls("P2", "end_reason")] = "too_close"
+    df.loc[df.index[fails], ls("P2", "success")] = False
+    e = tables.end_reasons(df).set_index(["system", "activity"])
+    final = np.where(handed, df[ls("P2", "end_reason")].astype(object), df["p1_end_reason"].astype(object))
+    for reason in tables.END_REASONS:
+        assert e.loc[("P1+P2", "All"), f"{reason}_pct"] == pytest.approx(100.0 * (final == reason).mean()), reason
+        assert e.loc[("P1", "All"), f"{reason}_pct"] == pytest.approx(
+            100.0 * (df["p1_end_reason"] == reason).mean()), reason
+    assert e.loc[("P1+P2", "All"), "too_close_pct"] > e.loc[("P1", "All"), "too_close_pct"]
+
+
+def test_fig4_columns_by_hand(episodes):
+    f = tables.fig4(episodes).set_index(["activity", "action"])
+    ok = episodes[tables.final_success(episodes)]
+    sub = ok[ok["activity"] == ACTIVITIES[0]]
+    for a in range(4):
+        pick = sub[sub[ls("P2", "action")] == a]
+        if len(pick) < 3:
+            continue
+        row = f.loc[(ACTIVITIES[0], a)]
+        assert row["mean_pred_prob"] == pytest.approx(pick[ls("P2", "A")].mean())
+        assert row["sd_distance_m"] == pytest.approx(pick[ls("P2", "distance_m")].std(ddof=1))
+        assert row["mean_distance_m"] == pytest.approx(pick[ls("P2", "distance_m")].mean())
