@@ -248,7 +248,7 @@ def test_manifest_camera_format(tmp_path):
         (",format,time_unit", "clip.json,camera,P1,PC,,,,coco17,ms", r":2: expected format, .*got time_unit 'ms'"),
         (",format", "e4,wearable,P1,PC,,,,coco17", r":2: expected format e4 or csv, got 'coco17'"),
         (",format", "nope.json,camera,P1,PC,,,,coco17", r":2: expected a COCO-17 keypoint JSON file or a folder .*got no .*nope.json"),
-        (",format", "nope,camera,P1,PC,,,,", r":2: expected an OpenPose --write_json folder, got no folder"),
+        (",format", "nope,camera,P1,PC,,,,", r":2: expected an OpenPose --write_json folder, got no .*nope"),
     ],
 )
 def test_bad_manifest_camera_options(tmp_path, head, row, match):

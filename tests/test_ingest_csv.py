@@ -143,7 +143,7 @@ def test_bad_csv_files(tmp_path, head, rows, opts, match):
         (",format,rate_hz,accel_unit", "w.csv,wearable,P1,PC,,,,csv,-5,g", r":2: expected rate_hz > 0"),
         (",format,accel_unit", "e4,wearable,P1,PC,,,,e4,g", r":2: expected time_unit, rate_hz and accel_unit empty"),
         (",format", "cam,camera,P1,PC,,,,csv", r":2: expected format, .* empty on a camera row"),
-        (",format,rate_hz,accel_unit", "nope.csv,wearable,P1,PC,,,,csv,32,g", r":2: expected an accelerometer CSV file .*got no file"),
+        (",format,rate_hz,accel_unit", "nope.csv,wearable,P1,PC,,,,csv,32,g", r":2: expected an accelerometer CSV file .*got no .*nope.csv"),
         (",colour", "e4,wearable,P1,PC,,,,red", r"manifest.csv:1: expected the header .*optionally any of format"),
         (",format,format", "e4,wearable,P1,PC,,,,e4,e4", r"manifest.csv:1: expected the header"),
     ],
@@ -188,7 +188,7 @@ def test_one_bad_timestamp_is_named_by_its_line_and_huge_values_are_refused(tmp_
 
 def test_an_implausible_unit_is_warned_of_not_guessed(tmp_path, monkeypatch):
     said: list[str] = []
-    monkeypatch.setattr(accel_csv, "warn", said.append)
+    monkeypatch.setattr(e4, "warn", said.append)  # the rule both readers share
     g = _counts(640, 32.0) / 64  # about 1 g
     as_g = _write_csv(tmp_path / "g.csv", "x,y,z", [f"{a},{b},{z}" for a, b, z in g])
     as_ms2 = _write_csv(tmp_path / "ms2.csv", "x,y,z", [f"{a * G},{b * G},{z * G}" for a, b, z in g])

@@ -24,6 +24,18 @@ def test_real_exports(e4_fixtures):
     assert np.abs(msr.xyz_g).max() <= 2.0  # +-2 g, 1/64 g per count
 
 
+def test_values_in_g_are_warned_of_and_real_exports_are_not(tmp_path, e4_fixtures, monkeypatch):
+    # an ACC.csv converted to g was read as 1/64 g counts without a word
+    said: list[str] = []
+    monkeypatch.setattr(e4, "warn", said.append)
+    e4.read_acc(e4_fixtures / "flirt-2019" / "ACC.csv")
+    e4.read_acc(e4_fixtures / "msr2023" / "ACC.csv")
+    assert said == []
+    e4.read_acc(_acc(tmp_path, HEADER + "-0.9531,0.3906,0.0938\n" * 64))
+    assert len(said) == 1 and "ACC.csv: the median |a| is 0.0162 g read as the E4's counts of 1/64 g" in said[0]
+    assert "are the values already in g?" in said[0]
+
+
 def test_reads_folder_or_file(tmp_path):
     _acc(tmp_path, HEADER + "1,2,3\n-4,-5,-6\n")
     assert e4.acc_file(tmp_path) == tmp_path / "ACC.csv"
@@ -76,3 +88,15 @@ def test_downsampling_averages_away_motion_faster_than_32_hz(tmp_path):
 def test_bad_acc_files(tmp_path, text, match):
     with pytest.raises(InputError, match=match):
         e4.read_acc(_acc(tmp_path, text))
+
+
+def test_a_zip_or_another_e4_file_says_what_to_point_at(tmp_path):
+    import zipfile
+
+    with zipfile.ZipFile(tmp_path / "session.zip", "w") as z:  # as E4 Connect downloads it
+        z.writestr("ACC.csv", HEADER + "1,2,3\n")
+    with pytest.raises(InputError, match=r"session.zip: expected an E4 export folder or its ACC.csv, got a zip archive: extract it"):
+        e4.read_acc(tmp_path / "session.zip")
+    (tmp_path / "BVP.csv").write_text("1680686620.000000\n64.000000\n-1.5\n")
+    with pytest.raises(InputError, match=r"BVP.csv:1: expected the E4's ACC.csv \(three axes\), got a one-column file"):
+        e4.read_acc(tmp_path / "BVP.csv")

@@ -47,7 +47,7 @@ def test_missing_manifest(tmp_path):
         ("e4 P1,wearable,P1,PC,60,10,\n", HEAD, r"manifest.csv:2: expected end_s > start_s, got 60.0 .. 10.0"),
         ("cam,camera,P1,PC,,,0\n", HEAD, r"manifest.csv:2: expected fps > 0, got 0.0"),
         ("nope,wearable,P1,PC,,,\n", HEAD, r"manifest.csv:2: expected an E4 export folder holding ACC.csv, got no .*nope"),
-        ("e4 P1,wearable,P1,PC,,,\nmissing cam,camera,P1,PC,,,\n", HEAD, r"manifest.csv:3: expected an OpenPose --write_json folder, got no folder .*missing cam"),
+        ("e4 P1,wearable,P1,PC,,,\nmissing cam,camera,P1,PC,,,\n", HEAD, r"manifest.csv:3: expected an OpenPose --write_json folder, got no .*missing cam"),
         ("e4 P1,wearable,P1,PC,0,60,\ne4 P1,wearable,P1,TV,50,90,\n", HEAD, r"manifest.csv:3: expected segments of 'e4 P1' not to overlap, got an overlap with line 2"),
         ("e4 P1,wearable,P1,PC,0,,\ne4 P1,wearable,P1,TV,50,90,\n", HEAD, r"manifest.csv:3: expected segments of 'e4 P1' not to overlap"),
         ("e4 P1,wearable,P1,PC,0,60,\ne4 P1,wearable,P2,TV,60,90,\n", HEAD, r"manifest.csv:3: expected recording 'e4 P1' to keep participant 'P1'"),
@@ -64,6 +64,22 @@ def test_missing_manifest(tmp_path):
 def test_malformed_manifest(raw, body, head, match):
     with pytest.raises(InputError, match=match):
         _read(raw, body, head)
+
+
+def test_a_missing_recording_names_the_likely_slip(raw):
+    (raw / "lower").mkdir()
+    (raw / "lower" / "acc.csv").write_text("x")
+    (raw / "cam" / "f_000000000000_keypoints.json").write_text("{}")
+    cases = {
+        "e4 P2,wearable,P1,PC,,,\n": r"got no .*e4 P2 \(did you mean 'e4 P1'\?\)",
+        "e4\\P1,wearable,P1,PC,,,\n": r"got no .* \(write / between folders, not \\\)",
+        "lower,wearable,P1,PC,,,\n": r"got .*lower holding no ACC.csv \(it holds acc.csv: rename it ACC.csv\)",
+        "cam/f_000000000000_keypoints.json,camera,P1,PC,,,\n":
+            r"OpenPose --write_json folder, got the file .*keypoints.json: point recording at the folder",
+    }
+    for body, match in cases.items():
+        with pytest.raises(InputError, match=r"manifest.csv:2: expected .*" + match):
+            _read(raw, body)
 
 
 def test_one_file_reached_through_links_is_one_recording(raw):

@@ -10,11 +10,10 @@ import csv
 from pathlib import Path
 
 import numpy as np
-from approach_rl.console import warn
 from approach_rl.errors import InputError, reads_text
 
 from .config import WEARABLE_RATE_HZ
-from .e4 import Accelerometer, box_filter, fits_windows, resample
+from .e4 import Accelerometer, box_filter, fits_windows, resample, warn_implausible
 
 TIME_NAMES = ("time", "timestamp", "t")
 AXIS_NAMES = {"x": ("x", "ax", "acc_x"), "y": ("y", "ay", "acc_y"), "z": ("z", "az", "acc_z")}
@@ -24,10 +23,6 @@ STANDARD_GRAVITY = 9.80665
 RATE_RANGE_HZ = (1.0, 10_000.0)
 """Accelerometers sample at a few to a few thousand Hz: a median step outside this range means
 the time column was read in the wrong unit (milliseconds as nanoseconds is 10^6 too fast)."""
-PLAUSIBLE_G = (0.25, 4.0)
-"""Median |a| a worn band can give: about 1 g (gravity) plus movement. Outside it, the unit is
-most likely the other one (m/s^2 read as g is 9.8 g), or gravity was removed; warned of, never
-guessed."""
 MAX_GAP_S = 1.0
 """Longest gap between timestamps that is bridged by interpolation: a longer one (watch off, lost
 connection) would become invented windows of straight lines, so it stops with its line."""
@@ -53,12 +48,8 @@ def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str)
     if (huge := ~fits_windows(xyz).all(axis=1)).any():
         i = int(np.argmax(huge))
         raise InputError(f"{path}:{lines[i]}: expected x, y, z that fit a float32, got {xyz[i].tolist()} g")
-    typical_g = float(np.median(np.linalg.norm(xyz, axis=1)))
-    if not PLAUSIBLE_G[0] <= typical_g <= PLAUSIBLE_G[1]:
-        cause = ("is the file in m/s^2?" if typical_g > PLAUSIBLE_G[1]
-                 else "is the file in g, or was gravity removed?")
-        warn(f"{path}: the median |a| is {typical_g:.3g} g read as the manifest's accel_unit {accel_unit}, "
-             f"where a worn band gives about 1 g: {cause}")
+    warn_implausible(path, xyz, f"read as the manifest's accel_unit {accel_unit}",
+                     low="is the file in g, or was gravity removed?", high="is the file in m/s^2?")
     if tcol is None:
         return Accelerometer(0.0, float(rate_hz), resample(xyz, rate_hz, WEARABLE_RATE_HZ).astype(np.float32))
     t = data[:, 0] * SECONDS_PER[time_unit]

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from approach_rl.console import warn
 from approach_rl.errors import InputError, reads_text
 
 from .config import WEARABLE_RATE_HZ
@@ -32,8 +33,16 @@ def acc_file(recording: Path) -> Path:
 def read_acc(path: Path) -> Accelerometer:
     """Read and validate one ``ACC.csv``, resampled to 32 Hz."""
     path = Path(path)
+    with open(path, "rb") as f:
+        if f.read(4) == b"PK\x03\x04":  # E4 Connect downloads each session as a zip archive
+            raise InputError(f"{path}: expected an E4 export folder or its ACC.csv, got a zip archive: "
+                             "extract it and point the manifest's recording at the folder")
     with open(path, encoding="utf-8-sig", newline="") as f:
         head = [f.readline(), f.readline()]
+    if path.name.lower() != "acc.csv" and head[0].count(",") == 0 and head[0].strip():
+        # BVP, EDA, HR and TEMP have one column: another file of the same export
+        raise InputError(f"{path}:1: expected the E4's ACC.csv (three axes), got a one-column file: point "
+                         "the manifest's recording at the export folder or its ACC.csv")
     if not head[0].strip():
         raise InputError(f"{path}:1: expected the E4 header row (session start time), got an empty file")
     start = _header_row(path, 1, head[0], "session start time (unix s)")
@@ -44,6 +53,12 @@ def read_acc(path: Path) -> Accelerometer:
         raise InputError(f"{path}:2: expected a sample rate > 0 Hz, got {rate:g}")
     counts = _data_rows(path)
     xyz = counts / COUNTS_PER_G
+    # the E4 writes whole counts: a file of values in g (or m/s^2) is another export, read
+    # here as 1/64 g without this (a median |a| of 0.016 g instead of about 1)
+    warn_implausible(path, xyz, "read as the E4's counts of 1/64 g",
+                     low="are the values already in g? (the E4 writes whole counts; give a file in g "
+                         "as format csv with accel_unit g, docs/data.md)",
+                     high="is the file in another unit?")
     if rate != WEARABLE_RATE_HZ:
         xyz = resample(xyz, rate, WEARABLE_RATE_HZ)
     return Accelerometer(start, rate, xyz.astype(np.float32))
@@ -81,6 +96,21 @@ def _data_rows(path: Path) -> np.ndarray:
     if len(df) == 0:
         raise InputError(f"{path}:3: expected accelerometer rows x,y,z after the header, got none")
     return df.to_numpy()
+
+
+PLAUSIBLE_G = (0.25, 4.0)
+"""Median |a| a worn band can give: about 1 g (gravity) plus movement. Outside it, the unit is
+most likely another one (m/s^2 read as g is 9.8 g, g read as E4 counts 0.016 g), or gravity
+was removed; warned of, never guessed."""
+
+
+def warn_implausible(path: Path, g: np.ndarray, read_as: str, *, low: str, high: str) -> None:
+    """Warn when the median |a| of ``g`` (T, 3) lies outside :data:`PLAUSIBLE_G`: the reader
+    most likely used the wrong unit (``low`` / ``high``: what to check, below / above)."""
+    typical = float(np.median(np.linalg.norm(g, axis=1))) if len(g) else 1.0
+    if not PLAUSIBLE_G[0] <= typical <= PLAUSIBLE_G[1]:
+        warn(f"{path}: the median |a| is {typical:.3g} g {read_as}, where a worn band gives about "
+             f"1 g: {high if typical > PLAUSIBLE_G[1] else low}")
 
 
 def fits_windows(g: np.ndarray) -> np.ndarray:

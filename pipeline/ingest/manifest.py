@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import difflib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -144,19 +145,33 @@ def _row(path, lineno, row, opts, raw_root, lookup, activities, default_fps) -> 
     target = raw_root / rec
     if modality == "wearable" and fmt == "csv":
         if not target.is_file():
-            raise InputError(f"{where}: expected an accelerometer CSV file (format csv), got no file {target}")
+            raise InputError(f"{where}: expected an accelerometer CSV file (format csv), got {_instead(target, rec)}")
     elif modality == "wearable":
-        acc = acc_file(target)
-        if not acc.is_file():
-            raise InputError(f"{where}: expected an E4 export folder holding ACC.csv, got no {acc}")
+        if not acc_file(target).is_file():
+            raise InputError(f"{where}: expected an E4 export folder holding ACC.csv, got {_instead(target, rec)}")
     elif fmt == "coco17":
         if not target.exists():
             raise InputError(f"{where}: expected a COCO-17 keypoint JSON file or a folder of per-frame JSON "
-                             f"files (format coco17), got no {target}")
+                             f"files (format coco17), got {_instead(target, rec)}")
     elif not target.is_dir():
-        raise InputError(f"{where}: expected an OpenPose --write_json folder, got no folder {target}")
+        raise InputError(f"{where}: expected an OpenPose --write_json folder, got {_instead(target, rec)}")
     return Segment(lineno, rec, modality, participant, lookup[activity.lower()], start_s, end_s, rate,
                    fmt, time_unit, rate_hz, accel_unit)
+
+
+def _instead(target: Path, rec: str) -> str:
+    """What stands at a row's ``recording`` path instead of what the row needs, with the likely
+    slip: Windows separators, a near-miss name, a file where a folder was due, ACC.csv's case."""
+    if not target.exists():
+        if "\\" in rec:
+            return f"no {target} (write / between folders, not \\)"
+        siblings = [p.name for p in target.parent.iterdir()] if target.parent.is_dir() else []
+        close = difflib.get_close_matches(target.name, siblings, n=1)
+        return f"no {target}" + (f" (did you mean {close[0]!r}?)" if close else "")
+    if target.is_file():
+        return f"the file {target}: point recording at the folder holding it"
+    acc = [p.name for p in target.iterdir() if p.name.lower() == "acc.csv"]
+    return f"{target} holding no ACC.csv" + (f" (it holds {acc[0]}: rename it ACC.csv)" if acc else "")
 
 
 def _options(where: str, modality: str, opts: dict[str, str]) -> tuple[str, str, float | None, str]:
