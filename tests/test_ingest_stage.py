@@ -175,5 +175,23 @@ def test_segments_too_short_for_a_window_are_named_by_their_lines(raw, monkeypat
     man.write_text(man.read_text().replace("e4 P1,wearable,P1,phone,45,93.75,", "e4 P1,wearable,P1,phone,45,60,"))
     res = _run(_paths(raw))
     assert res.dropped["wearable"] == {"segment shorter than one window (segments)": 2}
-    assert said == [f"ingest: 2 wearable segment(s) shorter than one window (32 s) gave no windows: "
-                    f"{man} lines 3, 7"]
+    assert [m for m in said if "shorter" in m] == [
+        f"ingest: 2 wearable segment(s) shorter than one window (32 s) gave no windows: {man} lines 3, 7"]
+
+
+def test_segments_whose_windows_were_all_dropped_and_missing_activities_are_named(raw, monkeypatch):
+    # a clip with no person in any frame, and Couch then absent from the camera windows, used
+    # to pass ingest and train-ar silently until train-policy refused the prediction cache
+    import approach_rl.ingest.stage as stage
+
+    said: list[str] = []
+    monkeypatch.setattr(stage, "warn", said.append)
+    for f in (raw / "cam P3").iterdir():
+        f.write_text(json.dumps({"version": 1.3, "people": []}))
+    _run(_paths(raw))
+    man = raw / "manifest.csv"
+    assert (f"ingest: 1 camera segment(s) gave no windows, every window dropped (too many frames "
+            f"without a person (windows); see the table above): {man} lines 6") in said, said
+    lacking = [m for m in said if m.startswith("ingest: no camera windows of ")]
+    assert lacking and lacking[0].startswith("ingest: no camera windows of PC, Phone, Coffee, Iron, Couch: ")
+    assert "add camera recordings of PC, Phone, Coffee, Iron, Couch, or leave camera out with [ar] modalities" in lacking[0]

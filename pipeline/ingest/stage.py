@@ -44,8 +44,11 @@ class Windows:
     sources: dict[str, str] = field(default_factory=dict)
     short_lines: list[int] = field(default_factory=list)
     """Manifest lines of the segments too short for one window, so the summary can name them."""
+    lines_kept: set[int] = field(default_factory=set)
+    """Manifest lines of the segments that gave at least one window."""
 
     def add(self, x: np.ndarray, seg: manifest.Segment, start_s: float) -> None:
+        self.lines_kept.add(seg.line)
         self.X.append(x.reshape(-1).astype(np.float32))
         self.y.append(seg.activity)
         self.participant.append(seg.participant)
@@ -117,17 +120,10 @@ def execute(settings: Settings, paths: Paths) -> IngestResult:
                 _camera(cfg, paths, src, rec_segs, w)
             bar.update(task, advance=1)
     for w in out.values():
-        if not len(w):
-            warn(f"ingest: no {w.modality} windows (the manifest has no usable {w.modality} segments)")
         _write(paths.wearable_h5 if w.modality == "wearable" else paths.camera_h5, w, cfg)
     report.print_summary(out, cfg.activities)
     for w in out.values():
-        if w.short_lines:
-            lines = ", ".join(map(str, sorted(w.short_lines)[:20])) + (", ..." if len(w.short_lines) > 20 else "")
-            length = (f"{WEARABLE_WINDOW_SAMPLES / WEARABLE_RATE_HZ:g} s" if w.modality == "wearable"
-                      else f"{CAMERA_WINDOW_FRAMES} frames")
-            warn(f"ingest: {len(w.short_lines)} {w.modality} segment(s) shorter than one window "
-                 f"({length}) gave no windows: {paths.manifest} lines {lines}")
+        _warn_gaps(w, [s for s in segs if s.modality == w.modality], cfg, paths)
     return IngestResult(
         paths.wearable_h5,
         paths.camera_h5,
@@ -137,6 +133,38 @@ def execute(settings: Settings, paths: Paths) -> IngestResult:
 
 
 STAGE = stages.Stage("ingest", spec, execute)
+
+
+def _lines(lines: list[int]) -> str:
+    return ", ".join(map(str, sorted(lines)[:20])) + (", ..." if len(lines) > 20 else "")
+
+
+def _warn_gaps(w: Windows, segs: list[manifest.Segment], cfg: IngestConfig, paths: Paths) -> None:
+    """Say which of a modality's segments gave no windows, and why, naming their manifest
+    lines; and which activities it lacks that the simulation will need (its prediction cache
+    must hold every activity of each modality it has: train-policy refuses it otherwise)."""
+    if not segs:
+        warn(f"ingest: no {w.modality} windows (the manifest has no {w.modality} rows)")
+        return
+    if w.short_lines:
+        length = (f"{WEARABLE_WINDOW_SAMPLES / WEARABLE_RATE_HZ:g} s" if w.modality == "wearable"
+                  else f"{CAMERA_WINDOW_FRAMES} frames")
+        warn(f"ingest: {len(w.short_lines)} {w.modality} segment(s) shorter than one window "
+             f"({length}) gave no windows: {paths.manifest} lines {_lines(w.short_lines)}")
+    emptied = [s.line for s in segs if s.line not in w.lines_kept and s.line not in w.short_lines]
+    if emptied:
+        why = ", ".join(k for k in w.dropped if "segment shorter" not in k)
+        count = f"all {len(emptied)}" if not len(w) and not w.short_lines else str(len(emptied))
+        warn(f"ingest: {count} {w.modality} segment(s) gave no windows, every window dropped ({why}; "
+             f"see the table above): {paths.manifest} lines {_lines(emptied)}")
+    if len(w):
+        have = set(w.y)
+        lacking = [a for k, a in enumerate(cfg.activities) if k not in have]
+        if lacking:
+            warn(f"ingest: no {w.modality} windows of {', '.join(lacking)}: train-ar trains without "
+                 f"{'it' if len(lacking) == 1 else 'them'}, and train-policy refuses a prediction cache "
+                 f"that lacks an activity; add {w.modality} recordings of {', '.join(lacking)}, or "
+                 f"leave {w.modality} out with [ar] modalities")
 
 
 def _check_end(cfg: IngestConfig, paths: Paths, seg: manifest.Segment, duration_s: float) -> None:

@@ -109,7 +109,9 @@ class PredictionPools:
             n_k = np.bincount(y, minlength=len(ACTIVITIES))
             empty = [ACTIVITIES[k] for k in range(len(ACTIVITIES)) if n_k[k] == 0]
             if empty:
-                raise InputError(f"{source}: {m}: expected rows for every activity, got none for {', '.join(empty)}")
+                raise InputError(f"{source}: {m}: expected rows for every activity, got none for {', '.join(empty)}: "
+                                 f"add {m} recordings of {', '.join(empty)} and re-run ingest and train-ar, "
+                                 f"or leave {m} out with [ar] modalities (the stand-in recognizer then feeds it)")
             blocks.append(proba[order])
             starts.append(offset + np.concatenate([[0], np.cumsum(n_k)[:-1]]))
             counts.append(n_k)
