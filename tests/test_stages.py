@@ -95,3 +95,21 @@ def test_deferred_execute_steps_keep_the_stages_hashable_and_name_their_modules(
     assert len({hash(s) for s in runner.STAGES}) == len(runner.STAGES)
     assert stages.execute_modules(runner.STAGES) == (
         "approach_rl.ar.run", "approach_rl.policy.training", "approach_rl.evaluate.run")
+
+
+def test_cpu_and_auto_are_one_train_ar_on_a_machine_without_cuda(tmp_path, monkeypatch):
+    # README's `train-ar --device cpu`, then `run` (auto), trained the recognizers twice
+    from dataclasses import replace
+
+    from approach_rl import settings
+    from approach_rl.ar import stage as ar_stage
+    from approach_rl.paths import Paths
+
+    p = Paths(raw=tmp_path / "raw", processed=tmp_path / "processed")
+    cfg = settings.load(quick=True)
+    on = {d: replace(cfg, ar=replace(cfg.ar, device=d)) for d in ("cpu", "auto", "cuda")}
+    monkeypatch.setattr(ar_stage, "DEVICES", tmp_path)  # a /dev with no nvidia node
+    conf = {d: ar_stage.spec(c, p).config for d, c in on.items()}
+    assert conf["cpu"] == conf["auto"] != conf["cuda"]
+    (tmp_path / "nvidia0").touch()
+    assert ar_stage.spec(on["cpu"], p).config != ar_stage.spec(on["auto"], p).config

@@ -89,11 +89,28 @@ def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
         outputs += [paths.ar_model(m) for m in train]
     if cfg.grid:
         outputs += [report_dir(paths) / f"grid_{m}.csv" for m in train]
+    conf = {k: v for k, v in config.to_dict(cfg).items() if k not in WHERE_IT_RUNS}
+    conf["device"] = same_device(cfg.device)
     return stages.StageSpec(
-        config={k: v for k, v in config.to_dict(cfg).items() if k not in WHERE_IT_RUNS},
+        config=conf,
         inputs=[p for p in files if p.exists()] or files,
         outputs=outputs,
     )
+
+
+DEVICES = Path("/dev")
+"""Where the kernel lists NVIDIA devices (nvidia0, ...) on Linux."""
+
+
+def same_device(device: str) -> str:
+    """``device`` as the stage's hash sees it: on a machine with no NVIDIA device ``cpu`` is
+    the default ``auto`` (what that resolves to), so README's `train-ar --device cpu` and a
+    later `run` do not train the recognizers twice; the default's hash is the one kept, so
+    existing projects re-run nothing. Checked without torch (specs stay torch-free): no
+    ``/dev/nvidia*`` node, no CUDA for torch to see."""
+    if device == "cpu" and not any(DEVICES.glob("nvidia[0-9]*")):
+        return "auto"
+    return device
 
 
 STAGE = stages.Stage("train-ar", spec, stages.deferred("approach_rl.ar.run"))
