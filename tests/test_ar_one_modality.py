@@ -45,6 +45,12 @@ def test_train_ar_trains_the_modality_with_windows(tmp_path, capsys, present):
     missing = OTHER[present]
     write_windows(paths.processed / f"{present}.h5", present, participants=3, per_class=2)
     _empty(paths.processed / f"{missing}.h5", missing)
+    # an earlier run's files of the modality now missing: removed, not left beside the new ones
+    stale = [paths.ar_model(missing), paths.reports / "ar" / f"confusion_{missing}_grouped.csv",
+             paths.reports / "ar" / f"curves_{missing}_random.png"]
+    for f in stale:
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text("an earlier run's")
     cfg = Settings(ar=tiny_config(split_kinds=("grouped",), cache_split="grouped"))
     out = runner.run_stage(ar.STAGE, cfg, paths=paths)
     assert out.action == "ran" and set(out.result.metrics) == {present}
@@ -54,7 +60,8 @@ def test_train_ar_trains_the_modality_with_windows(tmp_path, capsys, present):
     assert "".join(line.split()) in said
     with h5py.File(paths.ar_predictions) as f:
         assert list(f) == [present]
-    assert paths.ar_model(present).exists() and not paths.ar_model(missing).exists()
+    assert paths.ar_model(present).exists() and not any(f.exists() for f in stale)
+    assert (paths.reports / "ar" / f"confusion_{present}_grouped.csv").exists()
     assert f"{missing}: not trained" in (paths.reports / "ar" / "report.md").read_text()
     # the stage's outputs are what it wrote: a second run is up to date
     assert runner.run_stage(ar.STAGE, cfg, paths=paths).action == "up to date"

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from approach_rl import atomic, config, errors, executors
 from approach_rl.ar import grid
-from approach_rl.ar.config import WHERE_IT_RUNS, ArConfig
+from approach_rl.ar.config import MODALITIES, WHERE_IT_RUNS, ArConfig
 from approach_rl.ar.cv import CvResult, cross_validate
 from approach_rl.ar.data import Windows, as_sequence, load_windows, reading
 from approach_rl.ar.model import Recognizer, predict_logits, softmax
@@ -62,6 +62,17 @@ class _Bar:
                 acc = f"val acc {stats['val_acc']:.3f}" if "val_acc" in stats else f"train acc {stats['train_acc']:.3f}"
                 update["status"] = f"fold {fold} epoch {epoch}  {acc}"
             self.bar.update(self.tasks[task_label], **update)
+
+
+def _remove_stale(paths: Paths, *, trained: set[str], fitted: set[str]) -> None:
+    """An earlier run's files of a modality this run did not train (or fit): beside this run's
+    they read as its own (a camera model and confusion matrices after a wearable-only run)."""
+    for m in MODALITIES:
+        stale = [] if m in fitted else [paths.ar_model(m)]
+        if m not in trained:
+            stale += [*report_dir(paths).glob(f"*_{m}_*"), *report_dir(paths).glob(f"*_{m}.*")]
+        for f in stale:
+            f.unlink(missing_ok=True)
 
 
 def _kinds_in_order(cfg: ArConfig) -> list[str]:
@@ -173,6 +184,7 @@ def execute(settings: Settings, paths: Paths) -> ArResult:
         outputs.append(rec.save(paths.ar_model(m)))
     for m, rows in grids.items():
         outputs.append(write_grid(report_dir(paths), m, rows))
+    _remove_stale(paths, trained=set(results), fitted=set(finals))
     final_meta = {m: {"epochs": r.info["epochs"], "n_windows": r.info["n_windows"]} for m, r in finals.items()}
     activities = {m: w.activities for m, w in windows.items()}
     outputs.append(write_reports(report_dir(paths), results, activities, config.to_dict(cfg), final_meta,
