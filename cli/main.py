@@ -47,6 +47,9 @@ class _OneLineErrors(TyperGroup):
                 sys.exit(exc.exit_code)
             ctx = getattr(exc, "ctx", None)
             where = f" (see `{ctx.command_path} --help`)" if ctx is not None else ""
+            if getattr(exc, "option_name", None) in GLOBAL_OPTIONS and ctx is not None and ctx.parent is not None:
+                where = (f" ({exc.option_name} is an option of approach-rl itself: put it before the "
+                         f"command, `approach-rl {exc.option_name} {ctx.info_name} ...`)")
             err_console.print(f"[bold red]error:[/bold red] {escape(exc.format_message())}{escape(where)}",
                               highlight=False, soft_wrap=True)
             sys.exit(exc.exit_code)
@@ -55,6 +58,9 @@ class _OneLineErrors(TyperGroup):
             sys.exit(1)
         sys.exit(code if isinstance(code, int) else 0)
 
+
+GLOBAL_OPTIONS = ("-v", "--verbose", "-q", "--quiet", "--wait", "--version")
+"""The options of ``approach-rl`` itself (``_main``): given after a command, they are unknown there."""
 
 app = typer.Typer(
     name="approach-rl",

@@ -110,3 +110,9 @@ def test_usage_errors_are_one_line_naming_the_command():
 def test_no_arguments_still_print_the_help():
     r = runner.invoke(app, [])
     assert r.exit_code == 2 and "train-policy" in r.output and "error:" not in r.output
+
+
+def test_a_global_option_after_the_command_says_where_it_goes():
+    r = runner.invoke(app, ["run", "-v", "--quick"], terminal_width=80)
+    assert r.exit_code == 2 and len(r.output.strip().splitlines()) == 1, r.output
+    assert "-v is an option of approach-rl itself: put it before the command, `approach-rl -v run ...`" in r.output
