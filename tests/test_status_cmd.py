@@ -33,3 +33,19 @@ def test_status_reads_the_config_file(in_tmp):
     (in_tmp / "c.toml").write_text("[evaluate]\nepisods = 3\n")
     result = cli.invoke(app, ["status", "--config", "c.toml"])
     assert result.exit_code == 2 and "unknown key(s) episods" in result.output
+
+
+def test_the_commands_shown_act_on_the_folders_given():
+    # they dropped --raw-dir and friends, so following them wrote to data/raw
+    from pathlib import Path
+
+    from approach_rl.cli.status import _options
+
+    given = {"raw_dir": Path("o/raw"), "processed_dir": Path("o/proc"), "models_dir": Path("models"),
+             "reports_dir": Path("reports")}
+    assert _options("synth", None, given) == " --processed-dir o/proc --out o/raw"
+    assert _options("ingest", Path("my.toml"), given) == " -c my.toml --raw-dir o/raw --processed-dir o/proc"
+    assert _options("train-policy p1", None, given) == " --raw-dir o/raw --processed-dir o/proc"
+    defaults = {k: Path(v) for k, v in (("raw_dir", "data/raw"), ("processed_dir", "data/processed"),
+                                        ("models_dir", "models"), ("reports_dir", "reports"))}
+    assert _options("evaluate", None, defaults) == ""
