@@ -45,11 +45,20 @@ def test_ranges_from_a_small_csv(tmp_path):
     assert um.source == str(paths.disengagement_csv)
 
 
-def test_without_csv_writes_the_paper_tables(tmp_path):
+def test_without_csv_writes_the_paper_tables(tmp_path, monkeypatch):
+    import approach_rl.sim.derive as derive
+
+    said: list[str] = []
+    monkeypatch.setattr(derive, "warn", said.append)
     paths = Paths(raw=tmp_path / "raw", processed=tmp_path / "processed")
+    (tmp_path / "raw").mkdir()
     um = _run(paths)
     assert um.activities == UserModel.paper().activities
     assert json.loads(paths.user_model.read_text())["source"] == "paper"
+    assert said == []
+    # a raw folder that does not exist is most likely a mistyped --raw-dir: said, not silent
+    _run(Paths(raw=tmp_path / "typo", processed=tmp_path / "processed2"))
+    assert len(said) == 1 and f"the raw folder {tmp_path / 'typo'} does not exist" in said[0]
 
 
 @pytest.mark.parametrize(

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from approach_rl import ACTIVITIES, config, stages
-from approach_rl.console import info
+from approach_rl.console import info, warn
 from approach_rl.errors import InputError, finite_number, reads_text
 from approach_rl.paths import Paths, contained
 from approach_rl.sim.config import SimConfig
@@ -55,7 +55,10 @@ def execute(settings: Settings, paths: Paths) -> UserModel:
         where = f"ranges from {csv_path}, thresholds and stopping ranges from the paper"
     else:
         model = paper
-        where = f"the paper's Tables 1-2 ({csv_path} not found)"
+        where = f"the paper's Tables 1-2: {csv_path} not found"
+        if not paths.raw.exists():  # a mistyped --raw-dir, most likely: the user model is replaced
+            warn(f"derive-ranges: the raw folder {paths.raw} does not exist: writing the paper's ranges "
+                 "in place of any derived from your scores (check --raw-dir)")
     model = replace(model.with_overrides(cfg.user_model), extra={"config": _stage_config(cfg)})
     model.save(paths.user_model)
     info(f"derive-ranges: wrote {paths.user_model} ({where})")
