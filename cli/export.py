@@ -35,7 +35,7 @@ def command(
                      "torchscript, onnx or all."),
     ] = "auto",
     out: Annotated[
-        Path | None, typer.Option("--out", help="Output folder (default: models/export).",
+        Path | None, typer.Option("--out", help="Output folder (default: export/ in --models-dir).",
                                      show_default=False)
     ] = None,
     models_dir: ModelsDir = _D.models,

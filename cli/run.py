@@ -58,7 +58,7 @@ def command(
     """Run every stage that is not up to date, then print what ran and the headline numbers
     next to the paper's. A second run does nothing and says so.
 
-    Example: `approach-rl run` (the demo, 3-6 minutes on 2 cores), `approach-rl run --quick`.
+    Example: `approach-rl run` (the demo, 3-5 minutes on 2 cores), `approach-rl run --quick`.
     """
     runner.run(settings.load(config, quick=quick, ingest={"allow_outside_raw": allow_outside_raw or None}),
                paths=make_paths(raw_dir, processed_dir, models_dir, reports_dir), force=force,

@@ -414,6 +414,8 @@ def template(tables: Any) -> str:
 
 
 def write_template(target: Path, text: str, *, force: bool = False) -> Path:
+    if Path(target).is_dir():
+        raise ConfigError(f"{target} is a folder: give a file name, e.g. --out {Path(target) / 'approach-rl.toml'}")
     if Path(target).exists() and not force:
         raise ApproachRLError(f"{target} exists: pass --force to overwrite it, or --show to print")
     return atomic.write_text(target, text)

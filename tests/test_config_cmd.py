@@ -36,6 +36,11 @@ def test_writes_the_file_and_refuses_to_overwrite(in_tmp):
     # the written file is what every stage then reads
     assert settings.load() == Settings()
     assert len(runner.status(settings.load())) == len(runner.STAGES)
+    # a folder: "pass --force" used to be the advice, and --force then failed on the folder
+    (in_tmp / "d").mkdir()
+    for args in (["config", "-o", "d"], ["config", "-o", "d", "--force"]):
+        r = cli.invoke(app, args)
+        assert r.exit_code == 2 and "d is a folder: give a file name, e.g. --out d/approach-rl.toml" in r.output, r.output
 
 
 def test_field_docs_include_base_classes():

@@ -146,7 +146,7 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
     # recording (240 in the demo), and a few raw folders are swept at a time
     atomic.write_json(memo, dict(list(stages.folder_memo().items())[-4096:]))
     todo = [(vid, (*args, pins)) for vid, args in todo]
-    info(f"sweep {name}: {len(todo)} variants in {root / name}, {getattr(executor, 'slots', 1)} at a time")
+    info(f"sweep {name!r}: {len(todo)} variant(s) in {root / name}, {getattr(executor, 'slots', 1)} at a time")
     results = _drive(executor, todo)
     folder = root / name
     res = SweepResult(name, folder, results, time.perf_counter() - t0)
