@@ -44,6 +44,9 @@ class StageSpec:
     """The settings it reads (a changed value re-runs it); only those, so others do not."""
     inputs: list[Path] = field(default_factory=list)
     outputs: list[Path] = field(default_factory=list)
+    shown_as: dict[str, str] = field(default_factory=dict)
+    """How status names ``config``'s top-level keys where they are not the settings' own
+    (P2's ``policy`` is ``[policy.p2]``): display only, the hash is of ``config``."""
 
 
 def _runs(paths: Paths) -> str | None:
@@ -270,7 +273,7 @@ def status(name: str, spec: StageSpec, paths: Paths) -> StageStatus:
     if entry is None:
         return StageStatus(False, "never run")
     if entry.get("config_hash") != config_hash(spec.config):
-        what = config_changes(entry.get("config"), spec.config)
+        what = config_changes(entry.get("config"), spec.config, shown_as=spec.shown_as)
         return StageStatus(False, f"config changed: {what}" if what else "config changed")
     for out in spec.outputs:
         if not Path(out).exists():
@@ -288,12 +291,15 @@ def status(name: str, spec: StageSpec, paths: Paths) -> StageStatus:
     return StageStatus(True, "nothing changed")
 
 
-def config_changes(old: Any, new: Any, most: int = 3) -> str:
+def config_changes(old: Any, new: Any, most: int = 3, shown_as: dict[str, str] | None = None) -> str:
     """What differs between a stage's recorded config and its config now, as ``key old -> new``
     (``key added (v)``, ``key removed``), the first ``most`` of them, so that status says which
-    setting re-runs a stage; "" when the record holds no config to compare."""
+    setting re-runs a stage; "" when the record holds no config to compare. ``shown_as``
+    renames top-level keys (:attr:`StageSpec.shown_as`). A key added as null (a table edit's
+    unset fields) is shown only when nothing else changed."""
     if not isinstance(old, dict):
         return ""
+    shown_as = shown_as or {}
 
     def flat(d: Any, prefix: str = "") -> dict[str, Any]:
         if not isinstance(d, dict):
@@ -307,10 +313,16 @@ def config_changes(old: Any, new: Any, most: int = 3) -> str:
         text = json.dumps(v, default=str)
         return text if len(text) <= 40 else text[:37] + "..."
 
+    def name(k: str) -> str:
+        top, dot, rest = k.partition(".")
+        return shown_as.get(top, top) + dot + rest
+
     a, b = flat(old), flat(json.loads(json.dumps(new, default=str)))  # as the lock stores it
-    changes = [f"{k} added ({show(b[k])})" if k not in a else f"{k} removed" if k not in b
-               else f"{k} {show(a[k])} -> {show(b[k])}"
-               for k in sorted(a.keys() | b.keys()) if a.get(k, _MISSING) != b.get(k, _MISSING)]
+    keys = [k for k in sorted(a.keys() | b.keys()) if a.get(k, _MISSING) != b.get(k, _MISSING)]
+    if any(k in a or b[k] is not None for k in keys):
+        keys = [k for k in keys if k in a or b[k] is not None]
+    changes = [f"{name(k)} added ({show(b[k])})" if k not in a else f"{name(k)} removed" if k not in b
+               else f"{name(k)} {show(a[k])} -> {show(b[k])}" for k in keys]
     more = f" and {len(changes) - most} more" if len(changes) > most else ""
     return ", ".join(changes[:most]) + more
 

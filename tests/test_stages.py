@@ -113,3 +113,17 @@ def test_cpu_and_auto_are_one_train_ar_on_a_machine_without_cuda(tmp_path, monke
     assert conf["cpu"] == conf["auto"] != conf["cuda"]
     (tmp_path / "nvidia0").touch()
     assert ar_stage.spec(on["cpu"], p).config != ar_stage.spec(on["auto"], p).config
+
+
+def test_status_names_a_changed_setting_as_the_config_file_does():
+    from approach_rl.stages import config_changes
+
+    old = {"policy": {"episodes": 8192, "lr": 0.01}, "seeds": 1}
+    new = {"policy": {"episodes": 180000, "lr": 0.01}, "seeds": 1}
+    assert config_changes(old, new, shown_as={"policy": "policy.p1"}) == "policy.p1.episodes 8192 -> 180000"
+    # a table edit adds its unset fields as null: the value set is what is shown
+    old = {"user_model": {}}
+    new = {"user_model": {"Coffee": {"near": [0.3, 0.8], "far": None, "stopping_range_m": None}}}
+    assert config_changes(old, new, shown_as={"user_model": "sim.user_model"}) == \
+        "sim.user_model.Coffee.near added ([0.3, 0.8])"
+    assert config_changes({"a": {}}, {"a": {"b": None}}) == "a.b added (null)"  # nothing else changed

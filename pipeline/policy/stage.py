@@ -91,8 +91,8 @@ def spec(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
         conf["navigator"] = nav = settings.policy.navigator
         if nav == "p1":
             inputs.append(paths.policy_model("p1"))
-    return stages.StageSpec(config=conf, inputs=inputs,
-                            outputs=outputs(stem or which, paths, seeds))
+    return stages.StageSpec(config=conf, inputs=inputs, outputs=outputs(stem or which, paths, seeds),
+                            shown_as={"policy": f"policy.{which}"})
 
 
 def train_stage(which: str, *, seeds: int = 1, resume: bool = False) -> stages.Stage:
