@@ -267,7 +267,7 @@ def _coerce(tp: Any, value: Any, key: str) -> Any:
         return value
     if origin in (tuple, list):
         if not isinstance(value, (list, tuple)):
-            raise bad(key, value, "a list")
+            raise bad(key, value, f"a list, written in brackets: [{show(value)}, ...]")
         if origin is tuple and args and args[-1] is not Ellipsis:
             if len(args) != len(value):
                 raise bad(key, value, f"{len(args)} values")

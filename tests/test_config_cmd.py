@@ -85,3 +85,10 @@ def test_template_of_user_model_edits_reads_back(in_tmp):
     assert "[sim.user_model.PC]\nthreshold_m = 1.0" in text and "stopping_range_m" not in text.split("[sim.user_model.PC]")[1].split("[policy")[0]
     (in_tmp / "again.toml").write_text(text)
     assert config.to_dict(settings.load(in_tmp / "again.toml")) == config.to_dict(cfg)
+
+
+def test_a_list_setting_given_one_value_shows_the_bracket_syntax(in_tmp):
+    (in_tmp / "approach-rl.toml").write_text("[sim]\nstart_gap_m = 0.5\n")
+    r = cli.invoke(app, ["status"])
+    assert r.exit_code == 2
+    assert "[sim] start_gap_m = 0.5: expected a list, written in brackets: [0.5, ...]" in " ".join(r.output.split())
