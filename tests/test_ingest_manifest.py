@@ -100,3 +100,13 @@ def test_one_file_reached_through_links_is_one_recording(raw):
     with pytest.raises(InputError, match=r"manifest.csv:3: expected recording 'c' to be written 'a'"):
         _read(raw, "a,wearable,P1,PC,,,\nc,wearable,P2,TV,,,\n")
     assert len(_read(raw, "a,wearable,P1,PC,,,\ne4 P1,wearable,P2,TV,,,\n")) == 2  # two files: fine
+
+
+def test_a_header_or_row_slip_says_what_it_is(raw):
+    with pytest.raises(InputError, match=r"manifest.csv:1: .*got recording;modality.* \(the columns are separated by ';'"):
+        _read(raw, "e4 P1;wearable;P1;PC;;;\n", HEAD.replace(",", ";"))
+    with pytest.raises(InputError, match=r"manifest.csv:1: .*\(a comma ends the line: remove it"):
+        _read(raw, "e4 P1,wearable,P1,PC,,,,\n", HEAD.replace("\n", ",\n"))
+    with pytest.raises(InputError, match=r"manifest.csv:2: expected 8 fields, got 7 \(a row leaves an optional "
+                                         r"column empty with a comma: 7 commas a row\)"):
+        _read(raw, "e4 P1,wearable,P1,PC,,,\n", HEAD.replace("\n", ",format\n"))

@@ -76,7 +76,7 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
     if tuple(header[: len(COLUMNS)]) != COLUMNS or len(set(extra)) != len(extra) or set(extra) - set(OPTIONAL):
         raise InputError(
             f"{path}:1: expected the header {','.join(COLUMNS)} (then optionally any of "
-            f"{', '.join(OPTIONAL)}), got {','.join(rows[0])}"
+            f"{', '.join(OPTIONAL)}), got {','.join(rows[0])}{_header_slip(rows[0])}"
         )
     lookup = {a.lower(): i for i, a in enumerate(activities)}
     segments: list[Segment] = []
@@ -86,7 +86,9 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         if not any(c.strip() for c in row):
             continue
         if len(row) != len(header):
-            raise InputError(f"{path}:{lineno}: expected {len(header)} fields, got {len(row)}")
+            fill = (f" (a row leaves an optional column empty with a comma: {len(header) - 1} commas a row)"
+                    if extra and len(row) < len(header) else "")
+            raise InputError(f"{path}:{lineno}: expected {len(header)} fields, got {len(row)}{fill}")
         row = [c.strip() for c in row]
         opts = dict(zip(extra, row[len(COLUMNS):], strict=True))
         seg = _row(path, lineno, row[: len(COLUMNS)], opts, raw_root, lookup, activities, default_fps)
@@ -109,6 +111,16 @@ def read(path: Path, raw_root: Path, activities: tuple[str, ...], default_fps: f
         raise InputError(f"{path}:2: expected at least one segment row, got none")
     _check_consistency(path, segments)
     return segments
+
+
+def _header_slip(header: list[str]) -> str:
+    """The likely slip behind a wrong header, for its error: a spreadsheet's separator, or a
+    comma at the end of every line."""
+    if len(header) == 1 and ";" in header[0]:
+        return " (the columns are separated by ';': save the manifest as CSV with commas)"
+    if len(header) > 1 and not header[-1].strip():
+        return " (a comma ends the line: remove it, or it reads as an empty column)"
+    return ""
 
 
 def _source(raw_root: Path, seg: Segment) -> Path:
