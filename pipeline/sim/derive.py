@@ -57,7 +57,9 @@ def execute(settings: Settings, paths: Paths) -> UserModel:
     else:
         model = paper
         where = f"the paper's Tables 1-2: {csv_path} not found"
-        if not paths.raw.exists():  # a mistyped --raw-dir, most likely: the user model is replaced
+        if not paths.raw.exists() and paths.raw != Paths().raw:
+            # a mistyped --raw-dir, most likely: the user model is replaced (a project with no
+            # data/raw at all, using the paper's tables, is not warned)
             warn(f"derive-ranges: the raw folder {paths.raw} does not exist: writing the paper's ranges "
                  "in place of any derived from your scores (check --raw-dir)")
     model = replace(model.with_overrides(cfg.user_model), extra={"config": _stage_config(cfg)})
