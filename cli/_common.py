@@ -4,6 +4,7 @@ from users."""
 from __future__ import annotations
 
 import functools
+import typing
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
@@ -71,6 +72,20 @@ def make_paths(
     return Paths(raw=raw_dir, processed=processed_dir, models=models_dir, reports=reports_dir)
 
 
+def _flag_given(fn: Callable[..., object], kwargs: dict[str, Any], value: Any) -> str | None:
+    """``--flag value`` for the one option of ``fn`` that was given ``value`` (a setting's error
+    names the flag typed, not the key it sets); None when none or several were."""
+    hits = [k for k, v in kwargs.items()
+            if v is not None and not isinstance(v, (bool, Path)) and type(v) is type(value) and v == value]
+    if len(hits) != 1:
+        return None
+    meta = getattr(typing.get_type_hints(fn, include_extras=True).get(hits[0]), "__metadata__", ())
+    # typer.Option("--name", ...) in Annotated keeps the first name as its ``default``
+    decls = [d for m in meta for d in (getattr(m, "default", None), *(getattr(m, "param_decls", None) or ()))
+             if isinstance(d, str) and d.startswith("--")]
+    return f"{decls[0]} {value}" if decls else None
+
+
 def friendly_errors(fn: F) -> F:
     """Turn :class:`ApproachRLError`, an OS error (a full disk, a read-only folder, ...) and
     running out of memory into a one-line message and a non-zero exit code."""
@@ -83,8 +98,11 @@ def friendly_errors(fn: F) -> F:
             if isinstance(exc, OSError) and exc.errno is None:  # not the OS's: h5py reuses it
                 raise
             err = exc if isinstance(exc, ApproachRLError) else io_error(exc)
+            text = str(err)
+            if hasattr(err, "origin") and (named := _flag_given(fn, kwargs, err.value)):
+                text = named + text[len(err.origin):]  # "--camera-stride 0: [ingest] ...", not "command line: ..."
             # escaped: messages name config tables such as [sim], which rich would eat as markup
-            err_console.print(f"[bold red]error:[/bold red] {escape(str(err))}", highlight=False, soft_wrap=True)
+            err_console.print(f"[bold red]error:[/bold red] {escape(text)}", highlight=False, soft_wrap=True)
             raise typer.Exit(code=err.exit_code) from None
         except MemoryError:
             # a size no check bounds (a huge [synth] minutes, a dataset beyond this machine)

@@ -105,7 +105,12 @@ def load(config_file: str | Path | None = None, *, quick: bool = False, origin: 
         cfg = config.build(Settings, doc)
         check(cfg)
     except ConfigError as exc:
-        raise ConfigError(f"{_origin(getattr(exc, 'key', ''), layers)}: {exc}") from None
+        key = getattr(exc, "key", "")
+        err = ConfigError(f"{_origin(key, layers)}: {exc}")
+        if _origin(key, layers) == origin and flags:
+            # a flag set it: the CLI names the flag it was given as (cli/_common.friendly_errors)
+            err.origin, err.value = origin, _value_at(flags, key)  # type: ignore[attr-defined]
+        raise err from None
     return cfg
 
 
@@ -199,15 +204,17 @@ def _homes(name: str, cls: type = Settings, where: str = "") -> list[str]:
     return out
 
 
+def _value_at(layer: Any, key: str) -> Any:
+    """The value a layer (a TOML document, the flags) gives dotted ``key``, or None."""
+    for part in re.sub(r"\[\d+\]", "", key).split(".") if key else []:
+        layer = layer.get(part) if isinstance(layer, Mapping) else None
+    return layer if key and layer not in (None, {}) else None
+
+
 def _origin(key: str, layers: list[tuple[str, Mapping[str, Any]]]) -> str:
     """Who set ``key`` (``policy.p1.seed``, ``sim.start_gap_m[1]``): the flag, ``--quick`` or
     the file that won the merge; a whole table's error is laid at the file's door first."""
-    def lookup(layer: Any) -> Any:
-        for part in re.sub(r"\[\d+\]", "", key).split(".") if key else []:
-            layer = layer.get(part) if isinstance(layer, Mapping) else None
-        return layer if key and layer not in (None, {}) else None
-
-    hits = [(label, v) for label, layer in layers if (v := lookup(layer)) is not None]
+    hits = [(label, v) for label, layer in layers if (v := _value_at(layer, key)) is not None]
     if not hits:
         return layers[-1][0]
     return hits[-1][0] if isinstance(hits[0][1], Mapping) else hits[0][0]

@@ -80,15 +80,18 @@ def test_run_refuses_before_any_stage_runs(in_tmp):
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (["train-policy", "p1", "--seed", "-1"], "command line: [policy.p1] seed = -1: expected an integer in [0, 8388607]"),
+    (["train-policy", "p1", "--seed", "-1"], "--seed -1: [policy.p1] seed = -1: expected an integer in [0, 8388607]"),
     (["train-policy", "p2", "--episodes-per-update", "1000000000"],
-     "command line: [policy.p2] episodes_per_update = 1000000000: one batch needs at least"),
-    (["train-policy", "p1", "--episodes", "0"], "command line: [policy.p1] episodes = 0: expected an integer in [1, "),
-    (["ingest", "--wearable-stride", "0"], "command line: [ingest] wearable_stride_samples = 0: expected an integer"),
-    (["evaluate", "--seed", "-2"], "command line: [evaluate] seed = -2"),
+     "--episodes-per-update 1000000000: [policy.p2] episodes_per_update = 1000000000: one batch needs at least"),
+    (["train-policy", "p1", "--episodes", "0"], "--episodes 0: [policy.p1] episodes = 0: expected an integer in [1, "),
+    (["ingest", "--wearable-stride", "0"], "--wearable-stride 0: [ingest] wearable_stride_samples = 0: expected an integer"),
+    (["evaluate", "--seed", "-2"], "--seed -2: [evaluate] seed = -2"),
+    # nan equals no value, so the flag is not found: the layer is named
     (["synth", "--minutes", "nan"], "command line: [synth] minutes = nan: expected a finite number"),
+    # two flags given the same value: which one set the key is not guessed
+    (["train-ar", "--folds", "1", "--patience", "1"], "command line: [ar] folds = 1: expected an integer in [2, inf)"),
 ])
-def test_flags_go_through_the_same_checks(in_tmp, args, message):
+def test_flags_go_through_the_same_checks_and_errors_name_the_flag(in_tmp, args, message):
     _one_line_error(runner.invoke(app, args), message)
     assert not (in_tmp / "data").exists()
 
