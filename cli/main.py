@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 from rich.markup import escape
-from typer.core import TyperGroup
+from typer.core import TyperCommand, TyperGroup
 
 try:  # typer 0.2x carries its own click
     from typer._click.exceptions import ClickException
@@ -31,7 +31,24 @@ from approach_rl.cli._common import flag
 from approach_rl.console import err_console, set_verbosity
 
 
-class _OneLineErrors(TyperGroup):
+class _FlagsTakeNoValue:
+    """--help, -h and typer's completion options are on/off flags: no ``<bool>`` beside them
+    in --help, which reads as if ``--help true`` were the syntax (the project's own flags get
+    the same from ``_common.flag``)."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        params = super().get_params(ctx)  # type: ignore[misc]
+        for p in params:
+            if getattr(p, "is_flag", False) and p.metavar is None:
+                p.metavar = ""
+        return params
+
+
+class _Command(_FlagsTakeNoValue, TyperCommand):
+    pass
+
+
+class _OneLineErrors(_FlagsTakeNoValue, TyperGroup):
     """A usage error (an unknown option, a missing argument, a value of the wrong type) in one
     line, as every other error this tool prints, instead of typer's usage line, hint and
     boxed panel: a script's log or a sweep's output keeps it on one line too."""
@@ -115,7 +132,7 @@ def _main(
 
 
 for _name, _mod in COMMANDS:
-    app.command(_name, **_mod.COMMAND_KWARGS)(_mod.command)
+    app.command(_name, cls=_Command, **_mod.COMMAND_KWARGS)(_mod.command)
 
 
 def main() -> None:

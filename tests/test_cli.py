@@ -80,14 +80,13 @@ def test_train_policy_names_every_policy_it_knows():
 
 def test_on_off_flags_show_no_value_type_in_help():
     """typer prints ``<bool>`` beside a flag unless told otherwise, which reads as if the flag
-    took a value; only typer's own options (--help, the completion ones) keep it."""
-    typer_own = ("--help", "--install-completion", "--show-completion")
+    took a value: not beside ours (``_common.flag``) nor typer's own --help and completion ones."""
     for args in ([], *([name] for name in COMMANDS)):
         result = runner.invoke(app, [*args, "--help"], terminal_width=200)
-        assert result.exit_code == 0, args
+        assert result.exit_code == 0 and "--help" in result.output, args
         shown = [line for line in result.output.splitlines()
                  if "<bool>" in line or ("<int>" in line and "--verbose" in line)]
-        assert shown and all(any(o in line for o in typer_own) for line in shown), (args, shown)
+        assert shown == [], (args, shown)
 
 
 def test_usage_errors_are_one_line_naming_the_command():
@@ -116,3 +115,4 @@ def test_a_global_option_after_the_command_says_where_it_goes():
     r = runner.invoke(app, ["run", "-v", "--quick"], terminal_width=80)
     assert r.exit_code == 2 and len(r.output.strip().splitlines()) == 1, r.output
     assert "-v is an option of approach-rl itself: put it before the command, `approach-rl -v run ...`" in r.output
+
