@@ -63,11 +63,15 @@ class _OneLineErrors(_FlagsTakeNoValue, TyperGroup):
             if type(exc).__name__ == "NoArgsIsHelpError":  # typer printed the help already
                 sys.exit(exc.exit_code)
             ctx = getattr(exc, "ctx", None)
-            where = f" (see `{ctx.command_path} --help`)" if ctx is not None else ""
+            argv = kwargs.get("args") or (args[0] if args else None) or sys.argv[1:]
+            # an option missing its value is raised without a context: name the command typed
+            typed = next((a for a in argv if a in self.commands), None)
+            path = ctx.command_path if ctx is not None else f"approach-rl {typed}" if typed else "approach-rl"
+            where = f" (see `{path} --help`)"
             if getattr(exc, "option_name", None) in GLOBAL_OPTIONS and ctx is not None and ctx.parent is not None:
                 where = (f" ({exc.option_name} is an option of approach-rl itself: put it before the "
                          f"command, `approach-rl {exc.option_name} {ctx.info_name} ...`)")
-            err_console.print(f"[bold red]error:[/bold red] {escape(exc.format_message())}{escape(where)}",
+            err_console.print(f"[bold red]error:[/bold red] {escape(exc.format_message().rstrip('.'))}{escape(where)}",
                               highlight=False, soft_wrap=True)
             sys.exit(exc.exit_code)
         except typer.Abort:

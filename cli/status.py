@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import shlex
 from pathlib import Path
 from typing import Annotated
 
@@ -73,6 +74,6 @@ def _options(command_name: str, config: Path | None, given: dict[str, Path]) -> 
                 "models_dir": DEFAULT_PATHS.models, "reports_dir": DEFAULT_PATHS.reports}
     values = {**given, "out": given["raw_dir"]}
     defaults["out"] = defaults["raw_dir"]
-    parts = [f" -c {config}"] if config else []
-    parts += [f" {FLAGS[k]} {v}" for k, v in values.items() if k in params and Path(v) != defaults[k]]
+    parts = [f" -c {shlex.quote(str(config))}"] if config else []
+    parts += [f" {FLAGS[k]} {shlex.quote(str(v))}" for k, v in values.items() if k in params and Path(v) != defaults[k]]
     return "".join(parts)

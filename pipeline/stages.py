@@ -44,9 +44,12 @@ class StageSpec:
     """The settings it reads (a changed value re-runs it); only those, so others do not."""
     inputs: list[Path] = field(default_factory=list)
     outputs: list[Path] = field(default_factory=list)
+    table: str = ""
+    """The settings table ``config``'s top-level keys are fields of (``ar``), so status names a
+    changed one as the config file does (``ar.batch_size``); "" where they are tables."""
     shown_as: dict[str, str] = field(default_factory=dict)
-    """How status names ``config``'s top-level keys where they are not the settings' own
-    (P2's ``policy`` is ``[policy.p2]``): display only, the hash is of ``config``."""
+    """Top-level keys status names otherwise (P2's ``policy`` is ``[policy.p2]``). Both are
+    display only: the hash is of ``config``."""
 
 
 def _runs(paths: Paths) -> str | None:
@@ -273,7 +276,7 @@ def status(name: str, spec: StageSpec, paths: Paths) -> StageStatus:
     if entry is None:
         return StageStatus(False, "never run")
     if entry.get("config_hash") != config_hash(spec.config):
-        what = config_changes(entry.get("config"), spec.config, shown_as=spec.shown_as)
+        what = config_changes(entry.get("config"), spec.config, table=spec.table, shown_as=spec.shown_as)
         return StageStatus(False, f"config changed: {what}" if what else "config changed")
     for out in spec.outputs:
         if not Path(out).exists():
@@ -291,11 +294,12 @@ def status(name: str, spec: StageSpec, paths: Paths) -> StageStatus:
     return StageStatus(True, "nothing changed")
 
 
-def config_changes(old: Any, new: Any, most: int = 3, shown_as: dict[str, str] | None = None) -> str:
+def config_changes(old: Any, new: Any, most: int = 3, *, table: str = "",
+                   shown_as: dict[str, str] | None = None) -> str:
     """What differs between a stage's recorded config and its config now, as ``key old -> new``
     (``key added (v)``, ``key removed``), the first ``most`` of them, so that status says which
-    setting re-runs a stage; "" when the record holds no config to compare. ``shown_as``
-    renames top-level keys (:attr:`StageSpec.shown_as`). A key added as null (a table edit's
+    setting re-runs a stage; "" when the record holds no config to compare. ``table`` and
+    ``shown_as`` name the keys as the settings do (:attr:`StageSpec.table`). A key added as null (a table edit's
     unset fields) is shown only when nothing else changed."""
     if not isinstance(old, dict):
         return ""
@@ -315,7 +319,7 @@ def config_changes(old: Any, new: Any, most: int = 3, shown_as: dict[str, str] |
 
     def name(k: str) -> str:
         top, dot, rest = k.partition(".")
-        return shown_as.get(top, top) + dot + rest
+        return shown_as.get(top, f"{table}.{top}" if table else top) + dot + rest
 
     a, b = flat(old), flat(json.loads(json.dumps(new, default=str)))  # as the lock stores it
     keys = [k for k in sorted(a.keys() | b.keys()) if a.get(k, _MISSING) != b.get(k, _MISSING)]

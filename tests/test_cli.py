@@ -97,6 +97,8 @@ def test_usage_errors_are_one_line_naming_the_command():
         ("train-ar", "--bogus"): "No such option: --bogus",
         ("train-policy",): "Missing argument 'which'",
         ("train-policy", "p1", "--episodes", "abc"): "Invalid value for '--episodes'",
+        # raised without a context: the command is found among the arguments
+        ("ingest", "--raw-dir"): "Option '--raw-dir' requires an argument (see",
     }
     for args, expected in cases.items():
         r = runner.invoke(app, list(args), terminal_width=80)

@@ -80,6 +80,11 @@ def test_a_missing_recording_names_the_likely_slip(raw):
     for body, match in cases.items():
         with pytest.raises(InputError, match=r"manifest.csv:2: expected .*" + match):
             _read(raw, body)
+    # format csv wants the file itself: a folder is not fixed by renaming what is in it
+    with pytest.raises(InputError, match=r"expected an accelerometer CSV file \(format csv\), got the folder "
+                                         r".*lower: point recording at the CSV file in it"):
+        _read(raw, "lower,wearable,P1,PC,,,,csv,32,g\n",
+              HEAD.replace("\n", ",format,rate_hz,accel_unit\n"))
 
 
 def test_one_file_reached_through_links_is_one_recording(raw):

@@ -195,3 +195,20 @@ def test_segments_whose_windows_were_all_dropped_and_missing_activities_are_name
     lacking = [m for m in said if m.startswith("ingest: no camera windows of ")]
     assert lacking and lacking[0].startswith("ingest: no camera windows of PC, Phone, Coffee, Iron, Couch: ")
     assert "add camera recordings of PC, Phone, Coffee, Iron, Couch, or leave camera out with [ar] modalities" in lacking[0]
+
+
+def test_a_lost_clip_whose_person_and_activity_keep_windows_is_information(raw, monkeypatch):
+    # the demo loses one of a person's two Iron clips: said, not warned of
+    import approach_rl.ingest.stage as stage
+
+    warned, told = [], []
+    monkeypatch.setattr(stage, "warn", warned.append)
+    monkeypatch.setattr(stage, "info", told.append)
+    shutil.copytree(raw / "cam P3", raw / "cam P3b")
+    for f in (raw / "cam P3b").iterdir():
+        f.write_text(json.dumps({"version": 1.3, "people": []}))
+    man = raw / "manifest.csv"
+    man.write_text(man.read_text() + "cam P3b,camera,P3,Couch,,,10\n")
+    _run(_paths(raw))
+    assert not [m for m in warned if "gave no windows" in m]
+    assert [m for m in told if "1 camera segment(s) gave no windows" in m and f"{man} lines 7" in m]

@@ -153,3 +153,21 @@ def test_reset_info_of_fresh_rows_is_the_resets_own():
         assert set(again) == {k for k in info if not k.startswith("_")}
         for key, value in again.items():
             assert np.array_equal(value, info[key]), (type(env).__name__, key)
+
+
+def test_sb3_adapter_steps_a_wrapped_or_foreign_same_step_env():
+    # reset_info is the project's own: over a SyncVectorEnv, or behind Gymnasium's vector
+    # wrappers, the adapter crashed at the first episode end
+    pytest.importorskip("stable_baselines3")
+    from approach_rl.sim.sb3 import SB3VecEnv
+
+    envs = [gym.wrappers.vector.RecordEpisodeStatistics(ApproachVectorEnv(2)),
+            SyncVectorEnv([ApproachEnv, ApproachEnv], autoreset_mode=AutoresetMode.SAME_STEP)]
+    for venv in envs:
+        env = SB3VecEnv(venv)
+        env.reset()
+        ended = 0
+        for _ in range(40):
+            env.step_async(np.zeros(2, dtype=np.int64))
+            ended += int(env.step_wait()[2].sum())
+        assert ended > 0, type(venv).__name__

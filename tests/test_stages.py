@@ -111,8 +111,10 @@ def test_cpu_and_auto_are_one_train_ar_on_a_machine_without_cuda(tmp_path, monke
     monkeypatch.setattr(ar_stage, "DEVICES", tmp_path)  # a /dev with no nvidia node
     conf = {d: ar_stage.spec(c, p).config for d, c in on.items()}
     assert conf["cpu"] == conf["auto"] != conf["cuda"]
-    (tmp_path / "nvidia0").touch()
-    assert ar_stage.spec(on["cpu"], p).config != ar_stage.spec(on["auto"], p).config
+    for node in ("nvidia0", "dxg", "kfd"):  # a GPU torch may see: cpu is then its own setting
+        (tmp_path / node).touch()
+        assert ar_stage.spec(on["cpu"], p).config != ar_stage.spec(on["auto"], p).config, node
+        (tmp_path / node).unlink()
 
 
 def test_status_names_a_changed_setting_as_the_config_file_does():
@@ -124,6 +126,5 @@ def test_status_names_a_changed_setting_as_the_config_file_does():
     # a table edit adds its unset fields as null: the value set is what is shown
     old = {"user_model": {}}
     new = {"user_model": {"Coffee": {"near": [0.3, 0.8], "far": None, "stopping_range_m": None}}}
-    assert config_changes(old, new, shown_as={"user_model": "sim.user_model"}) == \
-        "sim.user_model.Coffee.near added ([0.3, 0.8])"
+    assert config_changes(old, new, table="sim") == "sim.user_model.Coffee.near added ([0.3, 0.8])"
     assert config_changes({"a": {}}, {"a": {"b": None}}) == "a.b added (null)"  # nothing else changed

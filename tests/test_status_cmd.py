@@ -49,3 +49,5 @@ def test_the_commands_shown_act_on_the_folders_given():
     defaults = {k: Path(v) for k, v in (("raw_dir", "data/raw"), ("processed_dir", "data/processed"),
                                         ("models_dir", "models"), ("reports_dir", "reports"))}
     assert _options("evaluate", None, defaults) == ""
+    spaced = {**defaults, "raw_dir": Path("my raw")}  # copied into a shell, it must still work
+    assert _options("ingest", Path("a b.toml"), spaced) == " -c 'a b.toml' --raw-dir 'my raw'"

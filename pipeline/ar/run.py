@@ -64,14 +64,12 @@ class _Bar:
             self.bar.update(self.tasks[task_label], **update)
 
 
-def _remove_stale(paths: Paths, *, trained: set[str], fitted: set[str]) -> None:
-    """An earlier run's files of a modality this run did not train (or fit): beside this run's
-    they read as its own (a camera model and confusion matrices after a wearable-only run)."""
-    for m in MODALITIES:
-        stale = [] if m in fitted else [paths.ar_model(m)]
-        if m not in trained:
-            stale += [*report_dir(paths).glob(f"*_{m}_*"), *report_dir(paths).glob(f"*_{m}.*")]
-        for f in stale:
+def _remove_stale(paths: Paths, *, trained: set[str]) -> None:
+    """An earlier run's files of a modality this run did not train: beside this run's they
+    read as its own (a camera model and confusion matrices after a wearable-only run). A
+    modality trained without a final fit (``final_fit = false``) keeps its earlier model."""
+    for m in set(MODALITIES) - trained:
+        for f in [paths.ar_model(m), *report_dir(paths).glob(f"*_{m}_*"), *report_dir(paths).glob(f"*_{m}.*")]:
             f.unlink(missing_ok=True)
 
 
@@ -184,7 +182,7 @@ def execute(settings: Settings, paths: Paths) -> ArResult:
         outputs.append(rec.save(paths.ar_model(m)))
     for m, rows in grids.items():
         outputs.append(write_grid(report_dir(paths), m, rows))
-    _remove_stale(paths, trained=set(results), fitted=set(finals))
+    _remove_stale(paths, trained=set(results))
     final_meta = {m: {"epochs": r.info["epochs"], "n_windows": r.info["n_windows"]} for m, r in finals.items()}
     activities = {m: w.activities for m, w in windows.items()}
     outputs.append(write_reports(report_dir(paths), results, activities, config.to_dict(cfg), final_meta,

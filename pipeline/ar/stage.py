@@ -95,6 +95,7 @@ def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
         config=conf,
         inputs=[p for p in files if p.exists()] or files,
         outputs=outputs,
+        table="ar",
     )
 
 
@@ -106,9 +107,10 @@ def same_device(device: str) -> str:
     """``device`` as the stage's hash sees it: on a machine with no NVIDIA device ``cpu`` is
     the default ``auto`` (what that resolves to), so README's `train-ar --device cpu` and a
     later `run` do not train the recognizers twice; the default's hash is the one kept, so
-    existing projects re-run nothing. Checked without torch (specs stay torch-free): no
-    ``/dev/nvidia*`` node, no CUDA for torch to see."""
-    if device == "cpu" and not any(DEVICES.glob("nvidia[0-9]*")):
+    projects on the default re-run nothing (one with ``device = "cpu"`` re-runs once). Checked
+    without torch (specs stay torch-free): no GPU node (``/dev/nvidia*``; ``/dev/dxg`` under
+    WSL2, ``/dev/kfd`` for ROCm, which torch also reaches as cuda), no GPU for torch to see."""
+    if device == "cpu" and not any(any(DEVICES.glob(n)) for n in ("nvidia[0-9]*", "dxg", "kfd")):
         return "auto"
     return device
 

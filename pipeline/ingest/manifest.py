@@ -157,23 +157,25 @@ def _row(path, lineno, row, opts, raw_root, lookup, activities, default_fps) -> 
     target = raw_root / rec
     if modality == "wearable" and fmt == "csv":
         if not target.is_file():
-            raise InputError(f"{where}: expected an accelerometer CSV file (format csv), got {_instead(target, rec)}")
+            raise InputError(f"{where}: expected an accelerometer CSV file (format csv), got "
+                             f"{_instead(target, rec, want='file')}")
     elif modality == "wearable":
         if not acc_file(target).is_file():
             raise InputError(f"{where}: expected an E4 export folder holding ACC.csv, got {_instead(target, rec)}")
     elif fmt == "coco17":
         if not target.exists():
             raise InputError(f"{where}: expected a COCO-17 keypoint JSON file or a folder of per-frame JSON "
-                             f"files (format coco17), got {_instead(target, rec)}")
+                             f"files (format coco17), got {_instead(target, rec, want='either')}")
     elif not target.is_dir():
         raise InputError(f"{where}: expected an OpenPose --write_json folder, got {_instead(target, rec)}")
     return Segment(lineno, rec, modality, participant, lookup[activity.lower()], start_s, end_s, rate,
                    fmt, time_unit, rate_hz, accel_unit)
 
 
-def _instead(target: Path, rec: str) -> str:
-    """What stands at a row's ``recording`` path instead of what the row needs, with the likely
-    slip: Windows separators, a near-miss name, a file where a folder was due, ACC.csv's case."""
+def _instead(target: Path, rec: str, want: str = "folder") -> str:
+    """What stands at a row's ``recording`` path instead of what the row needs (``want``: a
+    folder, a file, either), with the likely slip: Windows separators, a near-miss name, a
+    file where a folder was due or a folder where a file was, ACC.csv's case."""
     if not target.exists():
         if "\\" in rec:
             return f"no {target} (write / between folders, not \\)"
@@ -182,6 +184,8 @@ def _instead(target: Path, rec: str) -> str:
         return f"no {target}" + (f" (did you mean {close[0]!r}?)" if close else "")
     if target.is_file():
         return f"the file {target}: point recording at the folder holding it"
+    if want == "file":
+        return f"the folder {target}: point recording at the CSV file in it"
     acc = [p.name for p in target.iterdir() if p.name.lower() == "acc.csv"]
     return f"{target} holding no ACC.csv" + (f" (it holds {acc[0]}: rename it ACC.csv)" if acc else "")
 

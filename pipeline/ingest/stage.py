@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import h5py
 import numpy as np
 from approach_rl import atomic, config, stages
-from approach_rl.console import progress, warn
+from approach_rl.console import info, progress, warn
 from approach_rl.errors import InputError
 from approach_rl.paths import Paths
 
@@ -93,6 +93,7 @@ def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
         config={k: v for k, v in config.to_dict(settings.ingest).items() if k != "allow_outside_raw"},
         inputs=[paths.manifest, *sources],
         outputs=[paths.wearable_h5, paths.camera_h5],
+        table="ingest",
     )
 
 
@@ -123,7 +124,9 @@ def execute(settings: Settings, paths: Paths) -> IngestResult:
         _write(paths.wearable_h5 if w.modality == "wearable" else paths.camera_h5, w, cfg)
     report.print_summary(out, cfg.activities)
     for w in out.values():
-        _warn_gaps(w, [s for s in segs if s.modality == w.modality], cfg, paths)
+        # what train-ar will not train (its [ar] modalities) needs no warning of missing classes
+        _warn_gaps(w, [s for s in segs if s.modality == w.modality], cfg, paths,
+                   trained=w.modality in settings.ar.modalities)
     return IngestResult(
         paths.wearable_h5,
         paths.camera_h5,
@@ -139,10 +142,13 @@ def _lines(lines: list[int]) -> str:
     return ", ".join(map(str, sorted(lines)[:20])) + (", ..." if len(lines) > 20 else "")
 
 
-def _warn_gaps(w: Windows, segs: list[manifest.Segment], cfg: IngestConfig, paths: Paths) -> None:
+def _warn_gaps(w: Windows, segs: list[manifest.Segment], cfg: IngestConfig, paths: Paths, *,
+               trained: bool) -> None:
     """Say which of a modality's segments gave no windows, and why, naming their manifest
-    lines; and which activities it lacks that the simulation will need (its prediction cache
-    must hold every activity of each modality it has: train-policy refuses it otherwise)."""
+    lines (a warning where that leaves a participant without windows of an activity, else
+    information: the demo loses one of two Iron clips of one person); and, for a modality
+    train-ar will train, which activities it lacks that the simulation will need (its
+    prediction cache must hold every activity of each modality: train-policy refuses it)."""
     if not segs:
         warn(f"ingest: no {w.modality} windows (the manifest has no {w.modality} rows)")
         return
@@ -151,13 +157,15 @@ def _warn_gaps(w: Windows, segs: list[manifest.Segment], cfg: IngestConfig, path
                   else f"{CAMERA_WINDOW_FRAMES} frames")
         warn(f"ingest: {len(w.short_lines)} {w.modality} segment(s) shorter than one window "
              f"({length}) gave no windows: {paths.manifest} lines {_lines(w.short_lines)}")
-    emptied = [s.line for s in segs if s.line not in w.lines_kept and s.line not in w.short_lines]
+    emptied = [s for s in segs if s.line not in w.lines_kept and s.line not in w.short_lines]
     if emptied:
         why = ", ".join(k for k in w.dropped if "segment shorter" not in k)
         count = f"all {len(emptied)}" if not len(w) and not w.short_lines else str(len(emptied))
-        warn(f"ingest: {count} {w.modality} segment(s) gave no windows, every window dropped ({why}; "
-             f"see the table above): {paths.manifest} lines {_lines(emptied)}")
-    if len(w):
+        have = set(zip(w.participant, w.y, strict=True))
+        say = warn if any((s.participant, s.activity) not in have for s in emptied) else info
+        say(f"ingest: {count} {w.modality} segment(s) gave no windows, every window dropped ({why}; "
+            f"see the table above): {paths.manifest} lines {_lines([s.line for s in emptied])}")
+    if len(w) and trained:
         have = set(w.y)
         lacking = [a for k, a in enumerate(cfg.activities) if k not in have]
         if lacking:

@@ -92,7 +92,7 @@ def spec(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
         if nav == "p1":
             inputs.append(paths.policy_model("p1"))
     return stages.StageSpec(config=conf, inputs=inputs, outputs=outputs(stem or which, paths, seeds),
-                            shown_as={"policy": f"policy.{which}"})
+                            shown_as={"policy": f"policy.{which}", "navigator": "policy.navigator"})
 
 
 def train_stage(which: str, *, seeds: int = 1, resume: bool = False) -> stages.Stage:

@@ -41,7 +41,7 @@ def spec(settings: Settings, paths: Paths) -> stages.StageSpec:
         config=_stage_config(settings.sim),
         inputs=[csv_path] if csv_path.exists() else [],
         outputs=[paths.user_model],
-        shown_as={k: f"sim.{k}" for k in ("near_recording_m", "far_recording_m", "user_model")},
+        table="sim",
     )
 
 

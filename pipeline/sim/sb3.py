@@ -40,7 +40,8 @@ class SB3VecEnv(VecEnv):
     rate from it). ``set_options`` gives every row an activity (or none) for the next reset's
     episodes only; a row without a seed continues its own episodes. ``reset_infos[i]`` is
     the info of row i's current episode's reset, explicit or automatic (as DummyVecEnv
-    refreshes it on an auto-reset).
+    refreshes it on an auto-reset), over the project's vector envs; over another vector env
+    it stays the explicit reset's.
 
     Attributes and methods are the one batch env's: ``get_attr`` and ``env_method`` answer
     once per requested index with the same object.
@@ -100,8 +101,13 @@ class SB3VecEnv(VecEnv):
                 infos[i]["terminal_observation"] = final[i]
                 if reasons is not None:
                     infos[i]["is_success"] = reasons[i] == "success"
-            for i, row in zip(ended, _rows(self.venv.reset_info(ended), len(ended)), strict=True):
-                self.reset_infos[i] = row
+            # the project's vector envs know the new episodes' reset info; another same-step
+            # env (a SyncVectorEnv, or one behind Gymnasium's vector wrappers) does not say it
+            # apart from the step's, so its reset_infos keep the explicit reset's
+            reset_info = getattr(self.venv.unwrapped, "reset_info", None)
+            if reset_info is not None:
+                for i, row in zip(ended, _rows(reset_info(ended), len(ended)), strict=True):
+                    self.reset_infos[i] = row
         return obs, np.asarray(reward, dtype=np.float32), dones, infos
 
     def close(self) -> None:

@@ -44,6 +44,7 @@ def spec(cfg: Settings, paths: Paths) -> stages.StageSpec:
         config=config.to_dict(cfg.synth),
         inputs=[],
         outputs=[paths.manifest, paths.disengagement_csv, *(paths.raw / d for d in SUBDIRS)],
+        table="synth",
     )
 
 
