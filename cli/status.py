@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import inspect
 import shlex
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
+import typer
 from approach_rl import runner, settings
-from approach_rl.cli import derive_ranges, evaluate, ingest, run, synth, train_ar, train_policy
 from approach_rl.cli._common import (
     DEFAULT_PATHS,
     ConfigOpt,
@@ -29,6 +28,7 @@ COMMAND_KWARGS = {"epilog": "Runs nothing; `approach-rl run` then re-runs exactl
 
 @friendly_errors
 def command(
+    ctx: typer.Context,
     config: ConfigOpt = None,
     quick: Annotated[bool, flag("--quick", help="As `run --quick` would see it.")] = False,
     raw_dir: RawDir = DEFAULT_PATHS.raw,
@@ -53,27 +53,25 @@ def command(
         state = ("[dim]skipped[/]" if r.skipped else "[green]up to date[/]" if r.up_to_date
                  else "[yellow]would run[/]")
         name = "run" if quick else r.stage.name
-        cmd = f"approach-rl {name}{' --quick' if quick else ''}{_options(name, config, given)}"
+        target = ctx.find_root().command.commands[name.split()[0]]  # type: ignore[attr-defined]
+        cmd = f"approach-rl {name}{' --quick' if quick else ''}{_options(target, config, given)}"
         table.add_row(r.stage.name, state, escape(r.reason), escape(cmd))
     console.print(table)
     stale = [r.stage.name for r in rows if not r.up_to_date and not r.skipped]
     console.print(f"would run: {', '.join(stale)}" if stale else "everything is up to date")
 
 
-COMMANDS = {"run": run, "synth": synth, "ingest": ingest, "train-ar": train_ar,
-            "derive-ranges": derive_ranges, "train-policy": train_policy, "evaluate": evaluate}
-FLAGS = {"raw_dir": "--raw-dir", "processed_dir": "--processed-dir", "models_dir": "--models-dir",
-         "reports_dir": "--reports-dir", "out": "--out"}
 
-
-def _options(command_name: str, config: Path | None, given: dict[str, Path]) -> str:
-    """``-c`` and the folder options of this status call that the stage's command takes (synth
-    writes the raw folder as ``--out``), so the command shown acts on the folders shown."""
-    params = inspect.signature(COMMANDS[command_name.split()[0]].command).parameters
+def _options(command: Any, config: Path | None, given: dict[str, Path]) -> str:
+    """``-c`` and the folder options of this status call that the stage's ``command`` (a click
+    command) takes, quoted for a shell, so the command shown acts on the folders shown (synth
+    writes the raw folder as ``--out``)."""
+    flags = {p.name: next(o for o in p.opts if o.startswith("--")) for p in command.params
+             if any(o.startswith("--") for o in p.opts)}
     defaults = {"raw_dir": DEFAULT_PATHS.raw, "processed_dir": DEFAULT_PATHS.processed,
                 "models_dir": DEFAULT_PATHS.models, "reports_dir": DEFAULT_PATHS.reports}
     values = {**given, "out": given["raw_dir"]}
     defaults["out"] = defaults["raw_dir"]
     parts = [f" -c {shlex.quote(str(config))}"] if config else []
-    parts += [f" {FLAGS[k]} {shlex.quote(str(v))}" for k, v in values.items() if k in params and Path(v) != defaults[k]]
+    parts += [f" {flags[k]} {shlex.quote(str(v))}" for k, v in values.items() if k in flags and Path(v) != defaults[k]]
     return "".join(parts)

@@ -39,15 +39,17 @@ def test_the_commands_shown_act_on_the_folders_given():
     # they dropped --raw-dir and friends, so following them wrote to data/raw
     from pathlib import Path
 
+    import typer
     from approach_rl.cli.status import _options
 
+    commands = typer.main.get_command(app).commands
     given = {"raw_dir": Path("o/raw"), "processed_dir": Path("o/proc"), "models_dir": Path("models"),
              "reports_dir": Path("reports")}
-    assert _options("synth", None, given) == " --processed-dir o/proc --out o/raw"
-    assert _options("ingest", Path("my.toml"), given) == " -c my.toml --raw-dir o/raw --processed-dir o/proc"
-    assert _options("train-policy p1", None, given) == " --raw-dir o/raw --processed-dir o/proc"
+    assert _options(commands["synth"], None, given) == " --processed-dir o/proc --out o/raw"
+    assert _options(commands["ingest"], Path("my.toml"), given) == " -c my.toml --raw-dir o/raw --processed-dir o/proc"
+    assert _options(commands["train-policy"], None, given) == " --raw-dir o/raw --processed-dir o/proc"
     defaults = {k: Path(v) for k, v in (("raw_dir", "data/raw"), ("processed_dir", "data/processed"),
                                         ("models_dir", "models"), ("reports_dir", "reports"))}
-    assert _options("evaluate", None, defaults) == ""
+    assert _options(commands["evaluate"], None, defaults) == ""
     spaced = {**defaults, "raw_dir": Path("my raw")}  # copied into a shell, it must still work
-    assert _options("ingest", Path("a b.toml"), spaced) == " -c 'a b.toml' --raw-dir 'my raw'"
+    assert _options(commands["ingest"], Path("a b.toml"), spaced) == " -c 'a b.toml' --raw-dir 'my raw'"
