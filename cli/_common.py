@@ -44,9 +44,10 @@ def flag(*names: str, **kwargs: Any) -> Any:
 ForceOpt = Annotated[
     bool, flag("--force", "-f", help="Re-run even when inputs and config are unchanged.")
 ]
-SeedOpt = Annotated[
-    int | None, typer.Option("--seed", help="Random seed (default from config).", show_default=False)
-]
+def seed_option(table: str, cfg: object, what: str) -> Any:
+    """``--seed``, saying what it seeds and its default (``[table] seed`` of ``cfg``)."""
+    return Annotated[int | None, typer.Option("--seed", help=f"Seed of {what}." + default(table, cfg, "seed"),
+                                              show_default=False)]
 DeviceOpt = Annotated[
     str | None,
     typer.Option("--device", help="auto, cpu or cuda (default auto: cuda when torch sees one, else cpu).", show_default=False),

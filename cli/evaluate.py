@@ -14,11 +14,14 @@ from approach_rl.cli._common import (
     ProcessedDir,
     RawDir,
     ReportsDir,
-    SeedOpt,
     friendly_errors,
     make_paths,
+    seed_option,
 )
 from approach_rl.evaluate import stage as evaluate_stage
+from approach_rl.evaluate.config import EvaluateConfig
+
+_SEED = seed_option("evaluate", EvaluateConfig(), "the test episodes")
 
 COMMAND_KWARGS = {
     "epilog": "Writes reports/report.md (+ .html), reports/tables/*.csv|json, reports/figures/."
@@ -32,7 +35,7 @@ def command(
         typer.Option("--episodes", "-n", help="Test episodes (default 9,000 as in the paper).",
                      show_default=False),
     ] = None,
-    seed: SeedOpt = None,
+    seed: _SEED = None,
     confidence_level: Annotated[
         float | None,
         typer.Option("--confidence-level", help="Level of every interval (default 0.95).",

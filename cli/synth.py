@@ -14,11 +14,13 @@ from ._common import (
     ConfigOpt,
     ForceOpt,
     ProcessedDir,
-    SeedOpt,
     default,
     friendly_errors,
     make_paths,
+    seed_option,
 )
+
+_SEED = seed_option("synth", SynthConfig(), "the generated participants and recordings")
 
 COMMAND_KWARGS = {
     "epilog": "Writes OUT/manifest.csv, OUT/disengagement.csv, OUT/wearable/P01/ACC.csv, ... and "
@@ -37,7 +39,7 @@ def command(
         typer.Option("--minutes", help="Wearable minutes per activity per participant."
                      + default("synth", SynthConfig(), "minutes"), show_default=False),
     ] = None,
-    seed: SeedOpt = None,
+    seed: _SEED = None,
     processed_dir: ProcessedDir = DEFAULT_PATHS.processed,
     config_file: ConfigOpt = None,
     force: ForceOpt = False,

@@ -16,14 +16,16 @@ from approach_rl.cli._common import (
     ProcessedDir,
     RawDir,
     ReportsDir,
-    SeedOpt,
     default,
     flag,
     friendly_errors,
     make_paths,
+    seed_option,
 )
 
 _AR = ArConfig()
+
+_SEED = seed_option("ar", _AR, "the folds, weights and augmentation")
 
 COMMAND_KWARGS = {
     "epilog": "Inputs: data/processed/{wearable,camera}.h5 (from `approach-rl ingest`). Outputs: "
@@ -44,7 +46,7 @@ def command(
     executor: Annotated[str | None, typer.Option("--executor", help="Where the grid's (pair, fold) fits run: local (worker processes), ray, or inline." + default("ar", _AR, "grid_executor"), show_default=False)] = None,
     workers: Annotated[int | None, typer.Option("--workers", help="Local grid fits at once (default: one per core).", show_default=False)] = None,
     address: Annotated[str | None, typer.Option("--address", help="Ray: auto or HOST:PORT joins a cluster; none starts a local one.", show_default=False)] = None,
-    seed: SeedOpt = None,
+    seed: _SEED = None,
     device: DeviceOpt = None,
     config_file: ConfigOpt = None,
     raw_dir: RawDir = DEFAULT_PATHS.raw,

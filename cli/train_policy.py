@@ -13,7 +13,6 @@ from approach_rl.cli._common import (
     ProcessedDir,
     RawDir,
     ReportsDir,
-    SeedOpt,
     default,
     flag,
     friendly_errors,
@@ -25,6 +24,11 @@ from approach_rl.policy.config import PoliciesConfig
 
 _D = Paths()
 _POLICY = PoliciesConfig()
+
+_SEED = Annotated[int | None, typer.Option(
+    "--seed", show_default=False,
+    help=f"Seed of the weights, exploration and training worlds. Overrides [policy.p1] or [policy.p2] "
+         f"seed (default {_POLICY.p1.seed} and {_POLICY.p2.seed}).")]
 
 COMMAND_KWARGS = {
     "epilog": (
@@ -62,7 +66,7 @@ def command(
                                        "and 95% CI.")] = 1,
     resume: Annotated[bool, flag("--resume", help="Continue an interrupted run from "
                                          "its last checkpoint.")] = False,
-    seed: SeedOpt = None,
+    seed: _SEED = None,
     config: ConfigOpt = None,
     raw_dir: RawDir = _D.raw,
     processed_dir: ProcessedDir = _D.processed,
