@@ -51,7 +51,7 @@ def test_every_table_as_csv_and_json_with_paper_labels(paths):
         assert section in md
     assert PAPER_CITATION in md
     # our test rates beside the paper's test-set figures, Table 3's and the training count beside
-    assert "| 84.19 (Table 4, \"0\": P1 on its test episodes) |" in md and "77.41 (Table 4, P2); Table 3, over its training episodes: 82.46" in md
+    assert "| 84.19 (Table 4, \"0\": P1 on its test episodes) |" in md and "77.41 (Table 4, P2); Table 3: 82.46" in md
     assert "| 82.11 (Table 3 and Sect. 4.2) |" in md and "scripted navigator on the same episodes" in md
     assert "so its values stand beside ours with no `diff`" in md and "(84.19% for P1, 77.41% for P1+P2)" in md
     assert "generated demo data" not in md  # these fake episodes have no synth marker

@@ -26,7 +26,8 @@ WHERE_IT_RUNS = ("fold_workers", "grid_executor", "grid_workers", "grid_address"
 and a model file trained under other values is the same model."""
 
 SPLIT_KINDS: tuple[str, ...] = ("grouped", "random")
-"""Participant-grouped folds (honest) and stratified random folds over windows (the paper's)."""
+"""Participant-grouped folds (honest) and stratified random folds over windows (the paper says
+only "fivefold cross-validation", Sect. 3.3.1; random folds are the reading its 97.40% implies)."""
 
 
 @dataclass(frozen=True)

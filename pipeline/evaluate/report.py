@@ -177,9 +177,9 @@ def render(
         f"| P1 success rate, test (%) | {percent(head['p1_success_rate_pct'])} | {_fmt(head['paper_p1_test_success_rate_pct'])} (Table 4, \"0\": P1 on its test episodes) |",
         f"| ... the scripted navigator on the same episodes (%) | {percent(head.get('scripted_p1_success_rate_pct'))} | - |",
         f"| P1 success rate over its training episodes, the paper's count (%) | {percent(head['p1_training_success_rate_pct'])} | {_fmt(head['paper_p1_training_success_rate_pct'])} (Table 3 and Sect. 4.2) |",
-        f"| P1+P2 success rate, test (%) | {percent(head['p1p2_success_rate_pct'])} | {_fmt(head['paper_p1p2_test_success_rate_pct'])} (Table 4, P2); Table 3, over its training episodes: {_fmt(head['paper_table3_p1p2_success_rate_pct'])} |",
+        f"| P1+P2 success rate, test (%) | {percent(head['p1p2_success_rate_pct'])} | {_fmt(head['paper_p1p2_test_success_rate_pct'])} (Table 4, P2); Table 3: {_fmt(head['paper_table3_p1p2_success_rate_pct'])} |",
         f"| P2 brings successful episodes closer by (m) | {_fmt(head['p2_closer_m'])} | {_fmt(head['paper_p2_closer_m'])} (Sect. 4.5, \"see Table 3\"; its Table 3 gives {_fmt(_paper_t3['p1_success_distance_m'] - _paper_t3['p1p2_success_distance_m'])}) |",
-        f"| Impact: successful episodes where P2 moved closer (%) | {percent(head['impact_pct'])} | {_fmt(head['paper_impact_pct'])} (Table 3, its training episodes) |",
+        f"| Impact: successful episodes where P2 moved closer (%) | {percent(head['impact_pct'])} | {_fmt(head['paper_impact_pct'])} (Table 3; which episodes it counts the paper does not say) |",
         "",
         *([recognizers, ""] if recognizers else []),
         "How good is P2's last step? Mean reward on the same hand-overs, and the share of the "
@@ -292,7 +292,8 @@ def _readings(read: dict[str, pd.DataFrame], figs: dict[str, Path], paths: Paths
         f"{' and '.join(f'`{f}`' for f in forms)}, the first being this run's default) after the "
         "same P1, on the same test episodes; rewards are each form's own, so compare the "
         "behaviour (distances, disengagement, choices) across forms and the rewards within one. "
-        "The paper's Table 3 figures below are over its training episodes, as in Table 3 above.",
+        "The paper's Table 3 figures below are those of Table 3 above (its P1 rate over its training "
+        "episodes; which episodes its other columns count the paper does not say).",
         "",
         md_table(read["summary"]),
         "",

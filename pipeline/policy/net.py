@@ -1,7 +1,8 @@
 """The paper's policy network (Sect. 3.2) and the model file that carries it.
 
 Three dense layers: 64 units (tanh), 32 units (sigmoid), softmax over the actions (3 for P1,
-4 for P2). The input is the environment's 12-float observation, unscaled.
+4 for P2). The input is the environment's 12-float observation, standardised by the model's
+own fixed statistics (``set_normalization``; ``[policy] normalize_obs``, on by default).
 """
 
 from __future__ import annotations

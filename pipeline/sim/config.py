@@ -96,15 +96,18 @@ class SimConfig:
     r2_form: Literal["product", "literal"] = "product"
     """P2's reward: ``product`` = A x disengagement, the objective the text states ("the
     maximization of the product between disengagement and prediction probability", Sect.
-    3.4.2), which reproduces Table 3's Impact; ``literal`` = -(1 - A) x disengagement, Eq. 6 as
-    printed, which rewards low disengagement (docs/simulation.md; the report shows both)."""
+    3.4.2), under which P2 steps closer less often than under the literal form (Impact 90.5%
+    against 98.3% on the demo; the paper's Table 3: 64.59%); ``literal`` = -(1 - A) x
+    disengagement, Eq. 6 as printed, which rewards low disengagement (docs/simulation.md; the
+    report shows both)."""
     p2_failure_reward: float | None = None
     """P2's reward for a last step that fails; unset: the form's default, -0.5 under ``product``
     (successes earn [0, 1]; at 0 a failure only ties the worst success, and P2 failed 20 of
     9,000 last steps where the recognizer confuses Couch with TV, against 0-5 at -0.5 with both
     P2 shares still >= 0.90 in seeds 0-2) and -10 under ``literal`` (successes earn [-1, 0];
-    -10 is the paper's penalty for a failed approach, Eq. 5). The paper asks P2 to come closer
-    "without causing the number of successful episodes to decrease" (Sect. 3.4.2). It may not
+    -10 is the paper's penalty for a failed approach, Eq. 5). The paper hypothesises that P1
+    and P2 together get closer "without causing the number of successful episodes to decrease
+    significantly" (Sect. 4, introduction). It may not
     exceed the lowest reward a success can earn (0 / -1), or an optimal P2 learns to fail
     (docs/simulation.md)."""
     start: Literal["constrained", "room"] = "constrained"
