@@ -224,3 +224,43 @@ def test_an_export_cut_short_leaves_no_old_sidecar_beside_a_new_graph(models, mo
     with pytest.raises(KeyboardInterrupt):
         export(["p1", "p2"], paths=models, fmt="torchscript")
     assert sorted(p.name for p in (models.models / "export").iterdir()) == ["p1.json", "p1.torchscript.pt"]
+
+
+def test_a_p1_exported_alone_beside_an_older_pairs_p2_is_warned_of(models, monkeypatch):
+    # retraining P1 and exporting it alone left the old P2's export beside it in silence
+    from approach_rl import atomic
+
+    module = importlib.import_module("approach_rl.policy.exporting")
+    said: list[str] = []
+    monkeypatch.setattr(module, "warn", said.append)
+    net = load_policy(models.policy_model("p2"))
+    save_policy(net, models.policy_model("p2"), {**net.meta, "navigator": "p1",
+                                                 "navigator_sha256": atomic.sha256(models.policy_model("p1"))})
+    export(["p1", "p2"], paths=models, fmt="torchscript")
+    export("p1", paths=models, fmt="torchscript")  # the same P1: nothing to say
+    assert not [s for s in said if "stays beside this export" in s]
+    p1 = load_policy(models.policy_model("p1"))
+    save_policy(p1, models.policy_model("p1"), {**p1.meta, "config": {"seed": 4}})  # a new P1
+    export("p1", paths=models, fmt="torchscript")
+    assert [s for s in said if "p2.json stays beside this export, but the P2 exported there was "
+            "trained after another P1" in s], said
+    said.clear()
+    export("p2", paths=models, fmt="torchscript")  # and the other way round
+    assert [s for s in said if "p1.json stays beside this export, but this P2 was trained after another P1" in s]
+
+
+@pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
+def test_sidecar_carries_versions_limits_and_graph_hashes_and_graphs_want_rows(models):
+    from approach_rl import __version__, atomic
+
+    export(["p1", "p2"], paths=models, fmt="torchscript")
+    out = models.models / "export"
+    for name in ("p1", "p2"):
+        meta = json.loads((out / f"{name}.json").read_text())
+        assert meta["format"] == "approach-rl-export/1" and meta["approach_rl_version"] == __version__
+        assert meta["files_sha256"] == {f"{name}.torchscript.pt": atomic.sha256(out / f"{name}.torchscript.pt")}
+        assert set(meta["limits"]) == {"max_steps", "too_far_m"} and "cos(behind_limit_deg)" in meta["handover"]
+        graph = torch.jit.load(str(out / f"{name}.torchscript.pt"))
+        with pytest.raises(Exception, match=r"expected observations of shape \(N, 12\)"):  # torch.jit.Error
+            graph(torch.zeros(12))  # P1's graph took a bare vector, P2's crashed on it
+        assert graph(torch.zeros(1, 12)).shape[0] == 1

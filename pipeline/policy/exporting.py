@@ -8,12 +8,13 @@ with a sidecar JSON that documents the input vector, the actions and the source 
 from __future__ import annotations
 
 import importlib.util
+import json
 import warnings
 from pathlib import Path
 from typing import Literal
 
 import torch
-from approach_rl import ACTIVITIES, atomic, config, errors
+from approach_rl import ACTIVITIES, __version__, atomic, config, errors
 from approach_rl.console import info, warn
 from approach_rl.paths import Paths
 from approach_rl.policy.net import OBS_FIELDS, PolicyNet, load_policy
@@ -47,6 +48,10 @@ class ProbsModule(nn.Module):
         self.net = net
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        # one rule for both policies: P1's graph took a bare (12,) vector and P2's failed on
+        # it, so robot code tested on P1 broke at the hand-over
+        if obs.dim() != 2:
+            raise RuntimeError("expected observations of shape (N, 12): one row per robot state")
         return torch.softmax(self.net(obs), dim=-1)
 
 
@@ -55,9 +60,14 @@ HANDOVER = (
     "the user's true activity (an oracle stop signal that the success rates assume). On a robot, "
     "stop P1 when d lies in the stopping range of the activity the recognizer predicts (the "
     "arg-max of p_*; ranges in stopping_ranges_m) with |alpha_rad| <= fov_deg / 2 and the user "
-    "not facing away (the robot within behind_limit_deg of the way the user faces), then run P2 "
+    "not facing away, then run P2 "
     "once on the observation there and move its last step straight ahead (along the robot's "
-    "heading)."
+    "heading). Ranges include their ends (lo <= d <= hi). Facing away, as the simulation decides "
+    "it: with c the shoulders' midpoint and f = ((L_y - R_y), -(L_x - R_x)) / |L - R| the way the "
+    "user faces (their left shoulder L, right R, robot frame), the user faces away when "
+    "-(f . c) < cos(behind_limit_deg) * d. The simulation also ends an approach after "
+    "limits.max_steps actions or beyond limits.too_far_m: give the robot the same limits, since "
+    "P1 never stops by itself."
 )
 """How the two exported policies hand over on a robot: what the sidecar and docs/policy.md say."""
 
@@ -68,8 +78,12 @@ ROBOT_WORLD = ("fov_deg", "behind_limit_deg", "shoulder_width_m", "wearable_abov
 together must share them, or the two sidecars would give the robot two rules."""
 
 
+SIDECAR_FORMAT = "approach-rl-export/1"
+"""The sidecar's layout version: a robot-side loader checks it (and each graph's sha256)."""
+
+
 def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
-            stopping_ranges: dict[str, list[float]]) -> dict:
+            stopping_ranges: dict[str, list[float]], out: Path) -> dict:
     """The JSON written beside an export: input vector, output, actions and their geometry,
     the hand-over rule, provenance (the source model's sha256)."""
     assert tuple(f["name"] for f in INPUT_DOC) == OBS_FIELDS, "INPUT_DOC out of sync"
@@ -81,10 +95,14 @@ def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
                 {"last_steps_m": sim.get("last_steps_m"), "navigator": net.meta.get("navigator"),
                  "navigator_sha256": net.meta.get("navigator_sha256")})
     return {
+        "format": SIDECAR_FORMAT,
+        "approach_rl_version": __version__,
+        "torch_version": torch.__version__,
         "policy": which,
         "source": str(source),
         "source_sha256": atomic.sha256(source),
         "files": files,
+        "files_sha256": {name: atomic.sha256(out / name) for name in files.values()},
         "input": {"name": "obs", "dtype": "float32", "shape": ["N", net.obs_size],
                   "fields": INPUT_DOC,
                   "feed": "raw values: the standardisation and P2's log(max(p, log_proba_floor)) are "
@@ -95,6 +113,7 @@ def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
         "actions": net.meta.get("actions"),
         **geometry,
         "world": {k: sim.get(k) for k in ROBOT_WORLD},
+        "limits": {"max_steps": sim.get("max_steps"), "too_far_m": sim.get("too_far_m")},
         "recognizer": "p_* come from the project's recognizers (approach-rl train-ar): the wearable's "
                       "when d > wearable_above_m, the camera's otherwise",
         "stopping_ranges_m": stopping_ranges,
@@ -177,6 +196,7 @@ def export(
     loaded = [(w, *_load(w, paths)) for w in dict.fromkeys(names)]
     ranges = {w: _stopping_ranges(paths, net, source) for w, source, net in loaded}
     _check_pairing(loaded, ranges)
+    _check_partner(loaded, out)
     if fmt == "auto" and not want_onnx:
         warn("onnx not installed: writing TorchScript only (pip install onnx)")
     # each file is written atomically, but not the set: remove every earlier export of these
@@ -200,9 +220,13 @@ def export(
                 files[kind] = target.name
                 written.append(target)
         written.append(atomic.write_json(out / f"{name}.json",
-                                          sidecar(net, name, source, files, ranges[name])))
+                                          sidecar(net, name, source, files, ranges[name], out)))
     for p in written:
         info(f"export: wrote {p}")
+    for name, _, net in loaded:  # what the sidecar's "test" records, said where it is read
+        rate = (net.meta.get("test") or {}).get("success_rate")
+        if isinstance(rate, (int, float)):
+            info(f"export: {name} succeeded in {rate:.1%} of its test episodes")
     return written
 
 
@@ -233,6 +257,30 @@ def _check_pairing(loaded: list[tuple[str, Path, PolicyNet]], ranges: dict[str, 
             warn(f"{source} was trained on the hand-overs of another P1 than {p1_source} (it changed "
                  f"since): its test metrics describe that pair; run approach-rl train-policy {name} "
                  "to retrain it after this one")
+
+
+def _check_partner(loaded: list[tuple[str, Path, PolicyNet]], out: Path) -> None:
+    """A P1 or P2 exported alone into a folder holding the other's export: warn when that P2
+    was not trained after this P1 (or this P2 after that P1), since the robot would run them
+    as a pair. The sidecars are read as data (JSON), never code."""
+    names = {w for w, _, _ in loaded}
+    pair = None
+    if "p1" in names and "p2" not in names and (out / "p2.json").is_file():
+        p1 = next(s for w, s, _ in loaded if w == "p1")
+        pair = (out / "p2.json", "navigator_sha256", atomic.sha256(p1), "the P2 exported there was trained after another P1")
+    elif "p2" in names and "p1" not in names and (out / "p1.json").is_file():
+        p2 = next(n for w, _, n in loaded if w == "p2")
+        pair = (out / "p1.json", "source_sha256", p2.meta.get("navigator_sha256"), "this P2 was trained after another P1")
+    if pair is None:
+        return
+    path, key, expected, why = pair
+    try:
+        held = json.loads(path.read_text(encoding="utf-8")).get(key)
+    except (OSError, ValueError, AttributeError):
+        held = None
+    if held and expected and held != expected:
+        warn(f"export: {path} stays beside this export, but {why}: export the two together "
+             "(approach-rl export p1 p2), or retrain P2 after this P1 (approach-rl train-policy p2)")
 
 
 def _stopping_ranges(paths: Paths, net: PolicyNet, source: Path) -> dict[str, list[float]]:
