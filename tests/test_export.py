@@ -251,8 +251,11 @@ def test_a_p1_exported_alone_beside_an_older_pairs_p2_is_warned_of(models, monke
 
 @pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
 def test_sidecar_carries_versions_limits_and_graph_hashes_and_graphs_want_rows(models):
-    from approach_rl import __version__, atomic
+    from approach_rl import __version__, atomic, config
 
+    for which in ("p1", "p2"):  # files that store the world they were trained in, as training writes them
+        net = load_policy(models.policy_model(which))
+        save_policy(net, models.policy_model(which), {**net.meta, "sim_config": config.to_dict(SimConfig())})
     export(["p1", "p2"], paths=models, fmt="torchscript")
     out = models.models / "export"
     for name in ("p1", "p2"):
@@ -260,6 +263,9 @@ def test_sidecar_carries_versions_limits_and_graph_hashes_and_graphs_want_rows(m
         assert meta["format"] == "approach-rl-export/1" and meta["approach_rl_version"] == __version__
         assert meta["files_sha256"] == {f"{name}.torchscript.pt": atomic.sha256(out / f"{name}.torchscript.pt")}
         assert set(meta["limits"]) == {"max_steps", "too_far_m"} and "cos(behind_limit_deg)" in meta["handover"]
+        d, alpha, *_, p_couch = meta["input"]["fields"]
+        assert (d["min"], d["max"]) == (0.0, SimConfig().too_far_m + SimConfig().step_m)
+        assert alpha["max"] == round(np.pi, 6) and (p_couch["min"], p_couch["max"]) == (0.0, 1.0)
         graph = torch.jit.load(str(out / f"{name}.torchscript.pt"))
         with pytest.raises(Exception, match=r"expected observations of shape \(N, 12\)"):  # torch.jit.Error
             graph(torch.zeros(12))  # P1's graph took a bare vector, P2's crashed on it

@@ -18,6 +18,8 @@ from approach_rl import ACTIVITIES, __version__, atomic, config, errors
 from approach_rl.console import info, warn
 from approach_rl.paths import Paths
 from approach_rl.policy.net import OBS_FIELDS, PolicyNet, load_policy
+from approach_rl.sim.config import SimConfig
+from approach_rl.sim.core import obs_bounds
 from torch import nn
 
 Format = Literal["auto", "torchscript", "onnx", "all"]
@@ -104,7 +106,7 @@ def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
         "files": files,
         "files_sha256": {name: atomic.sha256(out / name) for name in files.values()},
         "input": {"name": "obs", "dtype": "float32", "shape": ["N", net.obs_size],
-                  "fields": INPUT_DOC,
+                  "fields": _with_ranges(INPUT_DOC, sim),
                   "feed": "raw values: the standardisation and P2's log(max(p, log_proba_floor)) are "
                           "inside the graph; the graph does not check its inputs, and a NaN anywhere "
                           "gives NaN probabilities (whose arg-max is action 0): check them on the robot"},
@@ -121,6 +123,20 @@ def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
         "config": net.meta.get("config"),
         "test": net.meta.get("test"),
     }
+
+
+def _with_ranges(fields: list[dict[str, str]], sim: dict) -> list[dict]:
+    """Each input field with the range the simulation's states span (``core.obs_bounds`` of the
+    stored ``[sim]``), so a robot can refuse a value no training state had; unchanged when the
+    file stores no ``[sim]``."""
+    try:
+        low, high = obs_bounds(config.build(SimConfig, sim)) if sim else (None, None)
+    except (errors.ConfigError, TypeError, ValueError):
+        low = None
+    if low is None:
+        return fields
+    return [{**f, "min": round(float(lo), 6), "max": round(float(hi), 6)}
+            for f, lo, hi in zip(fields, low, high, strict=True)]
 
 
 def _torchscript(module: ProbsModule, target: Path) -> None:

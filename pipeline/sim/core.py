@@ -124,14 +124,11 @@ class World:
 
     @property
     def obs_high(self) -> np.ndarray:
-        d_max = self.cfg.too_far_m + self.cfg.step_m
-        xy = d_max + self.cfg.shoulder_width_m
-        return np.array([d_max, np.pi, xy, xy, xy, xy] + [1.0] * N_ACT, dtype=np.float32)
+        return obs_bounds(self.cfg)[1]
 
     @property
     def obs_low(self) -> np.ndarray:
-        high = self.obs_high
-        return np.concatenate([[0.0], -high[1:6], np.zeros(N_ACT)]).astype(np.float32)
+        return obs_bounds(self.cfg)[0]
 
     # -- the user's reaction and the stopping rule, shared with the last step and the oracle --
     def a_scale(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -214,6 +211,16 @@ class Batch:
     def put(self, idx: np.ndarray, other: Batch) -> None:
         for f in fields(self):
             getattr(self, f.name)[idx] = getattr(other, f.name)
+
+
+def obs_bounds(cfg: SimConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The observation space's (low, high): every state an episode can reach, its distance
+    at most one step beyond ``too_far_m`` (the exported sidecar gives a robot the same)."""
+    d_max = cfg.too_far_m + cfg.step_m
+    xy = d_max + cfg.shoulder_width_m
+    high = np.array([d_max, np.pi, xy, xy, xy, xy] + [1.0] * N_ACT, dtype=np.float32)
+    low = np.concatenate([[0.0], -high[1:6], np.zeros(N_ACT)]).astype(np.float32)
+    return low, high
 
 
 def distance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
