@@ -44,7 +44,7 @@ class Inline:
     def wait(self, handles: list[Any]) -> list[tuple[Any, dict]]:
         return [(h, h.result) for h in handles]
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         pass
 
 
@@ -108,9 +108,16 @@ class Local:
         done, _ = cf.wait(handles, return_when=cf.FIRST_COMPLETED)
         return [(f, _result(f)) for f in done]
 
-    def close(self) -> None:
-        # no wait: the workers exit (about 1 s, torch's teardown) while the caller writes its
-        # summary; the interpreter joins them before it exits
+    def close(self, abort: bool = False) -> None:
+        """No wait: the workers exit (about 1 s, torch's teardown) while the caller writes its
+        summary; the interpreter joins them before it exits. ``abort`` (an interrupt) ends the
+        workers first: a worker mid-task would otherwise run its variant to the end while the
+        interrupted sweep waited at exit, which once hung a Ctrl-C'd sweep for minutes. Their
+        artifacts are written atomically, so a killed task leaves only temporary files, which
+        the next run sweeps."""
+        if abort:
+            for proc in list(getattr(self.pool, "_processes", {}).values()):  # the pool's own table
+                proc.terminate()
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
@@ -190,7 +197,7 @@ class Ray:
                 out.append((h, {"id": None, "error": f"ray task failed: {type(exc).__name__}: {exc}"}))
         return out
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         pass  # the caller's Ray session outlives the sweep (a notebook, a second sweep)
 
 
@@ -229,5 +236,7 @@ def run_all(executor: Inline | Local | Ray, tasks: list[tuple], names: list[str]
                 if on_change is not None:
                     on_change([names[j] for j in inflight.values()])
                 yield i, r
-    finally:
-        executor.close()
+    except BaseException:  # an interrupt (or an error here): end the tasks still running
+        executor.close(abort=True)
+        raise
+    executor.close()

@@ -438,3 +438,27 @@ def test_workers_of_a_killed_sweep_finish_their_task_then_exit(tmp_path):
         time.sleep(0.2)
     assert not any(alive(p) for p in pids)
     assert (tmp_path / "done0").exists()  # the running task was finished first
+
+
+def test_an_interrupted_run_all_ends_its_running_tasks(tmp_path):
+    # a Ctrl-C'd sweep waited at exit for a worker to run its variant to the end
+    import functools
+
+    from _dying_task import slow_task
+
+    ex = executors.make("local", functools.partial(slow_task, str(tmp_path)), workers=1, tasks=1)
+
+    def interrupted_wait(handles):  # Ctrl-C while the sweep waits on a running task
+        deadline = time.time() + 30
+        while not (tmp_path / "pid0").exists() and time.time() < deadline:
+            time.sleep(0.05)
+        raise KeyboardInterrupt
+
+    ex.wait = interrupted_wait
+    with pytest.raises(KeyboardInterrupt):
+        next(executors.run_all(ex, [(0,)]))
+    pid = int((tmp_path / "pid0").read_text())
+    time.sleep(3.0)  # past the task's own 2 s: had it kept running it would have marked itself done
+    assert not (tmp_path / "done0").exists()
+    assert not Path(f"/proc/{pid}").exists() or \
+        Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] in ("Z", "X")
