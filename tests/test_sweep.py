@@ -275,7 +275,14 @@ def test_summary_rows_and_intervals(tmp_path):
     base = 100.0 * keys.index("p1_success_rate_pct")
     assert [(r["sim.r2_form"], r["seed"], r["p1_success_rate_pct"]) for r in agg] == [
         ("literal", 2, base + 0.5), ("product", 2, base + 2.5)]
-    assert agg[0]["p1_success_rate_pct_lo"] < base + 0.5 < agg[0]["p1_success_rate_pct_hi"]
+    closer = 100.0 * keys.index("p2_closer_m")
+    assert agg[0]["p2_closer_m_lo"] < closer + 0.5 < agg[0]["p2_closer_m_hi"]
+    # a rate's interval stays in 0-100: with 2 seeds the t interval ran to -585% and 685%
+    for rate, (_v, vdir, _) in zip((100, 80), planned[:2], strict=True):
+        (vdir / "reports" / "tables" / "table4.csv").write_text(
+            f"last_step,mean_distance_m,mean_disengagement,success_rate_pct\nP2,1,0.5,{rate}\n")
+    wide = summary.rows(planned, results, ["sim.r2_form"], tmp_path / "out")[1][0]
+    assert (wide["p2_success_rate_pct"], wide["p2_success_rate_pct_lo"], wide["p2_success_rate_pct_hi"]) == (90, 0, 100)
     # an earlier run's report in the folder is not this run's result: a failed seed, and one
     # this run did not evaluate (--until, other base settings), keep their old numbers out
     stale = dict(results)
@@ -283,10 +290,15 @@ def test_summary_rows_and_intervals(tmp_path):
     stale[vs[1].id] = {"error": None, "ran": ["train-policy p2"], "up_to_date": ["synth"]}
     per_seed2, agg2 = summary.rows(planned, stale, ["sim.r2_form"], tmp_path / "out")
     assert [r["status"] for r in per_seed2[:2]] == ["failed", "not evaluated"]
+    assert per_seed2[0]["report"] == per_seed2[1]["report"] == ""  # the CSV and JSON link no old report
     assert per_seed2[0]["p1_success_rate_pct"] is None and per_seed2[1]["p1_success_rate_pct"] is None
     assert (agg2[0]["seed"], agg2[0]["status"], agg2[0]["p1_success_rate_pct"]) == (0, "1 failed, 1 not evaluated", None)
     assert agg2[1]["p1_success_rate_pct_n"] == 2 and agg[0]["p1_success_rate_pct_n"] == 2
-    files = summary.write("s", planned, results, ["sim.r2_form"], tmp_path / "reports")
+    files = summary.write("s", planned, results, ["sim.r2_form"], tmp_path / "reports",
+                          base={"config_file": "base.toml", "config_sha256": "ab" * 32, "quick": True, "until": None})
+    md = (tmp_path / "reports" / "s" / "summary.md").read_text()
+    assert "Base settings: `base.toml` (sha256 abababababab); **quick**" in md and "| status |" in md
+    assert json.loads((tmp_path / "reports" / "s" / "summary.json").read_text())["base"]["quick"] is True
     assert {f.name for f in files} >= {"summary.csv", "summary.json", "summary.md", "tradeoff.png", "effects.png"}
     assert "[report](" in (tmp_path / "reports" / "s" / "summary.md").read_text()
     assert (tmp_path / "reports" / "s" / "effects.png").read_bytes()[:4] == b"\x89PNG"

@@ -153,7 +153,10 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
     for vid, r in results.items():
         if r.get("error"):
             warn(f"variant {vid} failed: {r['error']} (log: {folder / vid / LOG})")
-    res.summary_files = summary.write(name, planned, results, swept or [], reports_root(root))
+    base = {"config_file": str(config_file) if config_file else None,
+            "config_sha256": atomic.sha256(config_file) if config_file and Path(config_file).is_file() else None,
+            "quick": quick, "until": until}
+    res.summary_files = summary.write(name, planned, results, swept or [], reports_root(root), base=base)
     atomic.write_json(folder / "sweep.json", {"name": name, "seconds": res.seconds, "results": results})
     return res
 

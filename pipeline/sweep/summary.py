@@ -53,7 +53,8 @@ def rows(planned: list, results: dict[str, dict[str, Any]], swept: list[str],
         row = {"variant": v.id, "seed": v.seed, **{k: v.overrides.get(k) for k in swept},
                "status": "failed" if r.get("error") else "ok" if evaluated else "not evaluated",
                **(metrics(vdir / "reports") if evaluated else dict.fromkeys(METRICS)),
-               "report": os.path.relpath(vdir / "reports" / "report.md", out_dir)}
+               # a variant that failed or stopped early may hold an earlier run's report: none
+               "report": os.path.relpath(vdir / "reports" / "report.md", out_dir) if evaluated else ""}
         per_seed.append(row)
         groups.setdefault(json.dumps([v.overrides.get(k) for k in swept]), []).append(row)
     agg = []
@@ -70,6 +71,8 @@ def rows(planned: list, results: dict[str, dict[str, Any]], swept: list[str],
         for m in METRICS:
             values = [x[m] if x[m] is not None else math.nan for x in members]
             mean, lo, hi = mean_ci(values)
+            if m.endswith("_pct"):  # a rate's interval stays in 0-100 (with 2 seeds t is 12.7)
+                lo, hi = max(lo, 0.0), min(hi, 100.0)
             row |= {m: _clean(mean), f"{m}_lo": _clean(lo), f"{m}_hi": _clean(hi),
                     f"{m}_n": sum(math.isfinite(v) for v in values)}
         agg.append(row)
@@ -81,7 +84,11 @@ def _clean(x: float) -> float | None:
 
 
 def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: list[str],
-          reports_root: Path) -> list[Path]:
+          reports_root: Path, base: dict[str, Any] | None = None) -> list[Path]:
+    """The summary files; ``base``: what every variant shares and the variant ids do not say
+    (the base config file and its sha256, ``quick``, ``until``), recorded so a summary of a
+    quick run or of another base config cannot pass for a full one."""
+    base = base or {}
     out = Path(reports_root) / name
     per_seed, agg = rows(planned, results, swept, out)
     cols = list(dict.fromkeys(k for r in [*per_seed, *agg] for k in r))
@@ -92,11 +99,11 @@ def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: l
         w.writerow({k: _fmt(v) for k, v in r.items()})
     files = [atomic.write_text(out / "summary.csv", buf.getvalue()),
              atomic.write_json(out / "summary.json", {
-                 "name": name, "swept": swept,
+                 "name": name, "swept": swept, "base": base,
                  "interval": "mean over seeds with its 95% Student t interval (df = n - 1); "
                              "none with fewer than 2 seeds; <metric>_n seeds had the metric",
                  "per_seed": per_seed, "aggregated": agg}),
-             atomic.write_text(out / "summary.md", markdown(name, swept, per_seed, agg))]
+             atomic.write_text(out / "summary.md", markdown(name, swept, per_seed, agg, base))]
     from . import figures
 
     # no variant evaluated (every one stopped by --until, or failed): no figure of nothing
@@ -128,12 +135,18 @@ SHOWN = (("P1 %", "p1_success_rate_pct", 1), ("P1+P2 %", "p1p2_success_rate_pct"
          ("share lookup->Bayes", "p2_share_lookup_to_bayes", 3))
 
 
-def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict]) -> str:
-    head = ["variant", *swept, "seed", *(label for label, _, _ in SHOWN), "report"]
-    lines = [f"# Sweep {name}", "", "## Per variant and seed", "",
+def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict],
+             base: dict[str, Any] | None = None) -> str:
+    base = base or {}
+    head = ["variant", *swept, "seed", "status", *(label for label, _, _ in SHOWN), "report"]
+    made = (f"Base settings: {('`' + base['config_file'] + '`') if base.get('config_file') else 'the defaults'}"
+            + (f" (sha256 {base['config_sha256'][:12]})" if base.get("config_sha256") else "")
+            + ("; **quick** (tiny data, few epochs: not the full-size figures)" if base.get("quick") else "")
+            + (f"; stopped after `{base['until']}`" if base.get("until") else "") + ".")
+    lines = [f"# Sweep {name}", "", made, "", "## Per variant and seed", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in per_seed:
-        cells = [f"`{r['variant']}`", *(str(r[k]) for k in swept), str(r["seed"]),
+        cells = [f"`{r['variant']}`", *(str(r[k]) for k in swept), str(r["seed"]), r["status"],
                  *(_n(r[m], d, m) for _, m, d in SHOWN),
                  # a variant that failed or stopped early may hold an earlier run's report
                  f"[report]({r['report']})" if r["status"] == "ok" else ""]
