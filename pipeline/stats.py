@@ -77,3 +77,12 @@ def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, floa
         return mean, math.nan, math.nan
     half = t_quantile(level, x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
     return mean, mean - half, mean + half
+
+
+def clip_rate_interval(mean: float, lo: float, hi: float) -> tuple[float, float]:
+    """A rate's (%) t interval held to 0-100 and around its mean: with 2 seeds t is 12.7, and
+    the interval of two rates near 100 ran past 100 (and of 50 and 100 below 0)."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return lo, hi
+    return min(max(lo, 0.0), mean), max(min(hi, 100.0), mean)
+

@@ -10,20 +10,40 @@ from typing import Any
 
 from approach_rl import plotting
 from approach_rl.evaluate import paper
-from approach_rl.stats import mean_ci
+from approach_rl.stats import clip_rate_interval, mean_ci
 
 EFFECTS = (("p1_success_rate_pct", "P1 success (%)"), ("p1p2_success_rate_pct", "P1+P2 success (%)"),
            ("impact_pct", "Impact (%)"), ("p2_share_lookup_to_bayes", "P2 share, lookup to Bayes"))
 """The metrics on the effect plot's rows."""
 
 
-def tradeoff(agg: list[dict[str, Any]], target: Path) -> Path:
-    fig, ax = plotting.subplots(figsize=(6.4, 4.8))
+def tradeoff(agg: list[dict[str, Any]], target: Path, swept: list[str] | None = None) -> Path:
+    """Each grid point's P2 mean distance against mean disengagement, numbered, with a key of
+    its swept values under the plot (two points at one place stay readable), hollow where a
+    seed failed or was not evaluated (a mean over fewer seeds)."""
     pts = [r for r in agg if r.get("p2_mean_distance_m") is not None]
+    keyed = bool(swept) and len(pts) > 1
+    fig, ax = plotting.subplots(figsize=(6.4, 4.8 + (0.17 * len(pts) if keyed else 0)))
     if pts:
-        sc = ax.scatter([r["p2_mean_distance_m"] for r in pts], [r["p2_mean_disengagement"] for r in pts],
-                        c=[r["p1p2_success_rate_pct"] for r in pts], cmap="viridis", s=60,
+        xs, ys = [r["p2_mean_distance_m"] for r in pts], [r["p2_mean_disengagement"] for r in pts]
+        full = [r.get("status", "ok") == "ok" for r in pts]
+        rates = [r["p1p2_success_rate_pct"] for r in pts]
+        low = min(rates)
+        sc = ax.scatter(xs, ys, c=rates, cmap="viridis", s=60, vmin=min(low, 99.0), vmax=100.0,
                         label="sweep variants (P2, mean over seeds)")
+        if not all(full):
+            ax.scatter([x for x, f in zip(xs, full, strict=True) if not f],
+                       [y for y, f in zip(ys, full, strict=True) if not f],
+                       s=110, facecolors="none", edgecolors="black", label="a seed failed or not evaluated")
+        if keyed:
+            seen: dict[tuple[float, float], int] = {}
+            for n, (x, y) in enumerate(zip(xs, ys, strict=True), start=1):
+                at = (round(x, 3), round(y, 3))
+                seen[at] = seen.get(at, -1) + 1  # a point on another: its number beside the first's
+                ax.annotate(str(n), (x, y), fontsize=8, xytext=(5 + 9 * seen[at], 4), textcoords="offset points")
+            key = "\n".join(f"{n}: " + ", ".join(f"{k.rsplit('.', 1)[-1]} = {r.get(k)}" for k in swept)
+                            for n, r in enumerate(pts, start=1))
+            fig.text(0.02, 0.0, key, fontsize=7, va="top", family="monospace")
         fig.colorbar(sc, ax=ax, label="P1+P2 success rate (%)")
     for label, row in paper.table_rows("table4").items():
         ax.scatter(row["mean_distance_m"], row["mean_disengagement"], marker="x", color="grey")
@@ -52,6 +72,8 @@ def effects(per_seed: list[dict[str, Any]], swept: list[str], target: Path) -> P
             for x, v in enumerate(values):
                 ys = [r[metric] for r in ok if r[key] == v and r.get(metric) is not None]
                 mean, lo, hi = mean_ci(ys)
+                if metric.endswith("_pct"):  # a rate's bar stays in 0-100, as the summary's
+                    lo, hi = clip_rate_interval(mean, lo, hi)
                 if ys:
                     ax.scatter([x] * len(ys), ys, s=8, color="lightgrey", zorder=1)
                     err = [[mean - lo], [hi - mean]] if lo == lo else None  # nan: one value

@@ -15,7 +15,7 @@ from approach_rl import atomic
 from approach_rl.evaluate.markdown import rate_digits
 from approach_rl.evaluate.stage import headline_json, tables_dir
 from approach_rl.paths import Paths
-from approach_rl.stats import mean_ci
+from approach_rl.stats import clip_rate_interval, mean_ci
 
 HEADLINE = ("p1_success_rate_pct", "p1_training_success_rate_pct", "p1p2_success_rate_pct",
             "impact_pct", "p2_closer_m", "p2_share_best_constant_to_oracle",
@@ -71,8 +71,8 @@ def rows(planned: list, results: dict[str, dict[str, Any]], swept: list[str],
         for m in METRICS:
             values = [x[m] if x[m] is not None else math.nan for x in members]
             mean, lo, hi = mean_ci(values)
-            if m.endswith("_pct"):  # a rate's interval stays in 0-100 (with 2 seeds t is 12.7)
-                lo, hi = max(lo, 0.0), min(hi, 100.0)
+            if m.endswith("_pct"):
+                lo, hi = clip_rate_interval(mean, lo, hi)
             row |= {m: _clean(mean), f"{m}_lo": _clean(lo), f"{m}_hi": _clean(hi),
                     f"{m}_n": sum(math.isfinite(v) for v in values)}
         agg.append(row)
@@ -108,7 +108,7 @@ def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: l
 
     # no variant evaluated (every one stopped by --until, or failed): no figure of nothing
     evaluated = any(r["status"] == "ok" for r in per_seed)
-    draws = {"tradeoff": lambda t: figures.tradeoff(agg, t)} if evaluated else {}
+    draws = {"tradeoff": lambda t: figures.tradeoff(agg, t, swept)} if evaluated else {}
     if swept and evaluated:
         draws["effects"] = lambda t: figures.effects(per_seed, swept, t)
     for stale in {"tradeoff", "effects"} - set(draws):  # an earlier run's figure is not this one's
