@@ -273,7 +273,7 @@ def test_summary_rows_and_intervals(tmp_path):
     assert [r["p2_mean_disengagement"] for r in per_seed] == pytest.approx([0.5, 0.6, 0.7, 0.8])
     assert [r["p2_success_rate_pct"] for r in per_seed] == [90, 91, 92, 93]
     base = 100.0 * keys.index("p1_success_rate_pct")
-    assert [(r["sim.r2_form"], r["seed"], r["p1_success_rate_pct"]) for r in agg] == [
+    assert [(r["sim.r2_form"], r["seeds"], r["p1_success_rate_pct"]) for r in agg] == [
         ("literal", 2, base + 0.5), ("product", 2, base + 2.5)]
     closer = 100.0 * keys.index("p2_closer_m")
     assert agg[0]["p2_closer_m_lo"] < closer + 0.5 < agg[0]["p2_closer_m_hi"]
@@ -292,7 +292,8 @@ def test_summary_rows_and_intervals(tmp_path):
     assert [r["status"] for r in per_seed2[:2]] == ["failed", "not evaluated"]
     assert per_seed2[0]["report"] == per_seed2[1]["report"] == ""  # the CSV and JSON link no old report
     assert per_seed2[0]["p1_success_rate_pct"] is None and per_seed2[1]["p1_success_rate_pct"] is None
-    assert (agg2[0]["seed"], agg2[0]["status"], agg2[0]["p1_success_rate_pct"]) == (0, "1 failed, 1 not evaluated", None)
+    assert (agg2[0]["seeds"], agg2[0]["status"], agg2[0]["p1_success_rate_pct"]) == (0, "1 failed, 1 not evaluated", None)
+    assert agg2[0]["seed"] is None  # a count in its own column, not read as a seed
     assert agg2[1]["p1_success_rate_pct_n"] == 2 and agg[0]["p1_success_rate_pct_n"] == 2
     files = summary.write("s", planned, results, ["sim.r2_form"], tmp_path / "reports",
                           base={"config_file": "base.toml", "config_sha256": "ab" * 32, "quick": True, "until": None})

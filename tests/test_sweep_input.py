@@ -116,3 +116,26 @@ def test_a_variant_whose_activities_the_simulation_cannot_model_is_refused_up_fr
     r = cli.invoke(app, ["sweep", "--set", f"ingest.activities={seven}", "--set", "sim.r2_form=literal"])
     assert r.exit_code == 2 and "[ingest] activities = " in r.output, r.output
     assert not (in_tmp / "runs").exists()
+
+
+def test_an_unquoted_dotted_grid_key_says_to_quote_it(in_tmp):
+    # TOML reads sim.r2_form = [...] as a table sim: the message asked for TABLE.KEY, which it was
+    (in_tmp / "s.toml").write_text('[sweep]\nquick = true\n[grid]\nsim.r2_form = ["literal", "product"]\n')
+    r = cli.invoke(app, ["sweep", "s.toml"])
+    assert r.exit_code == 2 and 'put the key in quotes, "sim.r2_form" = [...]' in " ".join(r.output.split()), r.output
+
+
+def test_a_policy_seed_swept_with_sweep_seeds_is_warned_of(in_tmp, monkeypatch):
+    # grid point seed 0 at sweep seed 1 and seed 1 at sweep seed 0 trained one policy seed
+    from approach_rl.sweep import run as sweep_run
+
+    said: list[str] = []
+    monkeypatch.setattr(sweep_run, "warn", said.append)
+    monkeypatch.setattr(sweep_run, "_drive", lambda executor, todo: {})  # nothing trained here
+    variants = grid.variants({"policy.p1.seed": [0, 1]}, seeds=2)
+    sweep_run.run_sweep("s", variants, executor=None, quick=True, swept=["policy.p1.seed"])
+    assert [m for m in said if "policy.p1.seed swept with several sweep seeds" in m], said
+    said.clear()
+    sweep_run.run_sweep("t", grid.variants({"policy.p1.seed": [0, 1]}, seeds=1), executor=None, quick=True,
+                        swept=["policy.p1.seed"])
+    assert not [m for m in said if "sweep seeds" in m]

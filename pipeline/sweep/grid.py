@@ -167,6 +167,12 @@ def read_spec(path: Path) -> tuple[dict[str, Any], dict[str, list[Any]]]:
         if key in opts and (not isinstance(opts[key], kind) or isinstance(opts[key], bool) != (kind is bool)
                             or (kind is int and opts[key] < (1 if key == "seeds" else 0))):
             raise ConfigError(f"{path}: [sweep] {key} = {config.show(opts[key])}: expected {what}")
+    for k, v in doc.get("grid", {}).items():
+        if isinstance(v, dict) and v:
+            # TOML reads an unquoted sim.r2_form = [...] as a table sim holding r2_form
+            inner = next(iter(v))
+            raise ConfigError(f"{path}: [grid] {k}.{inner}: put the key in quotes, \"{k}.{inner}\" = [...] "
+                              f"(unquoted, TOML reads {k} as a table)")
     grid = {k: (v if isinstance(v, list) else [v]) for k, v in doc.get("grid", {}).items()}
     for k, v in grid.items():
         _check_key(k, f"{path}: [grid]")

@@ -126,6 +126,12 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
         warn(f"sweep {name}: {', '.join(synth_keys)} swept, but {raw_dir} holds your own recordings: "
              "synth does not run, so every variant reads the same data (move them aside, or give "
              "--raw-dir an empty folder, to sweep the demo's)")
+    if (seed_keys := sorted({k for v in variants for k in v.overrides if k in SEED_KEYS})) and \
+            any(v.seed for v in variants):
+        warn(f"sweep {name}: {', '.join(seed_keys)} swept with several sweep seeds: a sweep seed k "
+             "is added to the configured one, so two grid points can train one seed (0 with k = 1 "
+             "is 1 with k = 0); the summary's column shows the swept value, not the sum. Sweep "
+             "the seeds with --seeds alone")
     raws: dict[str, tuple[Path, dict | None]] = {}
     store = Path(os.path.abspath(root / STORE))
     Store(store).root.mkdir(parents=True, exist_ok=True)

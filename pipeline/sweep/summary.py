@@ -61,10 +61,11 @@ def rows(planned: list, results: dict[str, dict[str, Any]], swept: list[str],
     for members in groups.values():
         failed = sum(m["status"] == "failed" for m in members)
         unevaluated = sum(m["status"] == "not evaluated" for m in members)
-        # seed: how many seeds the means are over (a failed or unevaluated seed has no metrics);
+        # seeds: how many seeds the means are over (a failed or unevaluated seed has no metrics),
+        # its own column: in one "seed" column a count read as a seed (df[df.seed == 1]);
         # <metric>_n: how many of them had that metric (evaluate leaves some out, e.g. P2's
         # distance gain when P2 never succeeds)
-        row = {"variant": "mean over seeds", "seed": len(members) - failed - unevaluated,
+        row = {"variant": "mean over seeds", "seed": None, "seeds": len(members) - failed - unevaluated,
                **{k: members[0][k] for k in swept},
                "status": ", ".join([f"{failed} failed"] * bool(failed) + [f"{unevaluated} not evaluated"]
                                    * bool(unevaluated)) or "ok"}
@@ -155,10 +156,10 @@ def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict],
     lines += ["", "## Over seeds (mean [95% CI])", "", "| " + " | ".join(head) + " |",
               "|" + "---|" * len(head)]
     for r in agg:
-        cells = [*(str(r[k]) for k in swept), str(r["seed"]) + ("" if r["status"] == "ok" else f" ({r['status']})"),
+        cells = [*(str(r[k]) for k in swept), str(r["seeds"]) + ("" if r["status"] == "ok" else f" ({r['status']})"),
                  *(_n(r[m], d, m) + (f" [{_n(r[m + '_lo'], d, m)}, {_n(r[m + '_hi'], d, m)}]"
                                   if r.get(m + "_lo") is not None else "")
-                   + (f" (n={r[m + '_n']})" if r[m] is not None and r[m + "_n"] != r["seed"] else "")
+                   + (f" (n={r[m + '_n']})" if r[m] is not None and r[m + "_n"] != r["seeds"] else "")
                    for _, m, d in SHOWN)]
         lines.append("| " + " | ".join(cells) + " |")
     if any(r["status"] == "ok" for r in per_seed):
