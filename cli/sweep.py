@@ -68,15 +68,24 @@ def command(
     if not axes and not cases:
         raise ConfigError("sweep: nothing to vary: give --set TABLE.KEY=V1,V2 or a SPEC.toml with a [grid]")
     vs = grid.variants(axes, seeds if seeds is not None else int(opts.get("seeds", 1)), cases)
+    # which of these the spec set, so an error names the spec's key and not a flag not given
+    from_spec = {f"--{k}": f"{spec}: [sweep] {k}" for k, given in (("until", until), ("executor", executor))
+                 if given is None and k in opts}
     until = until or opts.get("until")
     quick = quick if quick is not None else bool(opts.get("quick", False))
     config = config or (grid.spec_config(spec, opts["config"]) if "config" in opts else None)
     executor = executor or opts.get("executor", "local")
     name = name or opts.get("name", "sweep")
-    run.check(name, vs, storage, config, quick, until, raw_dir)  # before a worker starts: one line, at once
-    ex = executors.make(executor, run_variant, workers=workers or opts.get("workers") or 0, tasks=len(vs),
-                        address=address, cpus=cpus, gpus=1.0 if device == "cuda" else 0.0,
-                        preload=stages.execute_modules(runner.STAGES))
+    try:
+        run.check(name, vs, storage, config, quick, until, raw_dir)  # before a worker starts: one line, at once
+        ex = executors.make(executor, run_variant, workers=workers or opts.get("workers") or 0, tasks=len(vs),
+                            address=address, cpus=cpus, gpus=1.0 if device == "cuda" else 0.0,
+                            preload=stages.execute_modules(runner.STAGES))
+    except ConfigError as exc:
+        flag = str(exc).split(":", 1)[0]
+        if flag in from_spec:
+            raise ConfigError(from_spec[flag] + str(exc)[len(flag):]) from None
+        raise
     res = run.run_sweep(name, vs, ex, root=storage, config_file=config,
                         quick=quick, until=until, raw_dir=raw_dir, swept=list(dict.fromkeys(k for v in vs for k in v.overrides)))
     info(f"sweep {res.name}: {len(res.results) - len(res.failed)} of {len(res.results)} variants "

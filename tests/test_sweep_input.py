@@ -139,3 +139,15 @@ def test_a_policy_seed_swept_with_sweep_seeds_is_warned_of(in_tmp, monkeypatch):
     sweep_run.run_sweep("t", grid.variants({"policy.p1.seed": [0, 1]}, seeds=1), executor=None, quick=True,
                         swept=["policy.p1.seed"])
     assert not [m for m in said if "sweep seeds" in m]
+
+
+def test_a_bad_until_or_executor_names_where_it_was_set(in_tmp):
+    # a spec's value was blamed on --until / --executor, flags the user never gave
+    grid_toml = '[grid]\n"sim.r2_form" = ["literal", "product"]\n'
+    (in_tmp / "u.toml").write_text('[sweep]\nquick = true\nuntil = "p2"\n' + grid_toml)
+    (in_tmp / "e.toml").write_text('[sweep]\nquick = true\nexecutor = "locl"\n' + grid_toml)
+    for args, start in ((["u.toml"], "u.toml: [sweep] until: expected one of"),
+                        (["u.toml", "--until", "p3"], "--until: expected one of"),
+                        (["e.toml"], "e.toml: [sweep] executor: expected local, ray, inline")):
+        r = cli.invoke(app, ["sweep", *args])
+        assert r.exit_code == 2 and f"error: {start}" in " ".join(r.output.split()), (args, r.output)
