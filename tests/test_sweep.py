@@ -249,7 +249,7 @@ def test_local_workers_run_variants_in_processes(root, first):
     assert all(not res.results[v.id]["ran"] and not res.results[v.id]["linked"] for v in vs)
 
 
-def test_summary_rows_and_intervals(tmp_path):
+def test_summary_rows_and_intervals(tmp_path, monkeypatch):
     # evaluate's own headline.json keys (a summary key evaluate does not write would read None),
     # each with a value of its own, so a column read from the wrong key shows
     real = tables.headline(fake_episodes(60))
@@ -303,6 +303,17 @@ def test_summary_rows_and_intervals(tmp_path):
     assert {f.name for f in files} >= {"summary.csv", "summary.json", "summary.md", "tradeoff.png", "effects.png"}
     assert "[report](" in (tmp_path / "reports" / "s" / "summary.md").read_text()
     assert (tmp_path / "reports" / "s" / "effects.png").read_bytes()[:4] == b"\x89PNG"
+    assert "(tradeoff.png)" in md and "(effects.png)" in md
+    from approach_rl.sweep import figures
+
+    def broken(*_args):
+        raise RuntimeError("no figure today")
+
+    monkeypatch.setattr(figures, "effects", broken)  # the summary shows only the figures drawn
+    summary.write("s", planned, results, ["sim.r2_form"], tmp_path / "reports")
+    md = (tmp_path / "reports" / "s" / "summary.md").read_text()
+    assert "(tradeoff.png)" in md and "effects.png" not in md
+    assert not (tmp_path / "reports" / "s" / "effects.png").exists()
 
 
 def test_ray_missing_says_how_to_install(monkeypatch):

@@ -103,8 +103,7 @@ def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: l
                  "name": name, "swept": swept, "base": base,
                  "interval": "mean over seeds with its 95% Student t interval (df = n - 1); "
                              "none with fewer than 2 seeds; <metric>_n seeds had the metric",
-                 "per_seed": per_seed, "aggregated": agg}),
-             atomic.write_text(out / "summary.md", markdown(name, swept, per_seed, agg, base))]
+                 "per_seed": per_seed, "aggregated": agg})]
     from . import figures
 
     # no variant evaluated (every one stopped by --until, or failed): no figure of nothing
@@ -114,14 +113,19 @@ def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: l
         draws["effects"] = lambda t: figures.effects(per_seed, swept, t)
     for stale in {"tradeoff", "effects"} - set(draws):  # an earlier run's figure is not this one's
         (out / f"{stale}.png").unlink(missing_ok=True)
+    drawn = []
     for fig, draw in draws.items():
         (out / f"{fig}.png").unlink(missing_ok=True)  # a figure that fails must not leave the last one
         try:
             files.append(draw(out / f"{fig}.png"))
+            drawn.append(fig)
         except Exception as exc:  # noqa: BLE001 - a figure must not lose the tables
             from approach_rl.console import warn
 
             warn(f"sweep {name}: no {fig} figure ({type(exc).__name__}: {exc})")
+    # last, and showing only the figures drawn: an interrupt or a failed figure left it
+    # pointing at PNGs that were not there
+    files.append(atomic.write_text(out / "summary.md", markdown(name, swept, per_seed, agg, base, drawn)))
     return files
 
 
@@ -137,7 +141,7 @@ SHOWN = (("P1 %", "p1_success_rate_pct", 1), ("P1+P2 %", "p1p2_success_rate_pct"
 
 
 def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict],
-             base: dict[str, Any] | None = None) -> str:
+             base: dict[str, Any] | None = None, figures: tuple[str, ...] | list[str] = ("tradeoff", "effects")) -> str:
     base = base or {}
     head = ["variant", *swept, "seed", "status", *(label for label, _, _ in SHOWN), "report"]
     made = (f"Base settings: {('`' + base['config_file'] + '`') if base.get('config_file') else 'the defaults'}"
@@ -163,7 +167,9 @@ def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict],
                    for _, m, d in SHOWN)]
         lines.append("| " + " | ".join(cells) + " |")
     if any(r["status"] == "ok" for r in per_seed):
-        lines += ["", "![trade-off](tradeoff.png)", ""] + (["![effects](effects.png)", ""] if swept else [])
+        for fig in figures:
+            lines += ["", f"![{fig}]({fig}.png)"]
+        lines.append("")
     else:
         lines += ["", "No variant reached evaluate in this run, so there are no numbers and no figures.", ""]
     return "\n".join(lines) + "\n"
