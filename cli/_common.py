@@ -100,7 +100,9 @@ def friendly_errors(fn: F) -> F:
                 raise
             err = exc if isinstance(exc, ApproachRLError) else io_error(exc)
             text = str(err)
-            if hasattr(err, "origin") and (named := _flag_given(fn, kwargs, err.value)):
+            # only the flags layer's errors: a sweep variant's (origin "sweep variant ...") was
+            # relabelled as whichever option happened to hold the same value
+            if getattr(err, "origin", None) == "command line" and (named := _flag_given(fn, kwargs, err.value)):
                 text = named + text[len(err.origin):]  # "--camera-stride 0: [ingest] ...", not "command line: ..."
             # escaped: messages name config tables such as [sim], which rich would eat as markup
             err_console.print(f"[bold red]error:[/bold red] {escape(text)}", highlight=False, soft_wrap=True)

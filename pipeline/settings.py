@@ -106,8 +106,9 @@ def load(config_file: str | Path | None = None, *, quick: bool = False, origin: 
         check(cfg)
     except ConfigError as exc:
         key = getattr(exc, "key", "")
-        err = ConfigError(f"{_origin(key, layers)}: {exc}")
-        if _origin(key, layers) == origin and flags:
+        where = _origin(key, layers)
+        err = ConfigError(f"{where}: {exc}")
+        if where == origin and flags:
             # a flag set it: the CLI names the flag it was given as (cli/_common.friendly_errors)
             err.origin, err.value = origin, _value_at(flags, key)  # type: ignore[attr-defined]
         raise err from None

@@ -151,3 +151,10 @@ def test_a_bad_until_or_executor_names_where_it_was_set(in_tmp):
                         (["e.toml"], "e.toml: [sweep] executor: expected local, ray, inline")):
         r = cli.invoke(app, ["sweep", *args])
         assert r.exit_code == 2 and f"error: {start}" in " ".join(r.output.split()), (args, r.output)
+
+
+def test_a_variants_bad_value_is_not_blamed_on_an_option_holding_the_same_value(in_tmp):
+    # --cpus-per-variant defaults to 1: "--cpus-per-variant 1: [ar] folds = 1" was printed
+    r = cli.invoke(app, ["sweep", "--quick", "--set", "ar.folds=1,3"])
+    out = " ".join(r.output.split())
+    assert r.exit_code == 2 and "sweep variant folds-1" in out and "--cpus-per-variant" not in out, r.output
