@@ -85,7 +85,7 @@ SIDECAR_FORMAT = "approach-rl-export/1"
 
 
 def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
-            stopping_ranges: dict[str, list[float]], out: Path) -> dict:
+            stopping_ranges: dict[str, list[float]], out: Path, source_sha256: str) -> dict:
     """The JSON written beside an export: input vector, output, actions and their geometry,
     the hand-over rule, provenance (the source model's sha256)."""
     assert tuple(f["name"] for f in INPUT_DOC) == OBS_FIELDS, "INPUT_DOC out of sync"
@@ -102,7 +102,7 @@ def sidecar(net: PolicyNet, which: str, source: Path, files: dict[str, str],
         "torch_version": torch.__version__,
         "policy": which,
         "source": str(source),
-        "source_sha256": atomic.sha256(source),
+        "source_sha256": source_sha256,
         "files": files,
         "files_sha256": {name: atomic.sha256(out / name) for name in files.values()},
         "input": {"name": "obs", "dtype": "float32", "shape": ["N", net.obs_size],
@@ -211,8 +211,9 @@ def export(
     # every model, its stopping ranges and the pair's agreement before any file
     loaded = [(w, *_load(w, paths)) for w in dict.fromkeys(names)]
     ranges = {w: _stopping_ranges(paths, net, source) for w, source, net in loaded}
-    _check_pairing(loaded, ranges)
-    _check_partner(loaded, out)
+    shas = {w: atomic.sha256(source) for w, source, _ in loaded}  # each model file hashed once
+    _check_pairing(loaded, ranges, shas)
+    _check_partner(loaded, out, shas)
     if fmt == "auto" and not want_onnx:
         warn("onnx not installed: writing TorchScript only (pip install onnx)")
     # each file is written atomically, but not the set: remove every earlier export of these
@@ -236,7 +237,7 @@ def export(
                 files[kind] = target.name
                 written.append(target)
         written.append(atomic.write_json(out / f"{name}.json",
-                                          sidecar(net, name, source, files, ranges[name], out)))
+                                          sidecar(net, name, source, files, ranges[name], out, shas[name])))
     for p in written:
         info(f"export: wrote {p}")
     for name, _, net in loaded:  # what the sidecar's "test" records, said where it is read
@@ -246,7 +247,8 @@ def export(
     return written
 
 
-def _check_pairing(loaded: list[tuple[str, Path, PolicyNet]], ranges: dict[str, dict[str, list[float]]]) -> None:
+def _check_pairing(loaded: list[tuple[str, Path, PolicyNet]], ranges: dict[str, dict[str, list[float]]],
+                   shas: dict[str, str]) -> None:
     """P1 exported with a P2: both trained in one world (else refused: the robot would get two
     hand-over rules), and the P2 after this P1 (else a warning: its test metrics describe
     another pair; evaluate plays them together either way)."""
@@ -269,21 +271,20 @@ def _check_pairing(loaded: list[tuple[str, Path, PolicyNet]], ranges: dict[str, 
                 f"their sidecars would give the robot two hand-over rules; retrain it after this P1 "
                 f"(approach-rl train-policy {name}) or export the two separately")
         trained_after = net.meta.get("navigator_sha256")
-        if net.meta.get("navigator") == "p1" and trained_after and trained_after != atomic.sha256(p1_source):
+        if net.meta.get("navigator") == "p1" and trained_after and trained_after != shas["p1"]:
             warn(f"{source} was trained on the hand-overs of another P1 than {p1_source} (it changed "
                  f"since): its test metrics describe that pair; run approach-rl train-policy {name} "
                  "to retrain it after this one")
 
 
-def _check_partner(loaded: list[tuple[str, Path, PolicyNet]], out: Path) -> None:
+def _check_partner(loaded: list[tuple[str, Path, PolicyNet]], out: Path, shas: dict[str, str]) -> None:
     """A P1 or P2 exported alone into a folder holding the other's export: warn when that P2
     was not trained after this P1 (or this P2 after that P1), since the robot would run them
     as a pair. The sidecars are read as data (JSON), never code."""
     names = {w for w, _, _ in loaded}
     pair = None
     if "p1" in names and "p2" not in names and (out / "p2.json").is_file():
-        p1 = next(s for w, s, _ in loaded if w == "p1")
-        pair = (out / "p2.json", "navigator_sha256", atomic.sha256(p1), "the P2 exported there was trained after another P1")
+        pair = (out / "p2.json", "navigator_sha256", shas["p1"], "the P2 exported there was trained after another P1")
     elif "p2" in names and "p1" not in names and (out / "p1.json").is_file():
         p2 = next(n for w, _, n in loaded if w == "p2")
         pair = (out / "p1.json", "source_sha256", p2.meta.get("navigator_sha256"), "this P2 was trained after another P1")

@@ -88,6 +88,8 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
     fingerprint = config.config_hash({**st.config, "inputs": {
         str(p): stages.file_hash(p) for p in st.inputs if Path(p).exists()}})
     rep = reports_dir(paths)
+    # the P1 whose hand-overs a P2 learns from, hashed once for every seed's model file
+    nav_sha256 = atomic.sha256(paths.policy_model("p1")) if which == "p2" and nav == "p1" else None
     per_seed: list[dict[str, Any]] = []
     first: dict[str, Any] = {}
     for s in range(seeds):
@@ -114,8 +116,7 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
                 # the P1 whose hand-overs a P2 learned from (export checks the pair)
                 "stopping_range_m": {a: [float(v) for v in m.stopping_range_m]
                                      for a, m in world.user_model.activities.items()},
-                "navigator_sha256": (atomic.sha256(paths.policy_model("p1"))
-                                     if which == "p2" and nav == "p1" else None),
+                "navigator_sha256": nav_sha256,
                 "test": metrics}
         save_policy(result.net, model, meta)
         per_seed.append(metrics)
