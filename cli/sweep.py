@@ -82,9 +82,9 @@ def command(
                             address=address, cpus=cpus, gpus=1.0 if device == "cuda" else 0.0,
                             preload=stages.execute_modules(runner.STAGES))
     except ConfigError as exc:
-        flag = str(exc).split(":", 1)[0]
-        if flag in from_spec:
-            raise ConfigError(from_spec[flag] + str(exc)[len(flag):]) from None
+        given = str(exc).split(":", 1)[0]
+        if given in from_spec:
+            raise ConfigError(from_spec[given] + str(exc)[len(given):]) from None
         raise
     res = run.run_sweep(name, vs, ex, root=storage, config_file=config,
                         quick=quick, until=until, raw_dir=raw_dir, swept=list(dict.fromkeys(k for v in vs for k in v.overrides)))
