@@ -111,11 +111,10 @@ def write(name: str, planned: list, results: dict[str, dict[str, Any]], swept: l
     draws = {"tradeoff": lambda t: figures.tradeoff(agg, t, swept)} if evaluated else {}
     if swept and evaluated:
         draws["effects"] = lambda t: figures.effects(per_seed, swept, t)
-    for stale in {"tradeoff", "effects"} - set(draws):  # an earlier run's figure is not this one's
-        (out / f"{stale}.png").unlink(missing_ok=True)
+    for fig in ("tradeoff", "effects"):  # an earlier run's figure is not this one's, drawn or not
+        (out / f"{fig}.png").unlink(missing_ok=True)
     drawn = []
     for fig, draw in draws.items():
-        (out / f"{fig}.png").unlink(missing_ok=True)  # a figure that fails must not leave the last one
         try:
             files.append(draw(out / f"{fig}.png"))
             drawn.append(fig)
@@ -141,7 +140,7 @@ SHOWN = (("P1 %", "p1_success_rate_pct", 1), ("P1+P2 %", "p1p2_success_rate_pct"
 
 
 def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict],
-             base: dict[str, Any] | None = None, figures: tuple[str, ...] | list[str] = ("tradeoff", "effects")) -> str:
+             base: dict[str, Any] | None, figures: list[str]) -> str:
     base = base or {}
     head = ["variant", *swept, "seed", "status", *(label for label, _, _ in SHOWN), "report"]
     made = (f"Base settings: {('`' + base['config_file'] + '`') if base.get('config_file') else 'the defaults'}"
@@ -153,8 +152,7 @@ def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict],
     for r in per_seed:
         cells = [f"`{r['variant']}`", *(str(r[k]) for k in swept), str(r["seed"]), r["status"],
                  *(_n(r[m], d, m) for _, m, d in SHOWN),
-                 # a variant that failed or stopped early may hold an earlier run's report
-                 f"[report]({r['report']})" if r["status"] == "ok" else ""]
+                 f"[report]({r['report']})" if r["report"] else ""]  # rows() links evaluated ones only
         lines.append("| " + " | ".join(cells) + " |")
     head = [*swept, "seeds", *(label for label, _, _ in SHOWN)]
     lines += ["", "## Over seeds (mean [95% CI])", "", "| " + " | ".join(head) + " |",
