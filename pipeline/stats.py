@@ -81,7 +81,8 @@ def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, floa
 
 def clip_rate_interval(mean: float, lo: float, hi: float) -> tuple[float, float]:
     """A rate's (%) t interval held to 0-100 and around its mean: with 2 seeds t is 12.7, and
-    the interval of two rates near 100 ran past 100 (and of 50 and 100 below 0)."""
+    the interval of two rates near 100 ran past 100 (and of 50 and 100 below 0). The one rule
+    for the report's over-seeds columns and the sweep's summary and figures."""
     if not (math.isfinite(lo) and math.isfinite(hi)):
         return lo, hi
     return min(max(lo, 0.0), mean), max(min(hi, 100.0), mean)

@@ -91,9 +91,9 @@ def metric_cells(metric: Metric, df: pd.DataFrame, level: float) -> dict[str, fl
         cells = {metric.name: mean, f"{metric.name}_lo": lo, f"{metric.name}_hi": hi}
     if "seed" in df.columns and df["seed"].nunique() > 1:
         per_seed = [_point(metric, g)[0] for _, g in df.groupby("seed", sort=True)]
-        _, slo, shi = stats.mean_ci(np.asarray(per_seed), level)
+        smean, slo, shi = stats.mean_ci(np.asarray(per_seed), level)
         if metric.kind == "rate":
-            slo, shi = max(0.0, slo), min(100.0, shi)
+            slo, shi = stats.clip_rate_interval(smean, slo, shi)
         cells[f"{metric.name}_seeds_lo"], cells[f"{metric.name}_seeds_hi"] = slo, shi
     return cells
 
