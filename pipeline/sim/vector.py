@@ -144,12 +144,17 @@ class _Base(VectorEnv):
         if not self._keep_activity:
             self._activity = None
 
-    def _check_actions(self, actions: Any, k: int, names: str) -> np.ndarray:
+    def _check_actions(self, actions: Any, k: int) -> np.ndarray:
         a = np.asarray(actions)
         # a float or string would be cast (0.4 -> 0): the single envs' Discrete space refuses it
         if a.shape != (self.num_envs,) or a.dtype.kind not in "iu" or (a.size and (a.min() < 0 or a.max() >= k)):
-            raise ValueError(f"actions: expected {self.num_envs} integers in 0..{k - 1} ({names}), got {actions!r}")
+            raise ValueError(f"actions: expected {self.num_envs} integers in 0..{k - 1} "
+                             f"({self._action_names()}), got {actions!r}")
         return a.astype(np.int64, copy=False)
+
+    def _action_names(self) -> str:
+        """The actions as the error names them: built when one is raised, not every step."""
+        raise NotImplementedError
 
     def _next_keys(self, idx: np.ndarray) -> np.ndarray:
         self._episode[idx] += np.uint64(1)
@@ -229,6 +234,9 @@ class ApproachVectorEnv(_Base):
         _, a, dis = core.observe(self.world, b)  # the draws are hashes of (key, step): the same
         return _reset_info(b, a, dis)
 
+    def _action_names(self) -> str:
+        return ", ".join(self.world.cfg.actions)
+
     def _start_ahead(self) -> None:
         """Start the next episode of every env whose started-ahead episode was used."""
         idx = np.flatnonzero(self._stale)
@@ -245,7 +253,7 @@ class ApproachVectorEnv(_Base):
         b = self._batch
         if b is None:
             raise RuntimeError("call reset() before step()")
-        actions = self._check_actions(actions, len(self.world.move), ", ".join(self.world.cfg.actions))
+        actions = self._check_actions(actions, len(self.world.move))
         self.final_state = None
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
@@ -327,6 +335,9 @@ class LastStepVectorEnv(_Base):
         self.navigator: Callable[[np.ndarray], np.ndarray] = resolve_navigator(navigator, self.world.cfg)
         self._states: HandoverStates | None = None
 
+    def _action_names(self) -> str:
+        return ", ".join(f"{m:g} m" for m in self.world.last_steps)
+
     def _handovers(self, keys: np.ndarray, idx: np.ndarray | None = None) -> HandoverStates:
         return generate_handovers(self.world, keys, self.navigator, activity=self._fixed(idx))
 
@@ -346,8 +357,7 @@ class LastStepVectorEnv(_Base):
     def step(self, actions):
         if self._states is None:
             raise RuntimeError("call reset() before step()")
-        actions = self._check_actions(actions, len(self.world.last_steps),
-                                      ", ".join(f"{m:g} m" for m in self.world.last_steps))
+        actions = self._check_actions(actions, len(self.world.last_steps))
         out = apply_last_step(self._states, actions, world=self.world)
         act = self._states.activity
         n = self.num_envs
