@@ -35,14 +35,8 @@ ModelsDir = Annotated[Path, typer.Option("--models-dir", help="Trained models.")
 ReportsDir = Annotated[Path, typer.Option("--reports-dir", help="Metrics, tables, figures.")]
 
 
-def flag(*names: str, **kwargs: Any) -> Any:
-    """An on/off (or counted) option: it takes no value, so --help prints no type beside it
-    (typer would print ``<bool>``, which reads as if ``--quick true`` were the syntax)."""
-    return typer.Option(*names, metavar="", **kwargs)
-
-
 ForceOpt = Annotated[
-    bool, flag("--force", "-f", help="Re-run even when inputs and config are unchanged.")
+    bool, typer.Option("--force", "-f", help="Re-run even when inputs and config are unchanged.")
 ]
 def seed_option(table: str, cfg: object, what: str) -> Any:
     """``--seed``, saying what it seeds and its default (``[table] seed`` of ``cfg``)."""

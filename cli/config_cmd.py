@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 from approach_rl import config
-from approach_rl.cli._common import flag, friendly_errors
+from approach_rl.cli._common import friendly_errors
 from approach_rl.console import info
 from approach_rl.errors import ConfigError
 from approach_rl.settings import Settings
@@ -20,8 +20,8 @@ COMMAND_KWARGS = {"epilog": "Every stage reads its own table; unknown keys are e
 def command(
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Where to write the file (default: "
                                               "approach-rl.toml).", show_default=False)] = None,
-    show: Annotated[bool, flag("--show", help="Print it instead of writing it.")] = False,
-    force: Annotated[bool, flag("--force", "-f", help="Overwrite an existing file.")] = False,
+    show: Annotated[bool, typer.Option("--show", help="Print it instead of writing it.")] = False,
+    force: Annotated[bool, typer.Option("--force", "-f", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Write approach-rl.toml: every stage's settings at their defaults, each with its meaning.
 

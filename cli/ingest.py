@@ -15,7 +15,6 @@ from ._common import (
     ProcessedDir,
     RawDir,
     default,
-    flag,
     friendly_errors,
     make_paths,
 )
@@ -46,7 +45,7 @@ def command(
                      + default("ingest", IngestConfig(), "bad_frame"), show_default=False),
     ] = None,
     allow_outside_raw: Annotated[
-        bool, flag("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
+        bool, typer.Option("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
     ] = False,
     config_file: ConfigOpt = None,
     force: ForceOpt = False,

@@ -27,19 +27,18 @@ from approach_rl.cli import (
     train_ar,
     train_policy,
 )
-from approach_rl.cli._common import flag
 from approach_rl.console import err_console, set_verbosity
 
 
 class _FlagsTakeNoValue:
-    """--help, -h and typer's completion options are on/off flags: no ``<bool>`` beside them
-    in --help, which reads as if ``--help true`` were the syntax (the project's own flags get
-    the same from ``_common.flag``)."""
+    """On/off and counted options take no value: no ``<bool>`` (or ``<int>`` for ``-v``) beside
+    them in --help, which reads as if ``--quick true`` were the syntax. For every command's
+    options, ours and typer's own (--help, -h, the completion ones), in one place."""
 
     def get_params(self, ctx: Any) -> list[Any]:
         params = super().get_params(ctx)  # type: ignore[misc]
         for p in params:
-            if getattr(p, "is_flag", False) and p.metavar is None:
+            if (getattr(p, "is_flag", False) or getattr(p, "count", False)) and p.metavar is None:
                 p.metavar = ""
         return params
 
@@ -124,11 +123,11 @@ def _version(value: bool) -> None:
 def _main(
     version: Annotated[
         bool | None,
-        flag("--version", callback=_version, is_eager=True, help="Print the version and exit."),
+        typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit."),
     ] = None,
-    verbose: Annotated[int, flag("--verbose", "-v", count=True, help="More output (repeatable).")] = 0,
-    quiet: Annotated[bool, flag("--quiet", "-q", help="Only errors.")] = False,
-    wait: Annotated[bool, flag("--wait", help="When another command is using the "
+    verbose: Annotated[int, typer.Option("--verbose", "-v", count=True, help="More output (repeatable).")] = 0,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Only errors.")] = False,
+    wait: Annotated[bool, typer.Option("--wait", help="When another command is using the "
                                        "project folder, wait for it instead of stopping.")] = False,
 ) -> None:
     set_verbosity(-1 if quiet else verbose)

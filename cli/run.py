@@ -14,7 +14,6 @@ from approach_rl.cli._common import (
     ProcessedDir,
     RawDir,
     ReportsDir,
-    flag,
     friendly_errors,
     make_paths,
 )
@@ -32,7 +31,7 @@ COMMAND_KWARGS = {
 def command(
     quick: Annotated[
         bool,
-        flag("--quick", help="Tiny data, few epochs and episodes, the same code paths "
+        typer.Option("--quick", help="Tiny data, few epochs and episodes, the same code paths "
                      "(under a minute on 2 cores; what CI runs)."),
     ] = False,
     until: Annotated[
@@ -42,11 +41,11 @@ def command(
     ] = None,
     resume: Annotated[
         bool,
-        flag("--resume", help="Continue an interrupted train-policy stage from its last "
+        typer.Option("--resume", help="Continue an interrupted train-policy stage from its last "
                      "checkpoint (stages that finished are skipped in any case)."),
     ] = False,
     allow_outside_raw: Annotated[
-        bool, flag("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
+        bool, typer.Option("--allow-outside-raw", help="Read manifest recordings that resolve outside the raw folder.")
     ] = False,
     config: ConfigOpt = None,
     force: ForceOpt = False,

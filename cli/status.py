@@ -15,7 +15,6 @@ from approach_rl.cli._common import (
     ProcessedDir,
     RawDir,
     ReportsDir,
-    flag,
     friendly_errors,
     make_paths,
 )
@@ -30,7 +29,7 @@ COMMAND_KWARGS = {"epilog": "Runs nothing; `approach-rl run` then re-runs exactl
 def command(
     ctx: typer.Context,
     config: ConfigOpt = None,
-    quick: Annotated[bool, flag("--quick", help="As `run --quick` would see it.")] = False,
+    quick: Annotated[bool, typer.Option("--quick", help="As `run --quick` would see it.")] = False,
     raw_dir: RawDir = DEFAULT_PATHS.raw,
     processed_dir: ProcessedDir = DEFAULT_PATHS.processed,
     models_dir: ModelsDir = DEFAULT_PATHS.models,

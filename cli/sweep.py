@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 from approach_rl import executors, runner, stages
-from approach_rl.cli._common import DEFAULT_PATHS, ConfigOpt, RawDir, flag, friendly_errors
+from approach_rl.cli._common import DEFAULT_PATHS, ConfigOpt, RawDir, friendly_errors
 from approach_rl.console import info
 from approach_rl.errors import ConfigError
 from approach_rl.sweep import grid, run
@@ -43,7 +43,7 @@ def command(
     device: Annotated[str | None, typer.Option("--device", help="cuda: each Ray task also asks for one GPU.",
                                                show_default=False)] = None,
     storage: Annotated[Path, typer.Option("--storage", help="Where runs/ and the shared store live (on a cluster: a shared file system).")] = Path("runs"),
-    quick: Annotated[bool | None, flag("--quick/--no-quick", help="Every variant under run --quick's settings "
+    quick: Annotated[bool | None, typer.Option("--quick/--no-quick", help="Every variant under run --quick's settings "
                                        "(default: the spec's quick, else off).", show_default=False)] = None,
     config: ConfigOpt = None,
     raw_dir: RawDir = DEFAULT_PATHS.raw,

@@ -14,7 +14,6 @@ from approach_rl.cli._common import (
     RawDir,
     ReportsDir,
     default,
-    flag,
     friendly_errors,
     make_paths,
 )
@@ -64,7 +63,7 @@ def command(
     ] = None,
     seeds: Annotated[int, typer.Option("--seeds", help="Train K independent seeds; report mean "
                                        "and 95% CI.")] = 1,
-    resume: Annotated[bool, flag("--resume", help="Continue an interrupted run from "
+    resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted run from "
                                          "its last checkpoint.")] = False,
     seed: _SEED = None,
     config: ConfigOpt = None,

@@ -80,7 +80,7 @@ def test_train_policy_names_every_policy_it_knows():
 
 def test_on_off_flags_show_no_value_type_in_help():
     """typer prints ``<bool>`` beside a flag unless told otherwise, which reads as if the flag
-    took a value: not beside ours (``_common.flag``) nor typer's own --help and completion ones."""
+    took a value: not beside ours nor typer's own --help and completion ones (cli/main.py)."""
     for args in ([], *([name] for name in COMMANDS)):
         result = runner.invoke(app, [*args, "--help"], terminal_width=200)
         assert result.exit_code == 0 and "--help" in result.output, args
