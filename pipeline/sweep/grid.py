@@ -77,8 +77,14 @@ def plain(value: Any, where: str) -> Any:
     return value
 
 
+def dotted(key: str) -> bool:
+    """Whether ``key`` is a ``TABLE.KEY`` (``sim.r2_form``, ``policy.p1.lr``): the shape every
+    swept key has, in ``[grid]``, ``[[cases]]`` and ``--set``."""
+    return "." in key and all(key.split("."))
+
+
 def _check_key(key: str, where: str) -> None:
-    if len(key.split(".")) < 2 or not all(key.split(".")):
+    if not dotted(key):
         raise ConfigError(f"{where} {key!r}: expected \"TABLE.KEY\" (e.g. sim.r2_form)")
 
 
@@ -120,7 +126,7 @@ def parse_sets(sets: list[str]) -> dict[str, list[Any]]:
         key, eq, values = s.partition("=")
         key = key.strip()
         parts = split_top(values) if eq else []
-        if not eq or not all(key.split(".")) or "." not in key or not parts or not all(p.strip() for p in parts):
+        if not eq or not dotted(key) or not parts or not all(p.strip() for p in parts):
             raise ConfigError(f"--set {s!r}: expected TABLE.KEY=V1,V2,... with no empty value "
                               "(e.g. sim.r2_form=literal,product)")
         grid[key] = [parse_value(v) for v in parts]
@@ -184,7 +190,7 @@ def read_spec(path: Path) -> tuple[dict[str, Any], dict[str, list[Any]]]:
     if not isinstance(cases, list) or not all(isinstance(c, dict) and c for c in cases):
         raise ConfigError(f"{path}: cases: expected [[cases]] tables of \"TABLE.KEY\" = value")
     for i, c in enumerate(cases, 1):
-        if bad := [k for k in c if "." not in k or not all(k.split(".")) or k in grid]:
+        if bad := [k for k in c if not dotted(k) or k in grid]:
             raise ConfigError(f"{path}: [[cases]] {i}: {', '.join(map(repr, bad))}: expected \"TABLE.KEY\" keys "
                               "not also in [grid]")
         for k, value in c.items():
