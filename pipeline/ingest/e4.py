@@ -39,10 +39,6 @@ def read_acc(path: Path) -> Accelerometer:
                              "extract it and point the manifest's recording at the folder")
     with open(path, encoding="utf-8-sig", newline="") as f:
         head = [f.readline(), f.readline()]
-    if path.name.lower() != "acc.csv" and head[0].count(",") == 0 and head[0].strip():
-        # BVP, EDA, HR and TEMP have one column: another file of the same export
-        raise InputError(f"{path}:1: expected the E4's ACC.csv (three axes), got a one-column file: point "
-                         "the manifest's recording at the export folder or its ACC.csv")
     if not head[0].strip():
         raise InputError(f"{path}:1: expected the E4 header row (session start time), got an empty file")
     start = _header_row(path, 1, head[0], "session start time (unix s)")
@@ -68,6 +64,10 @@ def _header_row(path: Path, lineno: int, line: str, what: str) -> float:
     """E4 repeats each header value once per column (``1680686620.000000, 1680686620.000000, ...``);
     a data row in its place (``-34,-23,45``) means the header rows were stripped."""
     fields = [c.strip() for c in line.strip().split(",")]
+    if lineno == 1 and len(fields) == 1 and path.name.lower() != "acc.csv":
+        # BVP, EDA, HR and TEMP have one column: another file of the same export
+        raise InputError(f"{path}:1: expected the E4's ACC.csv (three axes), got a one-column file: point "
+                         "the manifest's recording at the export folder or its ACC.csv")
     try:
         values = [float(c) for c in fields]
     except ValueError:
