@@ -106,8 +106,10 @@ def build_table(
     level: float,
     paper_rows: dict[str, dict[str, Any]] | None = None,
     count_name: str = "episodes",
+    diffs: bool = True,
 ) -> pd.DataFrame:
-    """One row per ``(label, episodes)`` group; ``paper_``/``diff_`` columns where published."""
+    """One row per ``(label, episodes)`` group; ``paper_`` columns where published, and
+    ``diff_`` beside them when ``diffs`` (not where the paper counted other episodes)."""
     paper_rows = paper_rows or {}
     published = {k for row in paper_rows.values() for k, v in row.items() if v is not None}
     rows = []
@@ -119,7 +121,8 @@ def build_table(
                 ref = paper_rows.get(name, {}).get(m.name)
                 ref = np.nan if ref is None else float(ref)
                 row[f"paper_{m.name}"] = ref
-                row[f"diff_{m.name}"] = row[m.name] - ref
+                if diffs:
+                    row[f"diff_{m.name}"] = row[m.name] - ref
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -166,12 +169,11 @@ def table3(df: pd.DataFrame, level: float = 0.95,
     """
     t = build_table(
         by_activity(df), TABLE3_METRICS, label="activity", level=level,
-        paper_rows=paper.table_rows("table3"),
+        # The paper's Table 3 counts its 180,000 training episodes (Sect. 4.2 says so of P1's
+        # success rate; its distances and Impact are over "the episodes executed", the same ones
+        # as far as the text tells), ours the test episodes: a difference would compare unlike things
+        paper_rows=paper.table_rows("table3"), diffs=False,
     )
-    # The paper's Table 3 counts its 180,000 training episodes (Sect. 4.2 says so of P1's
-    # success rate; its distances and Impact are over "the episodes executed", the same ones as
-    # far as the text tells), ours the test episodes: a difference would compare unlike things
-    t = t.drop(columns=[c for c in t.columns if c.startswith("diff_")])
     if ranges_m:
         t.insert(1, "range_m", [f"{ranges_m[a][0]:g}-{ranges_m[a][1]:g}" if a in ranges_m else ""
                                 for a in t["activity"]])
