@@ -230,12 +230,12 @@ def render(
         "derived, not printed by the paper: its row over its row `0`. `share_*`: the part of the "
         "reward gap from Random, or from the best constant step, to the Oracle that the row "
         "closes. The paper's row `0` ends at a mean "
-        f"{_fmt(paper.table_rows('table4')['0']['mean_distance_m'])} m, not at its Table 3's P1 "
+        f"{_fmt(_t4(built, '0', 'paper_mean_distance_m'))} m, not at its Table 3's P1 "
         "success distance, so compare each row's distance with row `0`'s rather than with the "
         "paper's: ours P2 "
         f"{_fmt(_t4(built, '0', 'mean_distance_m') - _t4(built, 'P2', 'mean_distance_m'))} m closer "
         "than `0`, the paper's "
-        f"{_fmt(paper.table_rows('table4')['0']['mean_distance_m'] - paper.table_rows('table4')['P2']['mean_distance_m'])} m. "
+        f"{_fmt(_t4(built, '0', 'paper_mean_distance_m') - _t4(built, 'P2', 'paper_mean_distance_m'))} m. "
         + PAPER_COLUMNS + " The rows the paper does not have:",
         "",
         *[f"- `{m}`: {text}" for m, text in BASELINES.items() if m != "Random"],

@@ -134,6 +134,8 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        # the moves of the longest step that cross a constrained start's nearest gap
+        min_steps = math.ceil(self.start_gap_m[0] / max(self.step_m, 1e-9) - 1e-9)
         checks = [
             (self.step_m > 0, f"actions: expected a forward move > 0, got {self.actions}"),
             (all(m >= 0 for m, _ in self.actions.values()), f"actions: moves must be >= 0, got {self.actions}"),
@@ -148,9 +150,8 @@ class SimConfig:
             # a constrained start lies start_gap_m[0] or more beyond the stopping range: fewer
             # steps than that gap takes at the longest move can never succeed (P1 would train
             # for its whole budget, and P2's navigator then fail every approach)
-            (self.start != "constrained" or self.step_m <= 0
-             or self.max_steps >= math.ceil(self.start_gap_m[0] / self.step_m - 1e-9),
-             f"max_steps = {self.max_steps}: expected at least {math.ceil(self.start_gap_m[0] / max(self.step_m, 1e-9) - 1e-9)}, "
+            (self.start != "constrained" or self.step_m <= 0 or self.max_steps >= min_steps,
+             f"max_steps = {self.max_steps}: expected at least {min_steps}, "
              f"the moves of {self.step_m:g} m it takes to cross start_gap_m[0] = {self.start_gap_m[0]:g} m "
              "to the nearest stopping range"),
             (self.r1_success > self.r1_failure,
