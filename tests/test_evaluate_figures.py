@@ -92,7 +92,26 @@ def test_table4_figure_puts_rows_on_the_change_from_always_staying(monkeypatch, 
     t4 = tables.table4(df)
     figures.plot_table4(t4, df, tmp_path / "t4.png")
     ax = seen["fig"].axes[0]
-    texts = {t.get_text().split(" (")[0]: t.xy for t in ax.texts}  # the annotated point
+    # the annotated point of each name; rows that end exactly alike share a label "A = B (r%)"
+    texts = {name: t.xy for t in ax.texts for name in t.get_text().split(" (")[0].split(" = ")}
     assert set(t4["last_step"].astype(str)) <= set(texts)  # every row named
     assert texts["0"][0] == 0.0  # always staying is the origin of the distance axis
     assert "paper 0" in texts and texts["paper 0"][0] == 0.0  # the paper's rows from its own row 0
+
+
+def test_labels_of_points_that_end_alike_do_not_print_over_each_other(tmp_path):
+    # Bayes, Oracle and P2 end within a few mm of each other: their labels used to overlap
+    fig, ax = plotting.subplots(1, 1, figsize=(6, 4))
+    points = [(0.0, 0.5), (0.0, 0.5), (0.001, 0.5), (0.5, 0.2), (1.0, 0.9)]
+    ax.plot([p[0] for p in points], [p[1] for p in points], "o")
+    drawn = plotting.label_points(ax, points, ["Bayes", "Oracle", "P2 (99.9%)", "paper 3", "edge"])
+    renderer = fig.canvas.get_renderer()
+    boxes = [t.get_window_extent(renderer) for t in drawn]
+    frame = ax.get_window_extent(renderer)
+    assert [t.get_text() for t in drawn] == ["Bayes", "Oracle", "P2 (99.9%)", "paper 3", "edge"]
+    assert [t.xy for t in drawn] == points  # each label still points at its own point
+    for i, a in enumerate(boxes):
+        assert frame.contains(a.x0, a.y0) and frame.contains(a.x1, a.y1)  # inside the axes
+        for b in boxes[i + 1:]:
+            assert not a.overlaps(b)
+    plotting.save(fig, tmp_path / "labels.png")

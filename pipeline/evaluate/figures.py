@@ -81,32 +81,35 @@ def plot_table4(t4: pd.DataFrame, episodes: pd.DataFrame, target: Path, level: f
     paper_base = rows.loc["0"].get("paper_mean_distance_m")
     handed = episodes["p1_success"].to_numpy(bool)
     stay = episodes[ls("0", "distance_m")].to_numpy(float)[handed]
-    placed: list[tuple[float, float]] = []
+    ours: dict[tuple[float, float, str], list[str]] = {}
+    paper_pts: list[tuple[float, float]] = []
+    paper_names: list[str] = []
     for name, r in rows.iterrows():
         dx, lo, hi = mean_ci(episodes[ls(name, "distance_m")].to_numpy(float)[handed] - stay, level)
         xerr = None if not np.isfinite(lo) or hi - lo == 0 else [[dx - lo], [hi - dx]]  # row 0: exactly 0
         ax.errorbar(dx, r["mean_disengagement"], fmt="o", color="tab:blue", ms=5, capsize=2, lw=0.8,
                     xerr=xerr, yerr=[[r["mean_disengagement"] - r["mean_disengagement_lo"]],
                                      [r["mean_disengagement_hi"] - r["mean_disengagement"]]])
-        # rows that end alike (Bayes and Oracle, P2 beside them) would print over each other:
-        # each label near an earlier point goes one line lower
-        near = sum(abs(dx - x) < 0.06 and abs(r["mean_disengagement"] - y) < 0.008 for x, y in placed)
-        placed.append((dx, r["mean_disengagement"]))
-        ax.annotate(f"{name} ({percent(r['last_step_success_rate_pct'])}%)", (dx, r["mean_disengagement"]),
-                    fontsize=8, xytext=(4, 4 - 10 * near), textcoords="offset points")
+        # rows that end exactly alike (the Bayes rule where it knows the activity: the oracle)
+        # share one point and one label
+        ours.setdefault((dx, r["mean_disengagement"], percent(r["last_step_success_rate_pct"])), []).append(name)
         if pd.notna(r.get("paper_mean_distance_m")) and pd.notna(paper_base):
             px = r["paper_mean_distance_m"] - paper_base
             ax.plot(px, r["paper_mean_disengagement"], "o", mfc="none", color="tab:red", ms=6)
-            ax.annotate(f"paper {name}", (px, r["paper_mean_disengagement"]), fontsize=7, color="tab:red",
-                        xytext=(4, -10), textcoords="offset points")
+            paper_pts.append((px, r["paper_mean_disengagement"]))
+            paper_names.append(f"paper {name}")
     ax.plot([], [], "o", color="tab:blue", label="ours, 95% CI, paired in distance (last-step success in brackets)")
     ax.plot([], [], "o", mfc="none", color="tab:red", label="the paper's Table 4")
     ax.axvline(0.0, color="grey", lw=0.6, ls=":")
     ax.set_xlabel("mean final distance minus always staying's (m): left is closer")
     ax.set_ylabel("mean disengagement (higher: the user less drawn to the robot)")
     ax.set_title("Table 4: how close each last step ends against how little it distracts", fontsize=10)
-    ax.legend(fontsize=8, loc="lower left")
+    # under the axes: inside, it covered the paper's lowest point wherever it went
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, frameon=False)
     ax.grid(alpha=0.3)
+    plotting.label_points(ax, [(x, y) for x, y, _ in ours] + paper_pts,
+                          [f"{' = '.join(names)} ({rate}%)" for (_, _, rate), names in ours.items()] + paper_names,
+                          colors=["black"] * len(ours) + ["tab:red"] * len(paper_pts))
     return plotting.save(fig, target)
 
 

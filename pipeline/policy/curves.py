@@ -18,6 +18,13 @@ PANELS = (
 )
 
 
+SMOOTH_FROM = 200
+"""Curves of at least this many updates also draw a trailing mean (P2's 4,688; P1's 88 do not)."""
+SMOOTH_PARTS = 50
+"""The trailing mean spans 1/50 of the updates: P2's 4,688 give 93, enough to show a trend
+that the per-update noise hides, short enough to show a late rise."""
+
+
 def write_csv(curve: list[dict[str, float]], target: Path) -> Path:
     with atomic.atomic_path(target) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as f:
@@ -41,8 +48,17 @@ def write_png(curve: list[dict[str, float]], target: Path, title: str,
     fig, axes = plotting.subplots(len(panels) // cols, cols, figsize=(4 * cols, 3.2 * (len(panels) // cols)),
                                   squeeze=False)
     x = [r["episodes"] for r in curve]
+    window = len(curve) // SMOOTH_PARTS if len(curve) >= SMOOTH_FROM else 0
     for ax, (key, label) in zip(axes.flat, panels, strict=True):
-        ax.plot(x, [r[key] for r in curve], lw=1.2, label="per update")
+        ys = [r[key] for r in curve]
+        if window > 1:
+            # P2's thousands of noisy updates are a solid band: the trailing mean shows the trend
+            ax.plot(x, ys, lw=0.6, alpha=0.35, color="tab:blue", label="per update")
+            sums = [0.0, *accumulate(ys)]
+            trail = [(sums[i + 1] - sums[max(0, i + 1 - window)]) / min(i + 1, window) for i in range(len(ys))]
+            ax.plot(x, trail, lw=1.4, color="tab:blue", label=f"mean of the last {window} updates")
+        else:
+            ax.plot(x, ys, lw=1.2, label="per update")
         if key == "success_rate":
             # cumulative, not a sum per row: P2's 4,688 rows made the quadratic form cost 3 s
             running = [s / (i + 1) for i, s in enumerate(accumulate(r["success_rate"] for r in curve))]

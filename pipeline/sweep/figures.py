@@ -36,24 +36,24 @@ def tradeoff(agg: list[dict[str, Any]], target: Path, swept: list[str] | None = 
                        [y for y, f in zip(ys, full, strict=True) if not f],
                        s=110, facecolors="none", edgecolors="black", label="a seed failed or not evaluated")
         if keyed:
-            seen: dict[tuple[float, float], int] = {}
-            for n, (x, y) in enumerate(zip(xs, ys, strict=True), start=1):
-                at = (round(x, 3), round(y, 3))
-                seen[at] = seen.get(at, -1) + 1  # a point on another: its number beside the first's
-                ax.annotate(str(n), (x, y), fontsize=8, xytext=(5 + 9 * seen[at], 4), textcoords="offset points")
             key = "\n".join(f"{n}: " + ", ".join(f"{k.rsplit('.', 1)[-1]} = {r.get(k)}" for k in swept)
                             for n, r in enumerate(pts, start=1))
             fig.text(0.02, 0.0, key, fontsize=7, va="top", family="monospace")
         fig.colorbar(sc, ax=ax, label="P1+P2 success rate (%)")
-    for label, row in paper.table_rows("table4").items():
+    paper_rows = paper.table_rows("table4")
+    for row in paper_rows.values():
         ax.scatter(row["mean_distance_m"], row["mean_disengagement"], marker="x", color="grey")
-        ax.annotate(f"paper {label}", (row["mean_distance_m"], row["mean_disengagement"]),
-                    fontsize=7, color="grey", xytext=(3, 3), textcoords="offset points")
     ax.set_xlabel("mean final distance (m)")
     ax.set_ylabel("mean disengagement")
     ax.set_title("Distance against disengagement")
     if pts:
         ax.legend(loc="best", fontsize=7)
+    # numbered after the legend is placed, so no number sits under it
+    numbered = list(zip(xs, ys, strict=True)) if keyed else []
+    plotting.label_points(
+        ax, numbered + [(r["mean_distance_m"], r["mean_disengagement"]) for r in paper_rows.values()],
+        [str(n) for n in range(1, len(numbered) + 1)] + [f"paper {label}" for label in paper_rows],
+        colors=["black"] * len(numbered) + ["grey"] * len(paper_rows), fontsize=7)
     return plotting.save(fig, target, dpi=120)
 
 
