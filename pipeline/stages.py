@@ -383,21 +383,11 @@ def folder_lock(paths: Paths) -> Iterator[None]:
         finally:
             _held[name] -= 1
         return
-    try:
-        paths.processed.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise atomic.io_error(exc, name) from None
-    f = atomic.open_append(name)
+    # the folders this command creates: a command that fails in a new folder (a typo, the
+    # wrong directory) takes them away again, rather than leave data/processed/ with a lock
+    created = [d for d in (paths.processed, *paths.processed.parents) if not d.exists()]
+    f = _locked(paths, name)
     with f:
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            who = _holder(f)
-            if not WAIT:
-                raise FolderBusy(f"{paths.processed} is busy: {who} is using it; run again when "
-                                 "it ends, or wait for it with `approach-rl --wait ...`") from None
-            warn(f"{paths.processed} is busy: waiting for {who} to end")
-            fcntl.flock(f, fcntl.LOCK_EX)
         f.truncate(0)
         f.write(f"pid {os.getpid()} ({' '.join([os.path.basename(sys.argv[0]), *sys.argv[1:]])})\n")
         f.flush()
@@ -407,6 +397,41 @@ def folder_lock(paths: Paths) -> Iterator[None]:
             yield
         finally:
             del _held[name]
+            if created and os.listdir(paths.processed) == [os.path.basename(name)]:
+                # unlinked while held: a command waiting on this file sees it is gone (_locked)
+                os.unlink(name)
+                for d in created:
+                    with contextlib.suppress(OSError):  # not empty: another command's files
+                        d.rmdir()
+
+
+def _locked(paths: Paths, name: str):
+    """The lock file ``name``, open and flock-ed by this process. A holder that created the
+    folder may unlink the file when it ends; a command that waited for that file then holds a
+    lock on nothing, so it checks that the file it locked is still the one at ``name``."""
+    while True:
+        try:
+            paths.processed.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise atomic.io_error(exc, name) from None
+        f = atomic.open_append(name)
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            who = _holder(f)
+            if not WAIT:
+                f.close()
+                raise FolderBusy(f"{paths.processed} is busy: {who} is using it; run again when "
+                                 "it ends, or wait for it with `approach-rl --wait ...`") from None
+            warn(f"{paths.processed} is busy: waiting for {who} to end")
+            fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            same = os.stat(name).st_ino == os.fstat(f.fileno()).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            return f
+        f.close()
 
 
 def _holder(f) -> str:

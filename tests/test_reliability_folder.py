@@ -133,6 +133,27 @@ def test_busy_folder_refuses_in_one_line_or_waits(tmp_path, monkeypatch):
     assert not leftover.exists()  # swept once the holder was gone
 
 
+def test_a_command_that_fails_in_a_new_folder_leaves_no_folders_behind(tmp_path, monkeypatch):
+    # it used to leave data/processed/.approach-rl.lock in whatever folder the typo ran in
+    (tmp_path / "mine.txt").write_text("the user's")
+    monkeypatch.chdir(tmp_path)
+    failed = cli.invoke(app, ["train-ar"])
+    assert failed.exit_code != 0 and "run `approach-rl ingest` first" in failed.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
+
+
+def test_a_waiting_command_locks_again_when_a_new_folders_holder_removed_the_file(tmp_path):
+    holder = _holder(tmp_path)  # data/processed is new and holds nothing but the lock
+    waiting = subprocess.Popen(CLI_CMD + ["--wait", "derive-ranges"], cwd=tmp_path,
+                               env=subprocess_env(tmp_path), stderr=subprocess.PIPE, text=True)
+    assert "is busy: waiting for pid" in waiting.stderr.readline()
+    holder.communicate("done\n")  # it unlinks the lock the other is waiting on, and the folders
+    assert waiting.wait(timeout=120) == 0, waiting.stderr.read()
+    # the waiter held the lock at the path, not the unlinked file: its own run kept the folder
+    assert (tmp_path / "data/processed/user_model.json").exists()
+    assert (tmp_path / "data/processed/.approach-rl.lock").read_text().startswith("pid ")
+
+
 def test_busy_names_a_holder_that_writes_its_line_just_after_locking(tmp_path, monkeypatch):
     (tmp_path / "data/processed").mkdir(parents=True)
     holder = subprocess.Popen([sys.executable, "-c", LATE_LINE], cwd=tmp_path, stdin=subprocess.PIPE,
