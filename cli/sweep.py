@@ -30,7 +30,7 @@ def command(
                                                    show_default=False)] = None,
     seeds: Annotated[int | None, typer.Option("--seeds", help="Policy seeds per grid point (default 1).",
                                               show_default=False)] = None,
-    name: Annotated[str | None, typer.Option("--name", help="The sweep's folder: runs/NAME, or STORAGE/NAME with --storage (default: the spec's name, else 'sweep').",
+    name: Annotated[str | None, typer.Option("--name", help="The sweep's folder: runs/NAME, or STORAGE/NAME with --storage (default: the spec's name, else its file name, else the swept keys: r2_form-p2_failure_reward).",
                                              show_default=False)] = None,
     until: Annotated[str | None, typer.Option("--until", help="Stop each variant after this stage.", show_default=False)] = None,
     workers: Annotated[int | None, typer.Option("--workers", min=0, help="Variants at once (local; default: the number of cores).",
@@ -75,7 +75,7 @@ def command(
     quick = quick if quick is not None else bool(opts.get("quick", False))
     config = config or (grid.spec_config(spec, opts["config"]) if "config" in opts else None)
     executor = executor or opts.get("executor", "local")
-    name = name or opts.get("name", "sweep")
+    name = name or opts.get("name", grid.default_name(spec, list(dict.fromkeys([*axes, *(k for c in cases for k in c)]))))
     try:
         run.check(name, vs, storage, config, quick, until, raw_dir)  # before a worker starts: one line, at once
         ex = executors.make(executor, run_variant, workers=workers or opts.get("workers") or 0, tasks=len(vs),

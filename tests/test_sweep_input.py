@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from _fake_episodes import fake_episodes
@@ -158,3 +159,16 @@ def test_a_variants_bad_value_is_not_blamed_on_an_option_holding_the_same_value(
     r = cli.invoke(app, ["sweep", "--quick", "--set", "ar.folds=1,3"])
     out = " ".join(r.output.split())
     assert r.exit_code == 2 and "sweep variant folds-1" in out and "--cpus-per-variant" not in out, r.output
+
+
+def test_an_unnamed_sweep_is_named_by_its_spec_file_or_its_keys(tmp_path):
+    # both used to be "sweep": a second unnamed sweep wrote its summary over the first's
+    assert grid.default_name(Path("studies/my study.toml"), []) == "my-study"
+    assert grid.default_name(None, ["sim.r2_form", "sim.p2_failure_reward"]) == "r2_form-p2_failure_reward"
+    assert grid.default_name(Path("_store.toml"), []) == "store"  # not the store's folder
+    assert grid.default_name(Path("...toml"), []) == "sweep"
+    res = cli.invoke(app, ["sweep", "--set", "sim.r2_form=literal", "--quick", "--until", "synth",
+                           "--executor", "inline", "--storage", str(tmp_path / "runs")])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "reports" / "sweep" / "r2_form" / "summary.json").is_file()
+    assert (tmp_path / "runs" / "r2_form").is_dir()
