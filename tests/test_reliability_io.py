@@ -76,7 +76,7 @@ def test_permission_denied_is_one_line(in_tmp, monkeypatch):
     monkeypatch.setattr(os, "open", read_only)
     one_line_error(cli.invoke(app, ["derive-ranges"]),
                    f"cannot write {USER_MODEL}: permission denied")
-    assert sorted(os.listdir(USER_MODEL.parent)) == [".approach-rl.lock"]
+    assert not USER_MODEL.parent.exists()  # nothing half-written; the folder it made is gone too
 
 
 def test_full_disk_is_one_line_and_leaves_nothing(in_tmp, monkeypatch):
@@ -91,7 +91,7 @@ def test_full_disk_is_one_line_and_leaves_nothing(in_tmp, monkeypatch):
     monkeypatch.setattr(pathlib.Path, "write_text", full)
     one_line_error(cli.invoke(app, ["derive-ranges"]),
                    f"cannot write {USER_MODEL}: no space left on device")
-    assert sorted(os.listdir(USER_MODEL.parent)) == [".approach-rl.lock"]
+    assert not USER_MODEL.parent.exists()  # nothing half-written; the folder it made is gone too
 
 
 def test_an_os_error_outside_an_artifact_names_its_file(in_tmp):
