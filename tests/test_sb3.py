@@ -78,3 +78,13 @@ def test_ppo_learns_the_approach_in_100k_steps(tmp_path, monkeypatch):
     success = greedy_success(model)
     print(f"PPO 100k steps: greedy success {success:.1%} on 2,000 episodes, {time.perf_counter() - t0:.1f} s")
     assert success >= 0.98
+
+
+def test_the_monitored_env_shows_the_reset_infos():
+    # VecMonitor kept an empty list of its own: reset_infos read [{}, {}] through it
+    env = make_vec_env(n_envs=2, seed=0)
+    env.reset()
+    assert env.reset_infos[0]["activity_name"] and env.reset_infos is env.venv.reset_infos
+    for _ in range(60):  # every row ends (at the step limit at the latest) and auto-resets
+        env.step(np.zeros(2, dtype=np.int64))
+    assert env.reset_infos[1]["steps"] == 0 and "activity" in env.reset_infos[1]

@@ -289,3 +289,64 @@ def test_room_start_below_the_range_fails_too_close_when_stepping_closer():
     e = b.take(below[:1])
     _, r, code, _, _ = core.step(world, e, np.array([0]))  # forward, towards the user
     assert END_REASONS[int(code[0])] == "too_close" and r[0] == world.cfg.r1_failure
+
+
+def test_project_dir_reads_the_projects_sim_settings(tmp_path):
+    # the envs read user_model.json and the cache, not approach-rl.toml: a project's own
+    # [sim] (another r2 form, no step cost) was silently replaced by the defaults
+    (tmp_path / "approach-rl.toml").write_text('[sim]\nfov_deg = 60\nr2_form = "literal"\n'
+                                               'p2_failure_reward = -10\nmax_steps = 80\n')
+    worlds = [gym.make(IDS[0], project_dir=tmp_path).unwrapped.world,
+              gym.make(IDS[1], project_dir=tmp_path).unwrapped.world,
+              gym.make_vec(IDS[0], num_envs=2, vectorization_mode="vector_entry_point", project_dir=tmp_path).world,
+              gym.make_vec(IDS[1], num_envs=2, vectorization_mode="vector_entry_point", project_dir=tmp_path).world]
+    assert [(w.cfg.fov_deg, w.cfg.r2_form) for w in worlds] == [(60.0, "literal")] * 4
+    # make_vec passes the registered limit (50) unasked: the project's 80 stands; another replaces it
+    assert worlds[2].cfg.max_steps == 80
+    assert gym.make_vec(IDS[0], num_envs=1, vectorization_mode="vector_entry_point", project_dir=tmp_path,
+                        max_episode_steps=20).world.cfg.max_steps == 20
+    given = SimConfig()  # a config passed in wins over the project's file
+    assert ApproachEnv(config=given, project_dir=tmp_path).world.cfg == given
+    from approach_rl.errors import ConfigError
+
+    (tmp_path / "approach-rl.toml").write_text('[sim]\nfov_deg = "wide"\n')
+    with pytest.raises(ConfigError, match=r"approach-rl.toml: \[sim\] fov_deg"):
+        ApproachEnv(project_dir=tmp_path)
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"activity": 2.7}, "activity: expected an integer in 0..5"),  # was read as 2
+    ({"activty": 2}, "options: expected 'activity', got activty"),  # was ignored: a random activity
+    ({"activity": [0, 1, 2]}, "activity: expected an integer in 0..5"),  # was numpy's broadcast error
+    ({"activity": 6}, "activity must be in 0..5"),
+])
+def test_reset_options_are_checked_in_the_single_envs(options, message):
+    for env in (ApproachEnv(), LastStepEnv()):
+        with pytest.raises(ValueError, match=message):
+            env.reset(seed=0, options=options)
+
+
+@pytest.mark.parametrize("reply", [
+    lambda o: np.full(len(o), -1),  # was read as R (from the end)
+    lambda o: np.full(len(o), 0.7),  # was cast to FWD
+    lambda o: np.zeros((len(o), 1), np.int64),
+    lambda o: 0,
+])
+def test_a_navigator_reply_that_is_not_one_action_per_observation_is_refused(reply):
+    with pytest.raises(ValueError, match=r"the navigator or policy played: expected \d+ integer actions in 0..2"):
+        LastStepEnv(navigator=reply).reset(seed=0)
+
+
+def test_a_trained_p1_net_is_a_navigator_as_it_is():
+    # docs/simulation.md names "a trained P1"; passing the net (callable: it gives logits) crashed
+    import torch
+    from approach_rl.policy.net import PolicyNet
+
+    torch.manual_seed(0)
+    net = PolicyNet(n_actions=3)
+    last = [m for m in net.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():  # a net that walks straight on: the default starts face the user
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([5.0, 0.0, 0.0]))
+    obs, info = LastStepEnv(navigator=net).reset(seed=0)
+    assert obs.shape == (12,) and info["activity_name"] in ACTIVITIES

@@ -65,7 +65,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from approach_rl import ACTIVITIES
-from approach_rl.sim import core, rng
+from approach_rl.sim import core, project, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.predictions import PredictionPools
 from approach_rl.sim.user_model import UserModel
@@ -86,7 +86,7 @@ class WorldEnv(gym.Env):
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.world = core.World.build(config, user_model, predictions, project_dir)
+        self.world = project.build_world(config, user_model, predictions, project_dir)
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
         self._episodes = rng.EpisodeStream()
@@ -106,7 +106,7 @@ class ApproachEnv(WorldEnv):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         keys = self._episodes.next(seed, self.np_random)
-        act = (options or {}).get("activity")
+        act = core.reset_activity(options, 1)
         self._batch, obs, a, dis = core.start(self.world, keys, act)
         # at the start the robot's frame is the world frame: keep the user there for pictures
         b = self._batch

@@ -12,12 +12,10 @@ differ by an ulp; +, -, *, / and sqrt are correctly rounded in both).
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from pathlib import Path
 
 import numpy as np
 from approach_rl import ACTIVITIES
 from approach_rl.errors import ConfigError
-from approach_rl.paths import Paths
 from approach_rl.sim import predictions as _pred
 from approach_rl.sim import rng
 from approach_rl.sim import user_model as _um
@@ -32,21 +30,6 @@ N_ACT = len(ACTIVITIES)
 NO_CHANGE_M = 1e-9
 """r1 treats |d(t) - d(t-1)| below this as "did not increase": a turn rotates z and may move
 its modulus by one rounding step."""
-
-
-def project_world(project_dir: str | Path, user_model=None, predictions=None) -> tuple:
-    """``(user_model, predictions)`` with each one not given replaced by the project's file
-    when it exists (else left None: the paper's tables, the stand-in recognizer)."""
-    root = Path(project_dir)
-    if not root.is_dir():
-        raise ConfigError(f"project_dir: no such folder {str(root)!r}")
-    default = Paths()
-    paths = Paths(**{k: root / getattr(default, k) for k in ("raw", "processed", "models", "reports")})
-    if user_model is None and paths.user_model.is_file():
-        user_model = paths.user_model
-    if predictions is None and paths.ar_predictions.is_file():
-        predictions = paths.ar_predictions
-    return user_model, predictions
 
 
 @dataclass(frozen=True)
@@ -80,14 +63,10 @@ class World:
         config: SimConfig | None = None,
         user_model: _um.UserModel | str | None = None,
         predictions: _pred.PredictionPools | str | None = None,
-        project_dir: str | Path | None = None,
     ) -> World:
-        """``project_dir``: a project folder whose ``data/processed/user_model.json`` and
-        ``ar_predictions.h5`` (where present, and where ``user_model`` / ``predictions`` are
-        not given) define the world, so a user's trained world is one argument away."""
+        """The world of ``config`` (default settings if None), ``user_model`` and
+        ``predictions`` (a project folder's: :func:`approach_rl.sim.project.build_world`)."""
         cfg = config or SimConfig()
-        if project_dir is not None:
-            user_model, predictions = project_world(project_dir, user_model, predictions)
         um = _um.resolve(user_model, cfg.user_model)
         pools = _pred.resolve(predictions)
         stop = um.table("stopping_range_m")
@@ -229,12 +208,36 @@ gives the same bits at any batch size)."""
     return np.sqrt(x * x + y * y)
 
 
+def checked_actions(actions, n: int, k: int, expected) -> np.ndarray:
+    """``actions`` as ``n`` int64 indices in 0..k-1, else a ValueError ``expected(actions)``
+    (built only then). A float or string is refused, not cast (0.7 -> 0), and a negative index
+    is not read from the end, as a Discrete space refuses them."""
+    a = np.asarray(actions)
+    if a.shape != (n,) or a.dtype.kind not in "iu" or (a.size and (a.min() < 0 or a.max() >= k)):
+        raise ValueError(expected(actions))
+    return a.astype(np.int64, copy=False)
+
+
+def reset_activity(options, n: int, allowed: tuple[str, ...] = ("activity",)) -> np.ndarray | None:
+    """The activity a reset's ``options`` fix (None: each episode draws its own), refusing
+    keys other than ``allowed``: a typo would otherwise draw the activity at random."""
+    opts = dict(options or {})
+    if unknown := sorted(set(opts) - set(allowed)):
+        # a reset_mask (Gymnasium's partial reset) would reset every row here: say so
+        raise ValueError(f"options: expected {' and '.join(map(repr, allowed))}, got {', '.join(unknown)}")
+    return fixed_activities(opts.get("activity"), n)
+
+
 def fixed_activities(activity: np.ndarray | int | None, n: int) -> np.ndarray | None:
     """``activity`` (an int or one per row) as ``n`` checked activity indices; None stays None
     (each episode draws its own)."""
     if activity is None:
         return None
-    act = np.broadcast_to(np.asarray(activity, dtype=np.int64), (n,)).copy()
+    given = np.asarray(activity)
+    if given.dtype.kind not in "iu" or given.ndim > 1 or given.size not in (1, n):
+        raise ValueError(f"activity: expected an integer in 0..{N_ACT - 1} ({', '.join(ACTIVITIES)})"
+                         f"{f' or {n} of them, one per env' if n > 1 else ''}, got {activity!r}")
+    act = np.broadcast_to(given.astype(np.int64), (n,)).copy()
     if act.size and (act.min() < 0 or act.max() >= N_ACT):
         raise ValueError(f"activity must be in 0..{N_ACT - 1}, got {np.unique(act).tolist()}")
     return act

@@ -53,7 +53,7 @@ class LastStepEnv(WorldEnv):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         keys = self._episodes.next(seed, self.np_random)
-        act = (options or {}).get("activity")
+        act = core.reset_activity(options, 1)
         self._state = generate_handovers(self.world, keys, self.navigator, activity=act)
         self._result = None
         act = int(self._state.activity[0])

@@ -35,7 +35,9 @@ def scripted_actions(obs: np.ndarray, *, turn_deg: float = 30.0,
 
 
 def resolve_navigator(navigator: str | Navigator, cfg: SimConfig) -> Navigator:
-    """``"scripted"`` or a callable."""
+    """``"scripted"``, a callable, or a trained P1 (a policy net: its greedy ``act``)."""
+    if callable(getattr(navigator, "act", None)):  # the net is callable too, but gives logits
+        return navigator.act
     if callable(navigator):
         return navigator
     if navigator == "scripted":

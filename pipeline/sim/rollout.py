@@ -79,6 +79,17 @@ def seed_keys(seed: int, n: int) -> np.ndarray:
                             np.zeros(n, dtype=np.uint64))
 
 
+def _refused(world: core.World, n: int):
+    """The error for an actor's reply to ``n`` observations that is not ``n`` actions."""
+    def message(got) -> str:
+        a = np.asarray(got)
+        span = f", {a.min()}..{a.max()}" if a.size and a.dtype.kind in "iuf" else ""
+        return (f"the navigator or policy played: expected {n} integer actions in 0..{len(world.move) - 1} "
+                f"({', '.join(world.cfg.actions)}) for {n} observations, got {a.dtype} of shape "
+                f"{a.shape}{span}; a trained P1 navigates as its .act")
+    return message
+
+
 def play(world: core.World, keys: np.ndarray, actor: Actor, *,
          activity: np.ndarray | int | None = None, trace: bool = False) -> Played:
     """Start one episode per key and step ``actor`` until every one has ended.
@@ -101,7 +112,7 @@ def play(world: core.World, keys: np.ndarray, actor: Actor, *,
     for t in range(horizon):
         if not rows.size:
             break
-        act = np.asarray(actor(obs), dtype=np.int64).reshape(-1)
+        act = core.checked_actions(actor(obs), rows.size, len(world.move), _refused(world, rows.size))
         if trace:
             out.obs[t, rows] = obs
         obs, reward, code, a, dis = core.step(world, b, act)

@@ -160,8 +160,22 @@ def make_vec_env(
     if seed is not None:
         env.seed(seed)
     if monitor:
-        env = VecMonitor(env, info_keywords=())
+        env = _Monitor(env, info_keywords=())
     return env
+
+
+class _Monitor(VecMonitor):
+    """SB3's ``VecMonitor`` with the monitored env's ``reset_infos``: a wrapper keeps a list
+    of its own that nothing fills, so they read ``[{}, ...]`` through it, where SB3's own
+    ``make_vec_env`` (a Monitor inside each env of a DummyVecEnv) shows them."""
+
+    @property
+    def reset_infos(self) -> list[dict[str, Any]]:
+        return self.venv.reset_infos
+
+    @reset_infos.setter
+    def reset_infos(self, _value: list[dict[str, Any]]) -> None:
+        pass  # VecEnv.__init__ sets its own empty list: the monitored env's stay the ones read
 
 
 __all__: Iterable[str] = ("SB3VecEnv", "make_vec_env")

@@ -17,6 +17,7 @@ each env's episodes, as each single env's would.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 from approach_rl import ACTIVITIES
 from approach_rl.errors import ConfigError
-from approach_rl.sim import core, rng
+from approach_rl.sim import core, project, rng
 from approach_rl.sim.config import SimConfig
 from approach_rl.sim.last_step import HandoverStates, apply_last_step
 from approach_rl.sim.navigator import Navigator, resolve_navigator
@@ -91,7 +92,7 @@ class _Base(VectorEnv):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: the vector envs render nothing (render_modes "
                              f"{self.metadata['render_modes']}), got {render_mode!r}; render a single env")
-        self.world = core.World.build(config, user_model, predictions, project_dir)
+        self.world = project.build_world(config, user_model, predictions, project_dir)
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self.single_observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
@@ -113,10 +114,7 @@ class _Base(VectorEnv):
         n = self.num_envs
         # everything checked before any state changes: a refused reset leaves the env as it was
         opts = dict(options or {})
-        if unknown := sorted(set(opts) - {"activity", "keep_activity"}):
-            # a reset_mask (Gymnasium's partial reset) would reset every row here: say so
-            raise ValueError(f"options: expected 'activity' and 'keep_activity', got {', '.join(unknown)}")
-        act = core.fixed_activities(opts.get("activity"), n)
+        act = core.reset_activity(opts, n, ("activity", "keep_activity"))
         if isinstance(seed, (list, tuple, np.ndarray)):
             if len(seed) != n:
                 raise ValueError(f"expected {n} seeds, got {len(seed)}")
@@ -145,12 +143,8 @@ class _Base(VectorEnv):
             self._activity = None
 
     def _check_actions(self, actions: Any, k: int) -> np.ndarray:
-        a = np.asarray(actions)
-        # a float or string would be cast (0.4 -> 0): the single envs' Discrete space refuses it
-        if a.shape != (self.num_envs,) or a.dtype.kind not in "iu" or (a.size and (a.min() < 0 or a.max() >= k)):
-            raise ValueError(f"actions: expected {self.num_envs} integers in 0..{k - 1} "
-                             f"({self._action_names()}), got {actions!r}")
-        return a.astype(np.int64, copy=False)
+        return core.checked_actions(actions, self.num_envs, k, lambda got: (
+            f"actions: expected {self.num_envs} integers in 0..{k - 1} ({self._action_names()}), got {got!r}"))
 
     def _action_names(self) -> str:
         """The actions as the error names them: built when one is raised, not every step."""
@@ -186,16 +180,27 @@ class ApproachVectorEnv(_Base):
 
     ``max_episode_steps`` (what ``gymnasium.make_vec`` passes from the registration) is the
     env's own step limit, ``[sim] max_steps``: there is no TimeLimit wrapper to count steps a
-    second time. It must agree with ``config.max_steps`` when both are given.
+    second time. It must agree with ``config.max_steps`` when both are given. With
+    ``project_dir`` and no ``config``, the project's ``approach-rl.toml`` gives the settings: its
+    ``max_steps`` stands against the registered default that ``make_vec`` always passes, and
+    any other ``max_episode_steps`` replaces it.
     """
 
     def __init__(
         self, num_envs: int = 1, *, config=None, user_model=None, predictions=None, project_dir=None,
         max_episode_steps: int | None = None, render_mode=None,
     ) -> None:
+        from_project = config is None and project_dir is not None
+        if from_project:
+            config = project.sim_config(project_dir)
         if max_episode_steps is not None:
             if config is None:
                 config = SimConfig(max_steps=int(max_episode_steps))
+            elif from_project:
+                # make_vec passes the registered limit whether or not it was asked for: the
+                # project's own max_steps stands against that, any other limit replaces it
+                if max_episode_steps != SimConfig().max_steps:
+                    config = dataclasses.replace(config, max_steps=int(max_episode_steps))
             elif config.max_steps != max_episode_steps:
                 raise ConfigError(
                     f"max_episode_steps={max_episode_steps} disagrees with [sim] max_steps="
