@@ -63,7 +63,10 @@ def wilson(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:
     denom = 1 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # at 0 or n successes the bound is exactly 0 or 1: computed, it came out 2e-17 for some n,
+    # which a report then printed with four decimals where the others have one
+    return (0.0 if successes <= 0 else max(0.0, centre - half),
+            1.0 if successes >= n else min(1.0, centre + half))
 
 
 def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
@@ -77,6 +80,20 @@ def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, floa
         return mean, math.nan, math.nan
     half = t_quantile(level, x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
     return mean, mean - half, mean + half
+
+
+def ratio_ci(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+    """mean(a) / mean(b) over paired values and its delta-method t interval: the share of a
+    reward gap (b = high - low per hand-over) that a method closes (a = method - low) on the
+    same hand-overs. ``nan`` where fewer than two pairs are finite or mean(b) is not above 0."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    keep = np.isfinite(a) & np.isfinite(b)
+    a, b = a[keep], b[keep]
+    if a.size < 2 or not b.mean() > 0:
+        return math.nan, math.nan, math.nan
+    r = float(a.mean() / b.mean())
+    half = t_quantile(level, a.size - 1) * float(np.std(a - r * b, ddof=1)) / math.sqrt(a.size) / float(b.mean())
+    return r, r - half, r + half
 
 
 def clip_rate_interval(mean: float, lo: float, hi: float) -> tuple[float, float]:

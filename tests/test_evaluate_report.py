@@ -58,6 +58,11 @@ def test_every_table_as_csv_and_json_with_paper_labels(paths):
     assert "train-ar and train-policy left no" in md  # this folder has no recognizer reports
     assert "figures/fig4.png" in md and (paths.reports / "figures" / "fig4.png").exists()
     assert "<table>" in (paths.reports / "report.html").read_text()
+    # each share with its interval, and a reader told what one seed's intervals leave out
+    share, lo, hi = (head[f"p2_share_lookup_to_bayes{s}"] for s in ("", "_lo", "_hi"))
+    assert f"| {share:.3f} [{lo:.3f}, {hi:.3f}] |" in md
+    assert "here one trained policy each, so the intervals cover the test episodes only" in md
+    assert "torch " in md and "`[sim] p2_failure_reward = null` is the form's default: -0.5 under `product`" in md
 
 
 def test_report_links_other_stages_figures(paths):

@@ -277,3 +277,38 @@ def test_fig4_columns_by_hand(episodes):
         assert row["mean_pred_prob"] == pytest.approx(pick[ls("P2", "A")].mean())
         assert row["sd_distance_m"] == pytest.approx(pick[ls("P2", "distance_m")].std(ddof=1))
         assert row["mean_distance_m"] == pytest.approx(pick[ls("P2", "distance_m")].mean())
+
+
+def test_ratio_ci_is_the_share_of_paired_gaps_with_a_delta_method_interval():
+    rng = np.random.default_rng(0)
+    b = rng.uniform(0.5, 1.5, 4000)  # the gap from the low rule to the ceiling, per hand-over
+    a = 0.8 * b + rng.normal(0.0, 0.2, b.size)  # the method's gain over the low rule
+    r, lo, hi = stats.ratio_ci(a, b)
+    assert r == pytest.approx(a.mean() / b.mean()) and lo < r < hi
+    # the interval is the one of the mean of the linearised terms (a - r b) / mean(b)
+    _, mlo, mhi = stats.mean_ci((a - r * b) / b.mean())
+    assert hi - lo == pytest.approx(mhi - mlo)
+    # a method that always closes the same share of each gap has no uncertainty left
+    assert stats.ratio_ci(0.5 * b, b)[1:] == pytest.approx((0.5, 0.5))
+    # and a quarter of the hand-overs gives about twice the width
+    _, qlo, qhi = stats.ratio_ci(a[:1000], b[:1000])
+    assert 1.6 < (qhi - qlo) / (hi - lo) < 2.4
+    assert all(math.isnan(v) for v in stats.ratio_ci(a[:1], b[:1]))
+    assert all(math.isnan(v) for v in stats.ratio_ci(a, -b))  # no gap to close
+
+
+def test_headline_shares_carry_their_interval_over_the_handovers(episodes):
+    h = tables.headline(episodes)
+    shares = [k for k in h if "_share_" in k and not k.endswith(("_lo", "_hi"))]
+    assert len(shares) == 9
+    for k in shares:
+        assert h[f"{k}_lo"] <= h[k] <= h[f"{k}_hi"], k
+    assert h["p2_closer_m_lo"] <= h["p2_closer_m"] <= h["p2_closer_m_hi"]
+
+
+def test_wilson_bounds_at_none_or_all_are_exactly_0_and_1():
+    # 0 of 1,506 gave a lower bound of 2.2e-17: the report printed "0.0000 [0.0000, 0.2544]"
+    for n in (1, 7, 1506, 9000):
+        assert stats.wilson(0, n)[0] == 0.0 and stats.wilson(n, n)[1] == 1.0
+    lo, hi = stats.wilson(3, 9000)
+    assert 0.0 < lo < 3 / 9000 < hi

@@ -148,7 +148,7 @@ def _markdown(results: dict[str, dict[str, CvResult]], paper: dict[str, dict[str
             mt = r.metrics
             lines.append(
                 f"| {m} | {k} | {mt['accuracy_mean']:.2%} +- {mt['accuracy_std']:.2%} | {mt['macro_f1']:.3f} | "
-                f"{mt['n_windows']} | {mt['n_participants']} | {paper[m]['mean']:.2f}% +- {paper[m]['std']:.2f} (random folds) |"
+                f"{mt['n_windows']} | {mt['n_participants']} | {paper[m]['mean']:.2f}% +- {paper[m]['std']:.2f} (fivefold CV; random folds are our reading) |"
             )
     lines += [
         "",

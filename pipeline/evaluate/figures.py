@@ -98,7 +98,7 @@ def plot_table4(t4: pd.DataFrame, episodes: pd.DataFrame, target: Path, level: f
             ax.plot(px, r["paper_mean_disengagement"], "o", mfc="none", color="tab:red", ms=6)
             paper_pts.append((px, r["paper_mean_disengagement"]))
             paper_names.append(f"paper {name}")
-    ax.plot([], [], "o", color="tab:blue", label="ours, 95% CI, paired in distance (last-step success in brackets)")
+    ax.plot([], [], "o", color="tab:blue", label="ours, 95% CI, paired in distance, most within the dots (last-step success in brackets)")
     ax.plot([], [], "o", mfc="none", color="tab:red", label="the paper's Table 4")
     ax.axvline(0.0, color="grey", lw=0.6, ls=":")
     ax.set_xlabel("mean final distance minus always staying's (m): left is closer")

@@ -326,7 +326,9 @@ def headline(df: pd.DataFrame, level: float = 0.95,
                               - final_distance(df)[final_success(df)])) if final_success(df).any() else np.nan
     ref = paper.load()
     train = (p1_training or {}).get("success_rate")
-    return {
+    closer_ci = stats.mean_ci(df["p1_distance_m"].to_numpy(float)[final_success(df)]
+                        - final_distance(df)[final_success(df)], level)[1:]
+    head = {
         "episodes": len(df),
         "p1_success_rate_pct": float(t3["p1_success_rate_pct"]),
         "paper_table3_p1_success_rate_pct": ref["table3"]["rows"]["All"]["p1_success_rate_pct"],
@@ -352,19 +354,38 @@ def headline(df: pd.DataFrame, level: float = 0.95,
         "lookup_distance_mean_reward": float(r.get("Lookup+d", np.nan)),
         "bayes_mean_reward": float(r["Bayes"]),
         "oracle_mean_reward": float(r["Oracle"]),
-        "p2_share_best_constant_to_oracle": _share(r, "P2", best, "Oracle"),
-        "p2_share_lookup_to_bayes": _share(r, "P2", "Lookup", "Bayes"),
-        "p2_sampled_share_best_constant_to_oracle": _share(r, "P2 sampled", best, "Oracle"),
-        "p2_sampled_share_lookup_to_bayes": _share(r, "P2 sampled", "Lookup", "Bayes"),
-        # the stronger table (activity and distance band): what P2 adds over the best simple
-        # rule that reads both of its inputs
-        "p2_share_lookup_distance_to_bayes": _share(r, "P2", "Lookup+d", "Bayes"),
-        "p2_sampled_share_lookup_distance_to_bayes": _share(r, "P2 sampled", "Lookup+d", "Bayes"),
-        "bayes_share_best_constant_to_oracle": _share(r, "Bayes", best, "Oracle"),
-        "p2_share_random_to_oracle": _share(r, "P2", "Random", "Oracle"),
-        "p2_sampled_share_random_to_oracle": _share(r, "P2 sampled", "Random", "Oracle"),
+        **{key: _share(r, *triple) for key, triple in _shares(best).items()},
         "handovers": int(p1_ok.sum()),
+        "p2_closer_m_lo": closer_ci[0], "p2_closer_m_hi": closer_ci[1],
     }
+    # each share's interval over the hand-overs (the rules as fitted on them, held fixed)
+    for key, (method, low, high) in _shares(best).items():
+        head[f"{key}_lo"], head[f"{key}_hi"] = _share_interval(df[p1_ok], method, low, high, level)
+    return head
+
+
+def _shares(best: str) -> dict[str, tuple[str, str, str]]:
+    """headline.json's shares: key -> (method, from, to)."""
+    return {"p2_share_best_constant_to_oracle": ("P2", best, "Oracle"),
+            "p2_share_lookup_to_bayes": ("P2", "Lookup", "Bayes"),
+            "p2_sampled_share_best_constant_to_oracle": ("P2 sampled", best, "Oracle"),
+            "p2_sampled_share_lookup_to_bayes": ("P2 sampled", "Lookup", "Bayes"),
+            "p2_share_lookup_distance_to_bayes": ("P2", "Lookup+d", "Bayes"),
+            "p2_sampled_share_lookup_distance_to_bayes": ("P2 sampled", "Lookup+d", "Bayes"),
+            "bayes_share_best_constant_to_oracle": ("Bayes", best, "Oracle"),
+            "p2_share_random_to_oracle": ("P2", "Random", "Oracle"),
+            "p2_sampled_share_random_to_oracle": ("P2 sampled", "Random", "Oracle")}
+
+
+def _share_interval(handed: pd.DataFrame, method: str, low: str, high: str, level: float) -> tuple[float, float]:
+    """The interval of :func:`_share` over the hand-overs ``handed``: its rewards are paired
+    (every method steps from the same states), so the ratio of mean gaps has a delta-method
+    interval (``stats.ratio_ci``); nan where the table lacks a method."""
+    cols = [ls(m, "reward") for m in (method, low, high)]
+    if not set(cols) <= set(handed.columns):
+        return np.nan, np.nan
+    p, lo, hi = (handed[c].to_numpy(float) for c in cols)
+    return stats.ratio_ci(p - lo, hi - lo, level)[1:]
 
 
 READING_TABLE3 = ("p1p2_success_rate_pct", "p1p2_success_distance_m", "impact_pct")
