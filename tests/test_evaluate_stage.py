@@ -9,7 +9,7 @@ from approach_rl import ACTIVITIES
 from approach_rl.cli.main import app
 from approach_rl.evaluate import rollout
 from approach_rl.evaluate.config import EvaluateConfig
-from approach_rl.evaluate.schema import ZONES_M
+from approach_rl.evaluate.schema import ZONES_M, ls
 from approach_rl.paths import Paths
 from approach_rl.sim import oracle
 from approach_rl.sim import rollout as sim_rollout
@@ -23,7 +23,7 @@ class Scripted:
 
     meta = {"test": {"training": {"success_rate": 0.9}}}
 
-    def act(self, obs, greedy=True, rng=None):
+    def act(self, obs, greedy=True, rng=None, u=None):
         from approach_rl.sim.navigator import scripted_actions
 
         return scripted_actions(obs)
@@ -35,7 +35,7 @@ class Always:
     def __init__(self, action: int) -> None:
         self.action = action
 
-    def act(self, obs, greedy=True, rng=None):
+    def act(self, obs, greedy=True, rng=None, u=None):
         return np.full(len(obs), self.action, dtype=np.int64)
 
 
@@ -103,8 +103,8 @@ class Recording:
 
     meta: dict = {}
 
-    def act(self, obs, greedy=True, rng=None):
-        assert greedy or rng is not None
+    def act(self, obs, greedy=True, rng=None, u=None):
+        assert greedy or u is not None  # one uniform per test episode, not a batch generator
         return np.full(len(obs), 1 if greedy else 2, dtype=np.int64)
 
 
@@ -115,6 +115,23 @@ def test_p2_is_greedy_and_p2_sampled_samples(tmp_path, world):
     ok = a["p1_success"]
     assert (a.loc[ok, "ls_p2_action"] == 1).all()
     assert (a.loc[ok, "ls_p2_sampled_action"] == 2).all()
+
+
+def test_p2_sampled_draws_do_not_depend_on_the_batch_size(tmp_path, world):
+    # docs said greedy results do not change with batch_episodes; P2 sampled's row did (a
+    # generator per batch): now one uniform per test episode, like Random's step
+    import torch
+    from approach_rl.policy.net import PolicyNet
+
+    torch.manual_seed(0)
+    p2 = PolicyNet(4, 12)
+    w = world(Paths(processed=tmp_path))
+    one, three = (rollout.play(EvaluateConfig(episodes=300, batch_episodes=b), world=w, p1=Scripted(),
+                               p2=p2).episodes for b in (300, 100))
+    ok = one["p1_success"].to_numpy(bool)
+    assert ok.sum() > 200 and len(set(one.loc[ok, "ls_p2_sampled_action"])) > 1  # it samples
+    for col in ("ls_p2_sampled_action", "ls_p2_sampled_reward", ls("Random", "action")):
+        assert one[col].equals(three[col]), col
 
 
 TINY_P2 = ('[policy]\nnavigator = "scripted"\n'

@@ -28,16 +28,17 @@ class Rollout:
 
 
 def _last_step_actions(method: str, states: Any, world: Any, p2: Any, cfg: EvaluateConfig,
-                       random_actions: np.ndarray, batch: int = 0) -> np.ndarray:
+                       draws: dict[str, np.ndarray]) -> np.ndarray:
+    """``draws``: the batch's hand-overs' rows of the per-episode draws (:func:`play`)."""
     m = len(states)
     if method == "Random":
-        return random_actions
+        return draws["Random"]
     if method.isdigit():
         return np.full(m, int(method), dtype=np.int64)
     if method in ("P2", "P2 sampled"):
         greedy = cfg.greedy and method == "P2"
-        g = None if greedy else seeding.rng(cfg.seed, "evaluate", method, batch)
-        return np.asarray(p2.act(states.obs, greedy=greedy, rng=g), dtype=np.int64)
+        return np.asarray(p2.act(states.obs, greedy=greedy, u=None if greedy else draws["P2 sampled"]),
+                          dtype=np.int64)
     if method == "Bayes":
         return oracle.bayes_actions(states, world=world).astype(np.int64)
     return oracle.oracle_actions(states, world=world).astype(np.int64)
@@ -56,9 +57,11 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
     sim_cfg = world.sim_config
     w = world.sim
     frames, examples = [], []
-    # one draw per test episode, so the batch size never changes which step Random takes
-    random_actions = seeding.rng(cfg.seed, "evaluate", "random-last-step").integers(
-        0, len(w.last_steps), cfg.episodes)
+    # one draw per test episode, so the batch size never changes which step Random takes or
+    # which one P2 samples
+    draws = {"Random": seeding.rng(cfg.seed, "evaluate", "random-last-step").integers(
+                 0, len(w.last_steps), cfg.episodes),
+             "P2 sampled": seeding.rng(cfg.seed, "evaluate", "P2 sampled").random(cfg.episodes)}
     edges = np.array([hi for _, hi in ZONES_M.values()])
     reasons = np.asarray(core.END_REASONS, dtype=object)
     done = 0
@@ -80,7 +83,7 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
             if method.startswith("Lookup"):  # fitted on every batch's hand-overs: filled in below
                 continue
             actions = _last_step_actions(method, states, w, p2, cfg,
-                                         random_actions[done + handed], batch=done)
+                                         {k: v[done + handed] for k, v in draws.items()})
             res = apply_last_step(states, actions, world=w)
             cols = {"action": actions, "end_reason": reasons[res["end_code"]],
                     "success": res["success"], "distance_m": res["distance"],

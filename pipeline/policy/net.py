@@ -100,18 +100,21 @@ class PolicyNet(nn.Module):
         return torch.softmax(self(x), dim=-1).numpy()
 
     def act(
-        self, obs: np.ndarray, greedy: bool = True, rng: np.random.Generator | None = None
+        self, obs: np.ndarray, greedy: bool = True, rng: np.random.Generator | None = None,
+        u: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Actions (N,) int64: the arg-max, or a draw from pi when ``greedy`` is False.
+        """Actions (N,) int64: the arg-max, or a draw from pi when ``greedy`` is False, from
+        ``rng`` or from given uniforms ``u`` (N,) (evaluate draws one per test episode, so the
+        batch size does not change the draws).
 
         Usable directly as the LastStep env's navigator callable.
         """
         p = self.probs(obs)
         if greedy:
             return p.argmax(axis=1).astype(np.int64)
-        if rng is None:
-            raise ValueError("act(greedy=False) needs rng=approach_rl.seeding.rng(seed, ...)")
-        return sample(p, rng.random(p.shape[0]))
+        if u is None and rng is None:
+            raise ValueError("act(greedy=False) needs rng=approach_rl.seeding.rng(seed, ...) or u")
+        return sample(p, rng.random(p.shape[0]) if u is None else np.asarray(u))
 
 
 def sample(p: np.ndarray, u: np.ndarray) -> np.ndarray:
