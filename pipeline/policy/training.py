@@ -131,9 +131,14 @@ def train(settings: Settings, paths: Paths, *, which: Which, seeds: int = 1,
             curves.write_tensorboard(result.curve, rep / "tensorboard" / f"{stem}_seed{seed_cfg.seed}")
         _checkpoint(paths, stem, seed_cfg.seed).unlink(missing_ok=True)
     atomic.write_json(rep / f"{stem}_test.json", first)
-    if seeds > 1:
-        atomic.write_json(paths.policy_seeds(stem), seed_summary(per_seed))
     info(scoring.headline(which, first, stage=f"train-policy {stem.replace('_', '-')}"))
+    if seeds > 1:
+        summary = seed_summary(per_seed)
+        target = atomic.write_json(paths.policy_seeds(stem), summary)
+        # the figures over seeds, not only seed 0's line above (README: "mean and 95% CI")
+        info(f"{stem} over {seeds} seeds: " + "; ".join(
+            f"{k} {v['mean']:.4g} [{v['ci95_low']:.4g}, {v['ci95_high']:.4g}]"
+            for k, v in summary["metrics"].items()) + f" (95% t interval; {target})")
     return first
 
 
