@@ -44,13 +44,25 @@ def warn(message: str) -> None:
         err_console.print(f"[yellow]warning:[/yellow] {escape(message)}", highlight=False, soft_wrap=True)
 
 
+class _Progress(Progress):
+    """A bar that goes away when its work fails: the error is then the one line left (in a
+    log, a half-done bar was printed just before it)."""
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            return super().__exit__(exc_type, exc, tb)
+        if not self.disable:  # Progress.stop would also end a log's line with a blank one
+            self.live.transient = True
+            self.live.stop()
+
+
 def progress(transient: bool = False) -> Progress:
     """A progress bar (description, bar, n/N, elapsed, remaining, extra fields).
 
     Disabled under -q. Use ``task = p.add_task("label", total=N, status="")`` and
     ``p.update(task, advance=1, status="val acc 0.93")``.
     """
-    return Progress(
+    return _Progress(
         TextColumn("[progress.description]{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),

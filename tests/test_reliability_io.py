@@ -4,6 +4,7 @@ what killed runs left is swept by the next command (docs/reliability.md)."""
 from __future__ import annotations
 
 import errno
+import io
 import os
 import pathlib
 
@@ -178,3 +179,24 @@ def test_a_symlink_at_the_lock_is_refused_not_followed(in_tmp):
     res = cli.invoke(app, ["derive-ranges"])
     one_line_error(res, ".approach-rl.lock: expected a file approach-rl writes, got a symbolic link")
     assert victim.read_text() == "my notes\n"
+
+
+def test_a_failed_stage_leaves_no_half_done_progress_bar_before_its_error(tmp_path):
+    # in a log (not a terminal) the bar's last frame, "ingest: reading ... 13/52", was printed
+    # just before the one-line error, with a blank line after it
+    from approach_rl import console
+
+    out = io.StringIO()
+    saved = console.console
+    console.console = console.Console(file=out, emoji=False)
+    try:
+        with pytest.raises(ValueError, match="boom"):
+            with console.progress() as bar:
+                bar.update(bar.add_task("ingest: reading", total=3, status=""), advance=1)
+                raise ValueError("boom")
+        assert out.getvalue() == ""
+        with console.progress() as bar:  # a finished one still leaves its line in the log
+            bar.update(bar.add_task("ingest: reading", total=3, status=""), advance=3)
+        assert "ingest: reading" in out.getvalue() and "3/3" in out.getvalue()
+    finally:
+        console.console = saved
