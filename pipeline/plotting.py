@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from approach_rl import atomic
 
 
@@ -45,47 +46,54 @@ _LABEL_OFFSETS = ((4, 4), (4, -4), (-4, 4), (-4, -4), (0, 8), (0, -8), (10, 12),
 
 
 def label_points(ax: Any, points: list[tuple[float, float]], texts: list[str], *,
-                 colors: list[Any] | None = None, fontsize: float = 8, marker_px: float = 5.0) -> list[Any]:
+                 colors: list[Any] | None = None, fontsize: float = 8, marker_px: float = 4.0) -> list[Any]:
     """Annotate each point with its text where it overlaps no earlier label, no point's marker
     and stays inside the axes: the first free place of :data:`_LABEL_OFFSETS`, else the least
     covered one; the axes' legend, drawn first, counts as taken. Points that end alike (Bayes and the oracle, P2 beside them) get labels side
     by side instead of printed over each other. Call it after everything that sets the axes'
     limits is drawn: the places are measured in the figure's pixels."""
-    from matplotlib.transforms import Bbox
-
     fig = ax.figure
     renderer = fig.canvas.get_renderer()
     ax.autoscale_view()
     frame = ax.get_window_extent(renderer)
     px = ax.transData.transform(points) if points else []
-    taken = [Bbox.from_bounds(x - marker_px, y - marker_px, 2 * marker_px, 2 * marker_px) for x, y in px]
+    # boxes as rows (x0, y0, x1, y1): the markers, the legend, then each label placed
+    taken = [(x - marker_px, y - marker_px, x + marker_px, y + marker_px)
+             for x, y in px if np.isfinite(x) and np.isfinite(y)]
     if ax.get_legend() is not None:
-        taken.append(ax.get_legend().get_window_extent(renderer))
+        taken.append(tuple(ax.get_legend().get_window_extent(renderer).extents))
 
-    def covered(box: Any) -> float:
-        area = sum(max(0.0, min(box.x1, o.x1) - max(box.x0, o.x0)) * max(0.0, min(box.y1, o.y1) - max(box.y0, o.y0))
-                   for o in taken)
-        outside = box.width * box.height - max(0.0, min(box.x1, frame.x1) - max(box.x0, frame.x0)) * max(
-            0.0, min(box.y1, frame.y1) - max(box.y0, frame.y0))
-        return area + 4 * outside  # a label cut by the frame is worse than one touching another
+    def covered(boxes: np.ndarray, others: np.ndarray) -> np.ndarray:
+        """Per candidate box, the area it shares with the others, plus 4x its area outside
+        the frame (a label cut by the frame is worse than one touching another)."""
+        def overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            w = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
+            h = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
+            return (np.clip(w, 0, None) * np.clip(h, 0, None)).sum(axis=1)
+        area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
+        return overlap(boxes, others) + 4 * (area - overlap(boxes, np.array([frame.extents])))
 
+    scale = fig.dpi / 72.0  # the offsets are in points, the boxes in pixels
     drawn = []
     for i, (xy, text) in enumerate(zip(points, texts, strict=True)):
-        best: tuple[float, Any, Any] | None = None
-        for dx, dy in _LABEL_OFFSETS:
-            ann = ax.annotate(text, xy, xytext=(dx, dy), textcoords="offset points", fontsize=fontsize,
-                              color=None if colors is None else colors[i],
-                              ha="left" if dx >= 0 else "right", va="bottom" if dy >= 0 else "top")
-            box = ann.get_window_extent(renderer).padded(1.0)  # a pixel apart, not touching
-            cost = covered(box)
-            if best is None or cost < best[0]:
-                if best is not None:
-                    best[1].remove()
-                best = (cost, ann, box)
-            else:
-                ann.remove()
-            if cost == 0:
-                break
-        taken.append(best[2])
-        drawn.append(best[1])
+        ann = ax.annotate(text, xy, xytext=_LABEL_OFFSETS[0], textcoords="offset points", fontsize=fontsize,
+                          color=None if colors is None else colors[i], ha="left", va="bottom")
+        drawn.append(ann)
+        if not np.all(np.isfinite(xy)):  # not drawn: it must not count as covering the rest
+            continue
+        # measured once: each place is the same box moved and aligned to its side of the point
+        size = ann.get_window_extent(renderer)
+        (x, y), w, h = px[i], size.width, size.height
+        offsets = np.array(_LABEL_OFFSETS, dtype=float)
+        x0 = x + offsets[:, 0] * scale - np.where(offsets[:, 0] < 0, w, 0.0)
+        y0 = y + offsets[:, 1] * scale - np.where(offsets[:, 1] < 0, h, 0.0)
+        boxes = np.stack([x0 - 1, y0 - 1, x0 + w + 1, y0 + h + 1], axis=1)  # a pixel apart
+        cost = covered(boxes, np.array(taken).reshape(-1, 4))
+        free = np.flatnonzero(cost == 0)
+        k = int(free[0]) if free.size else int(np.argmin(cost))  # the first free place, in order
+        dx, dy = _LABEL_OFFSETS[k]
+        ann.xyann = (dx, dy)
+        ann.set_ha("left" if dx >= 0 else "right")
+        ann.set_va("bottom" if dy >= 0 else "top")
+        taken.append(tuple(boxes[k]))
     return drawn

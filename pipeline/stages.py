@@ -383,10 +383,7 @@ def folder_lock(paths: Paths) -> Iterator[None]:
         finally:
             _held[name] -= 1
         return
-    # the folders this command creates: a command that fails in a new folder (a typo, the
-    # wrong directory) takes them away again, rather than leave data/processed/ with a lock
-    created = [d for d in (paths.processed, *paths.processed.parents) if not d.exists()]
-    f = _locked(paths, name)
+    f, created = _locked(paths, name)
     with f:
         f.truncate(0)
         f.write(f"pid {os.getpid()} ({' '.join([os.path.basename(sys.argv[0]), *sys.argv[1:]])})\n")
@@ -397,24 +394,35 @@ def folder_lock(paths: Paths) -> Iterator[None]:
             yield
         finally:
             del _held[name]
-            if created and os.listdir(paths.processed) == [os.path.basename(name)]:
-                # unlinked while held: a command waiting on this file sees it is gone (_locked)
-                os.unlink(name)
-                for d in created:
-                    with contextlib.suppress(OSError):  # not empty: another command's files
-                        d.rmdir()
+            # a command that fails in a new folder (a typo, the wrong directory) takes the
+            # folders it made away again, rather than leave data/processed/ with a lock in it;
+            # unlinked while held, so a command waiting on the file sees it is gone (_locked)
+            with contextlib.suppress(OSError):  # the folder went away: the stage's error stands
+                if created and os.listdir(paths.processed) == [os.path.basename(name)]:
+                    os.unlink(name)
+                    for d in created:
+                        with contextlib.suppress(OSError):  # not empty: another command's files
+                            d.rmdir()
 
 
 def _locked(paths: Paths, name: str):
-    """The lock file ``name``, open and flock-ed by this process. A holder that created the
-    folder may unlink the file when it ends; a command that waited for that file then holds a
-    lock on nothing, so it checks that the file it locked is still the one at ``name``."""
+    """The lock file ``name``, open and flock-ed by this process, and the folders this process
+    created for it. A holder that created the folder may unlink the file (and remove the
+    folders) when it ends; a command that waited for that file then holds a lock on nothing,
+    so it checks that the file it locked is still the one at ``name``, and one that meets the
+    folder gone between its mkdir and its open starts again."""
     while True:
+        created = [d for d in (paths.processed, *paths.processed.parents) if not d.exists()]
         try:
             paths.processed.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise atomic.io_error(exc, name) from None
-        f = atomic.open_append(name)
+        try:
+            f = atomic.open_append(name)
+        except ApproachRLError:
+            if not paths.processed.is_dir():  # a holder removed the folder it had created
+                continue
+            raise
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -426,11 +434,12 @@ def _locked(paths: Paths, name: str):
             warn(f"{paths.processed} is busy: waiting for {who} to end")
             fcntl.flock(f, fcntl.LOCK_EX)
         try:
-            same = os.stat(name).st_ino == os.fstat(f.fileno()).st_ino
+            here, mine = os.stat(name), os.fstat(f.fileno())
+            same = (here.st_dev, here.st_ino) == (mine.st_dev, mine.st_ino)
         except FileNotFoundError:
             same = False
         if same:
-            return f
+            return f, created
         f.close()
 
 

@@ -305,6 +305,12 @@ def test_project_dir_reads_the_projects_sim_settings(tmp_path):
     assert worlds[2].cfg.max_steps == 80
     assert gym.make_vec(IDS[0], num_envs=1, vectorization_mode="vector_entry_point", project_dir=tmp_path,
                         max_episode_steps=20).world.cfg.max_steps == 20
+    # the action spaces come from the world too: five last steps in the file, five actions
+    (tmp_path / "approach-rl.toml").write_text('[sim]\nlast_steps_m = [0.0, 0.2, 0.4, 0.6, 0.8]\n'
+                                               '[policy.p2]\nepisodes_per_update = 99999999\n')
+    vec = gym.make_vec(IDS[1], num_envs=2, vectorization_mode="vector_entry_point", project_dir=tmp_path)
+    assert vec.single_action_space.n == 5 == gym.make(IDS[1], project_dir=tmp_path).action_space.n
+    (tmp_path / "approach-rl.toml").write_text('[sim]\nfov_deg = 60\n')
     given = SimConfig()  # a config passed in wins over the project's file
     assert ApproachEnv(config=given, project_dir=tmp_path).world.cfg == given
     from approach_rl.errors import ConfigError

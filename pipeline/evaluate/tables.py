@@ -322,12 +322,10 @@ def headline(df: pd.DataFrame, level: float = 0.95,
     r = t4["mean_reward"]
     best = best_constant(t4)
     p1_ok = _bool(df["p1_success"])
-    closer = float(np.nanmean(df["p1_distance_m"].to_numpy(float)[final_success(df)]
-                              - final_distance(df)[final_success(df)])) if final_success(df).any() else np.nan
     ref = paper.load()
     train = (p1_training or {}).get("success_rate")
-    closer_ci = stats.mean_ci(df["p1_distance_m"].to_numpy(float)[final_success(df)]
-                        - final_distance(df)[final_success(df)], level)[1:]
+    ok = final_success(df)  # P2's gain over P1 on each episode P1+P2 ended in success
+    closer, *closer_ci = stats.mean_ci(df["p1_distance_m"].to_numpy(float)[ok] - final_distance(df)[ok], level)
     head = {
         "episodes": len(df),
         "p1_success_rate_pct": float(t3["p1_success_rate_pct"]),

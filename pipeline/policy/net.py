@@ -114,6 +114,8 @@ class PolicyNet(nn.Module):
             return p.argmax(axis=1).astype(np.int64)
         if u is None and rng is None:
             raise ValueError("act(greedy=False) needs rng=approach_rl.seeding.rng(seed, ...) or u")
+        if u is not None and np.shape(u) != (p.shape[0],):
+            raise ValueError(f"act: expected {p.shape[0]} uniforms u, one per observation, got shape {np.shape(u)}")
         return sample(p, rng.random(p.shape[0]) if u is None else np.asarray(u))
 
 

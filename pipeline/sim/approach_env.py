@@ -50,8 +50,9 @@ TimeLimit marks it truncated as well. With another ``max_steps`` pass
 ## Arguments
 ``config`` (SimConfig), ``user_model`` (UserModel or user_model.json path; default the
 paper's tables), ``predictions`` (PredictionPools or ar_predictions.h5 path; default the
-stand-in recognizer), ``project_dir`` (a project folder: its data/processed/user_model.json
-and ar_predictions.h5, where present, in place of those defaults), ``render_mode``
+stand-in recognizer), ``project_dir`` (a project folder: its approach-rl.toml's ``[sim]``,
+data/processed/user_model.json and ar_predictions.h5, where present, in place of those
+defaults: ``sim.project``), ``render_mode``
 (``"rgb_array"``). ``reset(options={"activity": k})`` fixes the activity. ``info``:
 ``end_reason``, ``activity``, ``activity_name``, ``distance``, ``A``, ``disengagement``,
 ``steps``.

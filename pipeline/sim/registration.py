@@ -7,7 +7,8 @@ Approach-v0's ``max_episode_steps`` is the env's own limit (``SimConfig().max_st
 timeout penalty), and ``make_vec`` hands it to the vector twin as its limit (no wrapper).
 LastStep-v0 has none: every episode terminates after one step, and a TimeLimit of 1 would
 also mark each one truncated. Every constructor takes ``project_dir`` (a project folder whose
-data/processed/user_model.json and ar_predictions.h5 define the world)."""
+approach-rl.toml ``[sim]``, data/processed/user_model.json and ar_predictions.h5 define the
+world: ``sim.project``)."""
 
 from __future__ import annotations
 

@@ -86,7 +86,7 @@ def _refused(world: core.World, n: int):
         span = f", {a.min()}..{a.max()}" if a.size and a.dtype.kind in "iuf" else ""
         return (f"the navigator or policy played: expected {n} integer actions in 0..{len(world.move) - 1} "
                 f"({', '.join(world.cfg.actions)}) for {n} observations, got {a.dtype} of shape "
-                f"{a.shape}{span}; a trained P1 navigates as its .act")
+                f"{a.shape}{span} (a policy net gives logits: pass the net itself as the navigator, or its .act)")
     return message
 
 

@@ -84,7 +84,6 @@ class _Base(VectorEnv):
         user_model: UserModel | str | Path | None = None,
         predictions: PredictionPools | str | Path | None = None,
         project_dir: str | Path | None = None,
-        n_actions: int,
         render_mode: str | None = None,
     ) -> None:
         if num_envs < 1:
@@ -96,7 +95,8 @@ class _Base(VectorEnv):
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self.single_observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
-        self.single_action_space = gym.spaces.Discrete(n_actions)
+        # from the world: its config may be the project's file, not the one passed in
+        self.single_action_space = gym.spaces.Discrete(self._n_actions())
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._base = rng.seed_key(np.zeros(self.num_envs, dtype=np.int64))
@@ -148,6 +148,9 @@ class _Base(VectorEnv):
 
     def _action_names(self) -> str:
         """The actions as the error names them: built when one is raised, not every step."""
+        raise NotImplementedError
+
+    def _n_actions(self) -> int:
         raise NotImplementedError
 
     def _next_keys(self, idx: np.ndarray) -> np.ndarray:
@@ -209,7 +212,7 @@ class ApproachVectorEnv(_Base):
                 )
         super().__init__(
             num_envs, config=config, user_model=user_model, predictions=predictions,
-            project_dir=project_dir, n_actions=len((config or SimConfig()).actions),
+            project_dir=project_dir,
             render_mode=render_mode,
         )
         self._batch: core.Batch | None = None
@@ -242,6 +245,9 @@ class ApproachVectorEnv(_Base):
     def _action_names(self) -> str:
         return ", ".join(self.world.cfg.actions)
 
+    def _n_actions(self) -> int:
+        return len(self.world.move)
+
     def _start_ahead(self) -> None:
         """Start the next episode of every env whose started-ahead episode was used."""
         idx = np.flatnonzero(self._stale)
@@ -258,7 +264,7 @@ class ApproachVectorEnv(_Base):
         b = self._batch
         if b is None:
             raise RuntimeError("call reset() before step()")
-        actions = self._check_actions(actions, len(self.world.move))
+        actions = self._check_actions(actions, self._n_actions())
         self.final_state = None
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
@@ -334,7 +340,6 @@ class LastStepVectorEnv(_Base):
             user_model=user_model,
             predictions=predictions,
             project_dir=project_dir,
-            n_actions=len((config or SimConfig()).last_steps_m),
             render_mode=render_mode,
         )
         self.navigator: Callable[[np.ndarray], np.ndarray] = resolve_navigator(navigator, self.world.cfg)
@@ -342,6 +347,9 @@ class LastStepVectorEnv(_Base):
 
     def _action_names(self) -> str:
         return ", ".join(f"{m:g} m" for m in self.world.last_steps)
+
+    def _n_actions(self) -> int:
+        return len(self.world.last_steps)
 
     def _handovers(self, keys: np.ndarray, idx: np.ndarray | None = None) -> HandoverStates:
         return generate_handovers(self.world, keys, self.navigator, activity=self._fixed(idx))
@@ -362,7 +370,7 @@ class LastStepVectorEnv(_Base):
     def step(self, actions):
         if self._states is None:
             raise RuntimeError("call reset() before step()")
-        actions = self._check_actions(actions, len(self.world.last_steps))
+        actions = self._check_actions(actions, self._n_actions())
         out = apply_last_step(self._states, actions, world=self.world)
         act = self._states.activity
         n = self.num_envs

@@ -60,12 +60,17 @@ class Variant:
         return f"{slug}-{digest}"
 
 
+NAME_CHARS = "A-Za-z0-9._-"
+NAME = re.compile(rf"[A-Za-z0-9][{NAME_CHARS}]*")
+"""A sweep's name: one folder under runs/ and reports/sweep/, never a way out of them."""
+
+
 def default_name(spec: Path | None, keys: list[str]) -> str:
     """A sweep's name when neither ``--name`` nor the spec's ``name`` gives one: the spec
     file's stem, else the swept keys' last parts (``r2_form-p2_failure_reward``), so two
     unnamed sweeps of other keys do not write one summary over the other."""
     text = spec.stem if spec is not None else "-".join(k.rsplit(".", 1)[-1] for k in keys)
-    return re.sub(r"[^A-Za-z0-9._-]+", "-", text).lstrip("._-")[:60].rstrip("._-") or "sweep"
+    return re.sub(rf"[^{NAME_CHARS}]+", "-", text).lstrip("._-")[:60].rstrip("._-") or "sweep"
 
 
 def _slug(v: Any, keep: str = ".") -> str:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,11 +16,10 @@ from approach_rl.errors import ConfigError
 from approach_rl.paths import Paths
 
 from . import summary
-from .grid import SEED_KEYS, Variant, tables
+from .grid import NAME, SEED_KEYS, Variant, tables
 from .store import Store
 from .variant import CONFIG, LOG, variant_paths
 
-NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 """What a sweep may be called: one folder name, never a path."""
 
 STORE = "_store"
