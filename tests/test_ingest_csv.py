@@ -201,3 +201,40 @@ def test_an_implausible_unit_is_warned_of_not_guessed(tmp_path, monkeypatch):
     assert np.median(np.abs(wrong.xyz_g[:, 2])) == pytest.approx(G, rel=1e-3)
     accel_csv.read_csv(as_g, "", 32.0, "m/s^2")
     assert "is the file in g, or was gravity removed?" in said[1]
+
+
+@pytest.mark.parametrize("header, preamble", [
+    ("Accelerometer X,Accelerometer Y,Accelerometer Z", ["------------ Data File Created By ActiGraph", "Start Time 10:00:00", "--------------------------------------------------"]),  # ActiLife RAW
+    ("x-axis (g),y-axis (g),z-axis (g)", []),  # MetaWear
+    ("Acceleration x (m/s^2),Acceleration y (m/s^2),Acceleration z (m/s^2)", []),  # phyphox
+    ("accelerometerAccelerationX(G),accelerometerAccelerationY(G),accelerometerAccelerationZ(G)", []),  # SensorLog
+    ('"x", "y", "z"', []),  # quoted, a space after each comma
+])
+def test_device_exports_read_with_their_own_column_names_and_preamble(tmp_path, header, preamble):
+    # every one of these stopped at line 1: "expected a x column named x or ax or acc_x"
+    rows = [f"{0.01 * i:.2f},0.20,0.97" for i in range(64)]
+    p = _write_csv(tmp_path / "a.csv", "\n".join([*preamble, header]), rows)
+    acc = accel_csv.read_csv(p, "", 32.0, "g")
+    assert acc.xyz_g.shape == (64, 3)
+    assert np.allclose(acc.xyz_g[:, 0], [0.01 * i for i in range(64)], atol=1e-6)  # x is column 1
+    assert np.allclose(acc.xyz_g[:, 1:], [0.20, 0.97])
+
+
+def test_errors_after_a_preamble_name_the_files_own_lines(tmp_path):
+    p = _write_csv(tmp_path / "a.csv", "Serial: X1\nRate 32 Hz\ntime,x,y,z", ["0,1,2,3", "0.1,1,oops,3"])
+    with pytest.raises(InputError, match=r"a.csv:5: expected numbers"):
+        accel_csv.read_csv(p, "s", None, "g")
+
+
+@pytest.mark.parametrize("head, rows, opts, match", [
+    # epoch seconds: the two times used to print alike (1.71438722e+09 s after 1.71438722e+09 s)
+    ("time,x,y,z", [f"{1714387215 + i / 32:.5f},0,0,1" for i in range(40)] + ["1714387221.00000,0,0,1"],
+     ("s", None, "g"), r"a.csv:42: expected samples at most 1 s apart, got 1714387221.000 s after "
+     r"1714387216.219 s \(\+4.78 s\)"),
+    ("time;x;y;z", ["0,000;0,1;0,2;0,95"], ("s", None, "g"), r"a.csv:2: .*a decimal comma\?"),
+    ("time,x,y,z", ["2024-04-29T10:00:00,0.1,0.2,0.9"], ("s", None, "g"), r"a.csv:2: .*give rate_hz"),
+    ("foo,bar", ["1,2"], ("", 32.0, "g"), r"a.csv:1: expected an x column .*lines before a header are skipped"),
+])
+def test_csv_messages_say_what_to_change(tmp_path, head, rows, opts, match):
+    with pytest.raises(InputError, match=match):
+        accel_csv.read_csv(_write_csv(tmp_path / "a.csv", head, rows), *opts)
