@@ -314,3 +314,42 @@ def test_frame_files_named_by_millisecond_timestamps_are_warned_of(tmp_path, mon
         (late / f"v_{36000 + k:012d}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": person}]}))
     openpose.read_recording(late)
     assert said == []
+
+
+def test_a_coco_keypoint_results_list_reads_as_the_annotation_file_does(tmp_path):
+    # [{image_id, category_id, keypoints, score}] (YOLO-pose val(save_json=True), MMPose's
+    # CocoMetric) was refused with a hint about MMPose's keypoint_scores
+    ann = json.loads((FIX / "coco annotations.json").read_text())
+    results = [{"image_id": a["image_id"], "category_id": 1, "score": 0.9,
+                "keypoints": [v if k % 3 != 2 else (0.9 if v > 0 else 0.0) for k, v in enumerate(a["keypoints"])]}
+               for a in ann["annotations"]]
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    frames, n_files, _ = coco17.read_recording(tmp_path / "results.json")
+    ref, _, _ = coco17.read_recording(FIX / "coco annotations.json")
+    # the same people; an image no entry names is an empty frame, as the annotation file's
+    with_people = [i for i, f in enumerate(ref) if f]
+    assert [i for i, f in enumerate(frames) if f] == [i - with_people[0] for i in with_people]
+    got, ok = _track(frames[:])
+    want, want_ok = _track(ref[with_people[0]:])
+    np.testing.assert_array_equal(ok, want_ok[:len(ok)])
+    np.testing.assert_allclose(got, want[:len(got)], atol=1e-12)
+
+
+def test_a_first_frame_after_1_is_warned_of(tmp_path, monkeypatch):
+    # a script that saves only frames with a detection: time 0 moved to the first saved frame
+    said: list[str] = []
+    monkeypatch.setattr(coco17, "warn", said.append)
+    clip = tmp_path / "clip"
+    clip.mkdir()
+    for k in range(15, 20):
+        (clip / f"frame_{k:04d}.json").write_text(json.dumps([_mm()]))
+    coco17.read_recording(clip)
+    assert len(said) == 1 and "first frame is number 15" in said[0] and "0-14" in said[0]
+    said.clear()
+    for k in (0, 1):  # counted from 0 or from 1: no warning
+        start = tmp_path / f"from{k}"
+        start.mkdir()
+        for j in range(k, k + 3):
+            (start / f"frame_{j:04d}.json").write_text(json.dumps([_mm()]))
+        coco17.read_recording(start)
+    assert said == []

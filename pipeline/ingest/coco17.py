@@ -99,6 +99,12 @@ def _by_number(where: str, numbered: list[tuple[int, list[np.ndarray]]], first: 
     numbers = [n for n, _ in numbered]
     first = min(numbers) if first is None else first
     last = max(numbers) if last is None else last
+    if first > 1:
+        # exports count from 0 or 1; a later first frame is what a script that saves only the
+        # frames with a detection leaves, and would shift every manifest time without a word
+        warn(f"{where}: its first frame is number {first}, so time 0 of start_s/end_s is that frame, "
+             f"not the video's frame 0; if frames without a person were not saved, add empty ones "
+             f"(an empty list of instances) for 0-{first - 1} or shift the manifest's times")
     frames: list[list[np.ndarray]] = [[] for _ in range(frame_count(where, last, first))]
     if numbers:
         warn_if_sparse(where, min(numbers), max(numbers), len(numbers))
@@ -122,6 +128,10 @@ def _clip(path: Path, doc) -> list[tuple[int, list[np.ndarray]]]:
     """``(frame number, people)`` of a file holding a whole clip."""
     if isinstance(doc, dict) and "images" in doc and "annotations" in doc:
         return _coco(path, doc)
+    if isinstance(doc, list) and doc and all(isinstance(f, dict) and "image_id" in f for f in doc):
+        # COCO keypoint results (YOLO-pose val(save_json=True), MMPose's CocoMetric): no image
+        # list, so an image without a detection is a frame number with no entry (an empty frame)
+        return _annotations(path, doc, None, visibility=False)
     if isinstance(doc, dict) and "instance_info" in doc:  # MMPose's demo with --save-predictions
         doc = doc["instance_info"]
     if not isinstance(doc, list) or not doc:
@@ -176,26 +186,37 @@ def _coco(path: Path, doc: dict) -> list[tuple[int, list[np.ndarray]]]:
     for key, val in (("images", images), ("annotations", anns)):
         if not isinstance(val, list):
             raise InputError(f"{path}: expected a list of {key}, got {_kind(val)}")
-    people: dict[int, list[np.ndarray]] = {}
+    ids: list[int] = []
     for i, im in enumerate(images):
         iid = im.get("id") if isinstance(im, dict) else None
         if not isinstance(iid, int) or isinstance(iid, bool):
             raise InputError(f"{path}: image {i}: expected an integer \"id\", got {iid!r}")
-        if iid in people:
+        if iid in ids:
             raise InputError(f"{path}: image {i}: expected distinct image ids, got {iid} twice")
-        people[iid] = []
+        ids.append(iid)
+    if not ids:
+        raise InputError(f"{path}: expected at least one image, got none")
+    return _annotations(path, anns, ids, visibility=True)
+
+
+def _annotations(path: Path, anns: list, ids: list[int] | None, *, visibility: bool) -> list[tuple[int, list[np.ndarray]]]:
+    """Each image's people from COCO keypoint entries (``image_id``, 17 x, y, v triples): the
+    annotation file's v is a visibility flag (0 missing), a results list's a confidence. With
+    ``ids`` (the file's images) an image_id must be one of them."""
+    people: dict[int, list[np.ndarray]] = {i: [] for i in ids or ()}
     for k, ann in enumerate(anns):
         iid = ann.get("image_id") if isinstance(ann, dict) else None
         where = f"{path}: annotation {k} (image_id {iid}):"
-        if iid not in people:
+        if ids is not None and iid not in people:
             raise InputError(f"{where} expected an image_id among the images, got {iid!r}")
+        if not isinstance(iid, int) or isinstance(iid, bool):
+            raise InputError(f"{where} expected an integer image_id, got {iid!r}")
         if "keypoints" not in ann:
             raise InputError(f"{where} expected \"keypoints\" (17 x, y, v), got none")
         kp = _numbers(where, "keypoints", ann["keypoints"], 1, 3 * COCO17_JOINTS).reshape(COCO17_JOINTS, 3)
-        kp[:, 2] = kp[:, 2] > 0
-        people[iid].append(to_coco18(kp))
-    if not people:
-        raise InputError(f"{path}: expected at least one image, got none")
+        if visibility:
+            kp[:, 2] = kp[:, 2] > 0
+        people.setdefault(iid, []).append(to_coco18(kp))
     return sorted(people.items())
 
 
