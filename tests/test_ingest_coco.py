@@ -123,7 +123,7 @@ def test_truncated_frame_file_skipped_when_asked(tmp_path):
     shutil.copytree(FIX / "yolo frames", clip)
     f = clip / "frame_000050.json"
     f.write_text(f.read_text()[:60])
-    with pytest.raises(InputError, match=r"frame_000050.json: expected COCO-17 keypoint JSON .*got invalid or truncated JSON"):
+    with pytest.raises(InputError, match=r"frame_000050.json:5: expected COCO-17 keypoint JSON .*got invalid or truncated JSON \(.* at column \d+\)"):
         coco17.read_recording(clip)
     frames, n, skipped = coco17.read_recording(clip, on_bad="skip")
     assert (len(frames), n, skipped) == (120, 119, 1) and frames[50] == []
@@ -131,7 +131,7 @@ def test_truncated_frame_file_skipped_when_asked(tmp_path):
     frames, n, skipped = coco17.read_recording(clip, on_bad="skip")
     assert (len(frames), skipped) == (120, 2) and frames[0] == [] and len(frames[45]) == 2
     (tmp_path / "whole.json").write_text((FIX / "yolo video.json").read_text()[:-5])
-    with pytest.raises(InputError, match=r"whole.json: expected COCO-17 .*truncated"):
+    with pytest.raises(InputError, match=r"whole.json:1: expected COCO-17 .*truncated JSON \(.* at column 79184\)"):
         coco17.read_recording(tmp_path / "whole.json", on_bad="skip")  # a whole clip is never skipped
 
 
@@ -155,7 +155,7 @@ KP51 = [v for i in range(17) for v in (10.0 + i, 20.0, 2)]
 @pytest.mark.parametrize(
     "doc, match",
     [
-        ('[{"frame_id": 0, "instances": [', r"x.json: expected COCO-17 keypoint JSON .*got invalid or truncated JSON"),
+        ('[{"frame_id": 0, "instances": [', r"x.json:1: expected COCO-17 keypoint JSON .*got invalid or truncated JSON"),
         ("", r"x.json: expected COCO-17 keypoint JSON .*got an empty file"),
         ("  \n", r"got an empty file"),
         ({}, r"x.json: expected COCO-17 keypoint JSON .*got an object with keys none"),

@@ -80,7 +80,7 @@ def _frame(tmp_path, text: str, name="x_000000000000_keypoints.json") -> Path:
 @pytest.mark.parametrize(
     "text, match",
     [
-        ('{"version": 1.3, "people": [{"pose_keypoints_2d": [1, 2', r"x_000000000000_keypoints.json: expected OpenPose JSON, got invalid or truncated JSON"),
+        ('{"version": 1.3, "people": [{"pose_keypoints_2d": [1, 2', r"x_000000000000_keypoints.json:1: expected OpenPose JSON, got invalid or truncated JSON"),
         ("", r"expected OpenPose JSON, got invalid or truncated JSON"),
         ('{"version": 1.3}', r'keypoints.json: expected an OpenPose frame with a "people" list'),
         ('{"people": [{"pose_keypoints_2d": [1, 2, 3]}]}', r"person 0: expected 75 \(BODY_25\) or 54 \(COCO-18\) numbers in pose_keypoints_2d, got 3"),
@@ -96,7 +96,7 @@ def test_truncated_frame_skipped_when_asked(tmp_path):
     good = json.dumps({"version": 1.3, "people": []})
     _frame(tmp_path, good)
     _frame(tmp_path, good[:-3], "x_000000000001_keypoints.json")
-    with pytest.raises(InputError, match=r"x_000000000001_keypoints.json: expected OpenPose JSON"):
+    with pytest.raises(InputError, match=r"x_000000000001_keypoints.json:1: expected OpenPose JSON"):
         openpose.read_recording(tmp_path / "clip")
     frames, n, skipped = openpose.read_recording(tmp_path / "clip", on_bad="skip")
     assert (len(frames), n, skipped) == (2, 2, 1)

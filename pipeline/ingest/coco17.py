@@ -15,7 +15,7 @@ import numpy as np
 from approach_rl.console import warn
 from approach_rl.errors import InputError
 
-from .pose import NECK, check_keypoints, frame_count, warn_if_sparse
+from .pose import NECK, bad_json, check_keypoints, frame_count, warn_if_sparse
 
 COCO17_JOINTS = 17
 L_SHOULDER, R_SHOULDER = 5, 6
@@ -120,8 +120,7 @@ def _load(path: Path):
     try:
         return json.loads(raw)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: expected {WHAT}, got invalid or truncated JSON "
-                         f"({getattr(exc, 'msg', exc)})") from None
+        raise InputError(bad_json(path, WHAT, exc)) from None
 
 
 def _clip(path: Path, doc) -> list[tuple[int, list[np.ndarray]]]:

@@ -11,7 +11,7 @@ from approach_rl.console import warn
 from approach_rl.errors import InputError
 
 from .config import COCO_JOINTS
-from .pose import check_keypoints, frame_count, warn_if_sparse
+from .pose import bad_json, check_keypoints, frame_count, warn_if_sparse
 
 BODY25_TO_COCO18 = np.array([0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18])
 """COCO-18 joint i is BODY_25 joint BODY25_TO_COCO18[i] (BODY_25 adds MidHip=8 and six foot points)."""
@@ -50,7 +50,7 @@ def read_frame(path: Path, on_bad: str = "error") -> list[np.ndarray] | None:
         with open(path, "rb") as f:
             doc = json.loads(f.read())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        msg = f"{path}: expected OpenPose JSON, got invalid or truncated JSON ({exc.msg if hasattr(exc, 'msg') else exc})"
+        msg = bad_json(path, "OpenPose JSON", exc)
         if on_bad == "skip":
             warn(msg + "; frame skipped")
             return None

@@ -6,6 +6,8 @@ normalise each frame for position (neck) and scale (torso length), fill short ga
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 from approach_rl.console import warn
 from approach_rl.errors import InputError
@@ -15,6 +17,15 @@ NECK, R_SHOULDER, L_SHOULDER, R_HIP, L_HIP = 1, 2, 5, 8, 11
 MAX_COORDINATE = 1e6
 """No camera image is a million pixels wide: a keypoint value beyond this (or not finite) is
 refused, since once normalised it would overflow the windows' float32."""
+
+
+def bad_json(path, what: str, exc: Exception) -> str:
+    """The one-line message for a pose file that is not JSON: its line and column where the
+    parser stopped (a clip file is thousands of lines; "Expecting value" alone did not say
+    where), else the decoding error."""
+    if isinstance(exc, json.JSONDecodeError):
+        return f"{path}:{exc.lineno}: expected {what}, got invalid or truncated JSON ({exc.msg} at column {exc.colno})"
+    return f"{path}: expected {what}, got invalid or truncated JSON ({exc})"
 
 
 def check_keypoints(where: str, values: np.ndarray) -> np.ndarray:
