@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from approach_rl import executors, runner, stages
 from approach_rl.cli._common import DEFAULT_PATHS, ConfigOpt, RawDir, friendly_errors
-from approach_rl.console import info
+from approach_rl.console import info, warn
 from approach_rl.errors import ConfigError
 from approach_rl.sweep import grid, run
 from approach_rl.sweep.variant import run_variant
@@ -75,6 +75,12 @@ def command(
     quick = quick if quick is not None else bool(opts.get("quick", False))
     config = config or (grid.spec_config(spec, opts["config"]) if "config" in opts else None)
     executor = executor or opts.get("executor", "local")
+    # a flag of the other executor would be dropped without a word
+    others = ([f for f, given in (("--address", address), ("--cpus-per-variant", cpus != 1), ("--device", device))
+               if given] if executor != "ray" else ["--workers"] if workers else [])
+    if others:
+        warn(f"{', '.join(others)}: {'Ray' if executor != 'ray' else 'local'}-only, ignored with --executor "
+             f"{executor}" + ("" if executor != "ray" else " (Ray runs cluster CPUs // --cpus-per-variant at a time)"))
     name = name or opts.get("name", grid.default_name(spec, list(dict.fromkeys([*axes, *(k for c in cases for k in c)]))))
     try:
         run.check(name, vs, storage, config, quick, until, raw_dir)  # before a worker starts: one line, at once

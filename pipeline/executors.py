@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from approach_rl.console import warn
 from approach_rl.errors import ApproachRLError, ConfigError
 
 KINDS = ("local", "ray", "inline")
@@ -176,10 +177,28 @@ class Ray:
             raise ApproachRLError(RAY_MISSING) from None
         self.ray = ray
         if not ray.is_initialized():
+            # "local": a new instance even where `ray start` left one running (ray.init() would
+            # join it, and then refuses num_cpus)
             kw: dict[str, Any] = {} if address else {"num_cpus": cores()}
-            ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False, **kw)
-        total = int(ray.cluster_resources().get("CPU", cores()))
+            try:
+                ray.init(address=address or "local", include_dashboard=False, log_to_driver=False,
+                         configure_logging=False, **kw)
+            except ConnectionError as exc:
+                raise ApproachRLError(
+                    f"--address {address}: no Ray cluster answered ({str(exc).splitlines()[0]}); start one "
+                    "with `ray start --head`, or leave --address out for a local instance") from None
+        have = ray.cluster_resources()
+        total = int(have.get("CPU", cores()))
+        for what, asked, flag in (("CPU", cpus, f"--cpus-per-variant {cpus}"), ("GPU", gpus, "--device cuda")):
+            if asked > have.get(what, 0):
+                # a task asking for more than the cluster has is never scheduled: the sweep
+                # would wait without a word (Ray's "infeasible" warning goes to its own log)
+                msg = (f"{flag}: each task asks for {asked:g} {what}(s) and the Ray "
+                       f"{'cluster' if address else 'instance on this machine'} has {have.get(what, 0):g}")
+                if not address:
+                    raise ConfigError(msg + f"; ask for at most {have.get(what, 0):g}, or join a larger "
+                                      "cluster with --address")
+                warn(msg + ": its tasks wait until the cluster grows (an autoscaler may add nodes)")
         self.slots = max(1, total // cpus)
         self.threads = cpus
         self.remote = ray.remote(num_cpus=cpus, num_gpus=gpus, max_retries=0)(fn)

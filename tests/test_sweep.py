@@ -486,3 +486,53 @@ def test_an_interrupted_run_all_ends_its_running_tasks(tmp_path):
     assert not (tmp_path / "done0").exists()
     assert not Path(f"/proc/{pid}").exists() or \
         Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] in ("Z", "X")
+
+
+class _FakeRay:
+    """Just what executors.Ray calls, so its checks run without starting Ray."""
+
+    def __init__(self, cpus: float, fail: Exception | None = None) -> None:
+        self.cpus, self.fail, self.inits = cpus, fail, []
+
+    def is_initialized(self) -> bool:
+        return False
+
+    def init(self, **kw) -> None:
+        self.inits.append(kw)
+        if self.fail is not None:
+            raise self.fail
+
+    def cluster_resources(self) -> dict:
+        return {"CPU": self.cpus}
+
+    def remote(self, **kw):
+        return lambda fn: fn
+
+
+def test_ray_refuses_a_task_larger_than_the_local_instance(monkeypatch):
+    # --cpus-per-variant 4 on 2 cores: the task was never scheduled and the sweep waited silently
+    fake = _FakeRay(2)
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    with pytest.raises(ConfigError, match=r"--cpus-per-variant 4: each task asks for 4 CPU\(s\) and the Ray "
+                       r"instance on this machine has 2; ask for at most 2"):
+        executors.Ray(run_variant, None, 4)
+    with pytest.raises(ConfigError, match=r"--device cuda: each task asks for 1 GPU\(s\) .* has 0"):
+        executors.Ray(run_variant, None, 1, gpus=1.0)
+    # a new local instance even where `ray start` left one running (joining it refused num_cpus)
+    assert fake.inits[0]["address"] == "local" and "num_cpus" in fake.inits[0]
+    assert executors.Ray(run_variant, None, 2).slots == 1
+
+
+def test_ray_on_a_cluster_warns_of_a_task_it_cannot_place_yet(monkeypatch):
+    said: list[str] = []
+    monkeypatch.setitem(sys.modules, "ray", _FakeRay(2))
+    monkeypatch.setattr(executors, "warn", said.append)
+    executors.Ray(run_variant, "10.0.0.1:6379", 4)  # an autoscaler may add nodes: not refused
+    assert len(said) == 1 and "its tasks wait until the cluster grows" in said[0]
+
+
+def test_ray_address_with_no_cluster_is_one_line(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", _FakeRay(2, ConnectionError("Could not find any running Ray instance.\nmore")))
+    with pytest.raises(ApproachRLError, match=r"^--address auto: no Ray cluster answered \(Could not find any "
+                       r"running Ray instance.\); start one with `ray start --head`"):
+        executors.Ray(run_variant, "auto", 1)

@@ -172,3 +172,13 @@ def test_an_unnamed_sweep_is_named_by_its_spec_file_or_its_keys(tmp_path):
     assert res.exit_code == 0, res.output
     assert (tmp_path / "reports" / "sweep" / "r2_form" / "summary.json").is_file()
     assert (tmp_path / "runs" / "r2_form").is_dir()
+
+
+def test_a_flag_of_the_other_executor_is_warned_of_not_dropped_silently(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    # a bad value stops the sweep at its up-front check, after the flags were read
+    r = cli.invoke(app, ["sweep", "--set", "sim.r2_form=nope", "--executor", "local",
+                         "--address", "10.0.0.1:6379", "--cpus-per-variant", "2"])
+    assert r.exit_code != 0 and "--address, --cpus-per-variant: Ray-only, ignored with --executor local" in r.stderr
+    r = cli.invoke(app, ["sweep", "--set", "sim.r2_form=nope", "--executor", "ray", "--workers", "3"])
+    assert "--workers: local-only, ignored with --executor ray" in r.stderr
