@@ -170,7 +170,9 @@ class Ray:
     ``auto`` or ``HOST:PORT`` joins a running cluster; ``None`` starts a local instance limited
     to this machine's CPUs."""
 
-    def __init__(self, fn: Callable[..., dict], address: str | None, cpus: int, gpus: float = 0.0) -> None:
+    def __init__(self, fn: Callable[..., dict], address: str | None, cpus: int, gpus: float = 0.0,
+                 asked_by: tuple[str, str] = ("--cpus-per-variant", "--device cuda")) -> None:
+        """``asked_by``: what set the CPUs and the GPU, as an error should name them."""
         try:
             import ray
         except ImportError:
@@ -189,7 +191,7 @@ class Ray:
                     "with `ray start --head`, or leave --address out for a local instance") from None
         have = ray.cluster_resources()
         total = int(have.get("CPU", cores()))
-        for what, asked, flag in (("CPU", cpus, f"--cpus-per-variant {cpus}"), ("GPU", gpus, "--device cuda")):
+        for what, asked, flag in (("CPU", cpus, f"{asked_by[0]} {cpus}"), ("GPU", gpus, asked_by[1])):
             if asked > have.get(what, 0):
                 # a task asking for more than the cluster has is never scheduled: the sweep
                 # would wait without a word (Ray's "infeasible" warning goes to its own log)
@@ -222,7 +224,8 @@ class Ray:
 
 def make(kind: str, fn: Callable[..., dict], *, workers: int = 0, tasks: int | None = None,
          address: str | None = None, cpus: int = 1, gpus: float = 0.0,
-         preload: tuple[str, ...] = ()) -> Inline | Local | Ray:
+         preload: tuple[str, ...] = (), asked_by: tuple[str, str] = ("--cpus-per-variant", "--device cuda"),
+         ) -> Inline | Local | Ray:
     """The executor named ``kind`` running ``fn``; ``workers`` 0 is one per core, and never more
     than there are ``tasks``. Local workers import ``preload`` as they start."""
     if kind == "local":
@@ -231,7 +234,7 @@ def make(kind: str, fn: Callable[..., dict], *, workers: int = 0, tasks: int | N
     if kind == "inline":
         return Inline(fn)
     if kind == "ray":
-        return Ray(fn, address, cpus, gpus)
+        return Ray(fn, address, cpus, gpus, asked_by)
     raise ConfigError(f"--executor: expected {', '.join(KINDS)}, got {kind!r}")
 
 

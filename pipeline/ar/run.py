@@ -210,7 +210,7 @@ def _grid(w: Windows, cfg: ArConfig, h5: Path, device: torch.device, bar: _Bar) 
     n = len(grid.pairs(cfg)) * cfg.folds
     ex = executors.make(cfg.grid_executor, grid.fold_task, workers=cfg.grid_workers, tasks=n,
                         address=cfg.grid_address or None, cpus=cpu_threads(cfg.cpu_threads),
-                        gpus=1.0 if device.type == "cuda" else 0.0)
+                        gpus=1.0 if device.type == "cuda" else 0.0, asked_by=("[ar] cpu_threads =", "--device cuda"))
     label = f"{w.modality} grid"
     bar.start(label, n)
     task = bar.tasks[label]
