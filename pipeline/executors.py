@@ -11,6 +11,8 @@ import concurrent.futures as cf
 import importlib
 import multiprocessing
 import os
+import re
+import socket
 from collections.abc import Callable, Iterator
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -182,6 +184,7 @@ class Ray:
             # "local": a new instance even where `ray start` left one running (ray.init() would
             # join it, and then refuses num_cpus)
             kw: dict[str, Any] = {} if address else {"num_cpus": cores()}
+            _check_reachable(address)
             try:
                 ray.init(address=address or "local", include_dashboard=False, log_to_driver=False,
                          configure_logging=False, **kw)
@@ -220,6 +223,25 @@ class Ray:
 
     def close(self, abort: bool = False) -> None:
         pass  # the caller's Ray session outlives the sweep (a notebook, a second sweep)
+
+
+REACH_TIMEOUT_S = 5.0
+"""How long a HOST:PORT address may take to accept a connection: Ray itself retries a head that
+does not answer for minutes, printing a warning every 30 s."""
+
+
+def _check_reachable(address: str | None) -> None:
+    """A ``HOST:PORT`` address that accepts no TCP connection is one line, at once."""
+    m = re.fullmatch(r"([\w.\-]+|\[[0-9a-fA-F:]+\]):(\d+)", address or "")
+    if m is None:  # None, "auto", "local", ray:// client addresses: Ray's own handling
+        return
+    host, port = m.group(1).strip("[]"), int(m.group(2))
+    try:
+        socket.create_connection((host, port), timeout=REACH_TIMEOUT_S).close()
+    except OSError as exc:
+        raise ApproachRLError(
+            f"--address {address}: nothing answered there within {REACH_TIMEOUT_S:g} s ({exc.strerror or exc}); "
+            "is it the head's address and port (`ray start --head --port`), and is the head running?") from None
 
 
 def make(kind: str, fn: Callable[..., dict], *, workers: int = 0, tasks: int | None = None,

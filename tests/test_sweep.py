@@ -536,3 +536,22 @@ def test_ray_address_with_no_cluster_is_one_line(monkeypatch):
     with pytest.raises(ApproachRLError, match=r"^--address auto: no Ray cluster answered \(Could not find any "
                        r"running Ray instance.\); start one with `ray start --head`"):
         executors.Ray(run_variant, "auto", 1)
+
+
+def test_ray_address_where_nothing_listens_is_one_line_at_once(monkeypatch):
+    # Ray retried a head that did not answer for minutes, a warning every 30 s
+    import socket
+
+    fake = _FakeRay(2)
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    with socket.socket() as s:  # a port that was free a moment ago: nothing listens on it
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(ApproachRLError, match=rf"^--address 127.0.0.1:{port}: nothing answered there within 5 s"):
+        executors.Ray(run_variant, f"127.0.0.1:{port}", 1)
+    assert fake.inits == []  # refused before Ray was asked
+    with socket.socket() as server:  # a head that listens passes the check
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        executors.Ray(run_variant, f"127.0.0.1:{server.getsockname()[1]}", 1)
+    assert fake.inits[0]["address"].startswith("127.0.0.1:")
