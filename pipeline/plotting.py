@@ -45,8 +45,12 @@ _LABEL_OFFSETS = ((4, 4), (4, -4), (-4, 4), (-4, -4), (0, 8), (0, -8), (10, 12),
 """Where a label may sit, in points from its point (right/left, above/below), tried in order."""
 
 
+MARKER_PX = 4.0
+"""Half the box a point's marker takes, in pixels: the figures' dots are 5-6 points across."""
+
+
 def label_points(ax: Any, points: list[tuple[float, float]], texts: list[str], *,
-                 colors: list[Any] | None = None, fontsize: float = 8, marker_px: float = 4.0) -> list[Any]:
+                 colors: list[Any] | None = None, fontsize: float = 8) -> list[Any]:
     """Annotate each point with its text where it overlaps no earlier label, no point's marker
     and stays inside the axes: the first free place of :data:`_LABEL_OFFSETS`, else the least
     covered one; the axes' legend, drawn first, counts as taken. Points that end alike (Bayes and the oracle, P2 beside them) get labels side
@@ -58,7 +62,8 @@ def label_points(ax: Any, points: list[tuple[float, float]], texts: list[str], *
     frame = ax.get_window_extent(renderer)
     px = ax.transData.transform(points) if points else []
     # boxes as rows (x0, y0, x1, y1): the markers, the legend, then each label placed
-    taken = [(x - marker_px, y - marker_px, x + marker_px, y + marker_px)
+    r = MARKER_PX
+    taken = [(x - r, y - r, x + r, y + r)
              for x, y in px if np.isfinite(x) and np.isfinite(y)]
     if ax.get_legend() is not None:
         taken.append(tuple(ax.get_legend().get_window_extent(renderer).extents))
@@ -71,9 +76,11 @@ def label_points(ax: Any, points: list[tuple[float, float]], texts: list[str], *
             h = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
             return (np.clip(w, 0, None) * np.clip(h, 0, None)).sum(axis=1)
         area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
-        return overlap(boxes, others) + 4 * (area - overlap(boxes, np.array([frame.extents])))
+        return overlap(boxes, others) + 4 * (area - overlap(boxes, frame_box))
 
+    frame_box = np.array([frame.extents])
     scale = fig.dpi / 72.0  # the offsets are in points, the boxes in pixels
+    offsets = np.array(_LABEL_OFFSETS, dtype=float)
     drawn = []
     for i, (xy, text) in enumerate(zip(points, texts, strict=True)):
         ann = ax.annotate(text, xy, xytext=_LABEL_OFFSETS[0], textcoords="offset points", fontsize=fontsize,
@@ -84,7 +91,6 @@ def label_points(ax: Any, points: list[tuple[float, float]], texts: list[str], *
         # measured once: each place is the same box moved and aligned to its side of the point
         size = ann.get_window_extent(renderer)
         (x, y), w, h = px[i], size.width, size.height
-        offsets = np.array(_LABEL_OFFSETS, dtype=float)
         x0 = x + offsets[:, 0] * scale - np.where(offsets[:, 0] < 0, w, 0.0)
         y0 = y + offsets[:, 1] * scale - np.where(offsets[:, 1] < 0, h, 0.0)
         boxes = np.stack([x0 - 1, y0 - 1, x0 + w + 1, y0 + h + 1], axis=1)  # a pixel apart

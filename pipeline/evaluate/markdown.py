@@ -36,6 +36,13 @@ def _digits(name: str) -> int:
     return 1 if name.endswith("_pct") else 2 if name.endswith("_m") else 3
 
 
+def with_interval(value: Any, lo: Any, hi: Any, digits: int, blank: str = "") -> str:
+    """``value [lo, hi]``, or the value alone where it has no interval (``blank`` where it is
+    missing)."""
+    text, low = number(value, digits), number(lo, digits)
+    return f"{text} [{low}, {number(hi, digits)}]" if text and low else (text or blank)
+
+
 def md_table(df: pd.DataFrame, *, digits: int | None = None) -> str:
     """A pipe table; ``x``, ``x_lo``, ``x_hi`` become one cell ``x [lo, hi]``. Decimals follow
     each column's unit (``_pct`` rates by :func:`rate_digits`), or each row's where the table
@@ -63,9 +70,7 @@ def md_table(df: pd.DataFrame, *, digits: int | None = None) -> str:
                 d = max(rate_digits(row[c], d), *(rate_digits(row.get(f"{c}{b}"), d) for b in ("_lo", "_hi")))
             text = number(row[c], d)
             if f"{c}_lo" in cols and text:
-                lo, hi = number(row[f"{c}_lo"], d), number(row[f"{c}_hi"], d)
-                if lo:
-                    text += f" [{lo}, {hi}]"
+                text = with_interval(row[c], row[f"{c}_lo"], row[f"{c}_hi"], d)
                 if f"{c}_seeds_lo" in cols and number(row[f"{c}_seeds_lo"], d):
                     text += f" (seeds [{number(row[f'{c}_seeds_lo'], d)}, {number(row[f'{c}_seeds_hi'], d)}])"
             if c.startswith("diff_") and text and not text.startswith("-"):

@@ -16,7 +16,7 @@ from approach_rl import __version__, atomic, stages
 from approach_rl.config import to_dict
 from approach_rl.evaluate import figures, paper, tables
 from approach_rl.evaluate.config import EvaluateConfig
-from approach_rl.evaluate.markdown import md_table, number, percent
+from approach_rl.evaluate.markdown import md_table, number, percent, with_interval
 from approach_rl.evaluate.schema import BASELINES, LOOKUP_BAND_M
 from approach_rl.evaluate.stage import (
     episodes_csv,
@@ -341,10 +341,7 @@ def _torch_version() -> str:
 
 def _ci(head: dict, key: str, digits: int = 3) -> str:
     """A headline figure with its interval (``key_lo`` / ``key_hi``) where it has one."""
-    lo, hi = head.get(f"{key}_lo"), head.get(f"{key}_hi")
-    if lo is None or hi is None or not (math.isfinite(lo) and math.isfinite(hi)):
-        return _fmt(head.get(key), digits)
-    return f"{_fmt(head.get(key), digits)} [{_fmt(lo, digits)}, {_fmt(hi, digits)}]"
+    return with_interval(head.get(key), head.get(f"{key}_lo"), head.get(f"{key}_hi"), digits, blank="n/a")
 
 
 def _other_stages(paths: Paths, cfg: EvaluateConfig) -> list[str]:

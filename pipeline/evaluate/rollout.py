@@ -79,11 +79,11 @@ def play(cfg: EvaluateConfig, *, world: Any, p1: Any, p2: Any) -> Rollout:
         predicted = np.full(n, None, dtype=object)
         predicted[handed] = np.asarray(ACTIVITIES, dtype=object)[states.obs[:, 6:].argmax(axis=1)]
         frame["handover_predicted"] = predicted
+        batch_draws = {k: v[done + handed] for k, v in draws.items()}
         for method in last_step_methods(len(w.last_steps)):
             if method.startswith("Lookup"):  # fitted on every batch's hand-overs: filled in below
                 continue
-            actions = _last_step_actions(method, states, w, p2, cfg,
-                                         {k: v[done + handed] for k, v in draws.items()})
+            actions = _last_step_actions(method, states, w, p2, cfg, batch_draws)
             res = apply_last_step(states, actions, world=w)
             cols = {"action": actions, "end_reason": reasons[res["end_code"]],
                     "success": res["success"], "distance_m": res["distance"],

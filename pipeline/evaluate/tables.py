@@ -326,6 +326,10 @@ def headline(df: pd.DataFrame, level: float = 0.95,
     train = (p1_training or {}).get("success_rate")
     ok = final_success(df)  # P2's gain over P1 on each episode P1+P2 ended in success
     closer, *closer_ci = stats.mean_ci(df["p1_distance_m"].to_numpy(float)[ok] - final_distance(df)[ok], level)
+    handed = df[p1_ok]
+    # each share and its interval over the hand-overs (the rules as fitted on them, held fixed)
+    shares = {key: (_share(r, *triple), _share_interval(handed, *triple, level))
+              for key, triple in _shares(best).items()}
     head = {
         "episodes": len(df),
         "p1_success_rate_pct": float(t3["p1_success_rate_pct"]),
@@ -352,13 +356,12 @@ def headline(df: pd.DataFrame, level: float = 0.95,
         "lookup_distance_mean_reward": float(r.get("Lookup+d", np.nan)),
         "bayes_mean_reward": float(r["Bayes"]),
         "oracle_mean_reward": float(r["Oracle"]),
-        **{key: _share(r, *triple) for key, triple in _shares(best).items()},
+        **{key: value for key, (value, _) in shares.items()},
         "handovers": int(p1_ok.sum()),
         "p2_closer_m_lo": closer_ci[0], "p2_closer_m_hi": closer_ci[1],
     }
-    # each share's interval over the hand-overs (the rules as fitted on them, held fixed)
-    for key, (method, low, high) in _shares(best).items():
-        head[f"{key}_lo"], head[f"{key}_hi"] = _share_interval(df[p1_ok], method, low, high, level)
+    for key, (_, (lo, hi)) in shares.items():
+        head[f"{key}_lo"], head[f"{key}_hi"] = lo, hi
     return head
 
 
