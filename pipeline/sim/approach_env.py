@@ -89,7 +89,7 @@ class WorldEnv(gym.Env):
             raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.world = project.build_world(config, user_model, predictions, project_dir)
         self.render_mode = render_mode
-        self.observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
+        self.observation_space = gym.spaces.Box(*core.obs_bounds(self.world.cfg), dtype=np.float32)
         self._episodes = rng.EpisodeStream()
 
 

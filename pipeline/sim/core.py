@@ -101,14 +101,6 @@ class World:
             cos_behind=float(np.cos(np.deg2rad(cfg.behind_limit_deg))),
         )
 
-    @property
-    def obs_high(self) -> np.ndarray:
-        return obs_bounds(self.cfg)[1]
-
-    @property
-    def obs_low(self) -> np.ndarray:
-        return obs_bounds(self.cfg)[0]
-
     # -- the user's reaction and the stopping rule, shared with the last step and the oracle --
     def a_scale(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Whether the wearable is in use at distance ``d``, and the factor A(t) multiplies the

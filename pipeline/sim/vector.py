@@ -94,7 +94,7 @@ class _Base(VectorEnv):
         self.world = project.build_world(config, user_model, predictions, project_dir)
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
-        self.single_observation_space = gym.spaces.Box(self.world.obs_low, self.world.obs_high, dtype=np.float32)
+        self.single_observation_space = gym.spaces.Box(*core.obs_bounds(self.world.cfg), dtype=np.float32)
         # from the world: its config may be the project's file, not the one passed in
         self.single_action_space = gym.spaces.Discrete(self._n_actions())
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -142,7 +142,8 @@ class _Base(VectorEnv):
         if not self._keep_activity:
             self._activity = None
 
-    def _check_actions(self, actions: Any, k: int) -> np.ndarray:
+    def _check_actions(self, actions: Any) -> np.ndarray:
+        k = int(self.single_action_space.n)
         return core.checked_actions(actions, self.num_envs, k, lambda got: (
             f"actions: expected {self.num_envs} integers in 0..{k - 1} ({self._action_names()}), got {got!r}"))
 
@@ -194,8 +195,8 @@ class ApproachVectorEnv(_Base):
         max_episode_steps: int | None = None, render_mode=None,
     ) -> None:
         from_project = config is None and project_dir is not None
-        if from_project:
-            config = project.sim_config(project_dir)
+        if from_project:  # read here once: build_world then takes it as given
+            config = project.sim_config(project_dir) or SimConfig()
         if max_episode_steps is not None:
             if config is None:
                 config = SimConfig(max_steps=int(max_episode_steps))
@@ -220,27 +221,30 @@ class ApproachVectorEnv(_Base):
         # rows it has, so the rows whose started episode was used are started again together,
         # only when one of them ends again (20-45% more steps/s at 8-64 envs, where a step ends
         # a few episodes; none at 4,096, where it ends some 175)
-        self._ahead: tuple[core.Batch, np.ndarray] | None = None
+        self._ahead: tuple[core.Batch, np.ndarray, np.ndarray, np.ndarray] | None = None
+        """The started-ahead episodes: batch, first observations, A(0), disengagement(0)."""
         self._stale = np.zeros(0, dtype=bool)
+        self._first: tuple[np.ndarray, np.ndarray] | None = None
+        """A(0) and disengagement(0) of the episodes now running: their reset info."""
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         keys = self._reset_keys(seed, options)
         self._batch, obs, a, dis = core.start(self.world, keys, self._fixed())
+        self._first = (a.copy(), dis.copy())
         self._release_activity()
-        b = self._batch
         n = self.num_envs
         self._stale = np.ones(n, dtype=bool)
         self._start_ahead()
-        return obs, _masked(_reset_info(b, a, dis), n)
+        return obs, _masked(self.reset_info(np.arange(n)), n)
 
     def reset_info(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         """The reset info (without masks) of the episodes now running in ``rows``, as their
         reset gave it or, for an auto-reset's, as a single env's ``reset()`` would have: the
         step info of an ended row describes the episode that ended (the module docstring), so
         SB3's ``reset_infos`` read the new one's here. Valid before their first step."""
-        b = self._batch.take(np.asarray(rows, dtype=np.int64))
-        _, a, dis = core.observe(self.world, b)  # the draws are hashes of (key, step): the same
-        return _reset_info(b, a, dis)
+        rows = np.asarray(rows, dtype=np.int64)
+        b, (a, dis) = self._batch, self._first
+        return _reset_info(b.activity[rows], b.d[rows], a[rows], dis[rows])
 
     def _action_names(self) -> str:
         return ", ".join(self.world.cfg.actions)
@@ -252,19 +256,20 @@ class ApproachVectorEnv(_Base):
         """Start the next episode of every env whose started-ahead episode was used."""
         idx = np.flatnonzero(self._stale)
         keys = rng.episode_keys(self._base[idx], self._episode[idx] + np.uint64(1))
-        nb, nobs, _, _ = core.start(self.world, keys, self._fixed(idx))
+        started = core.start(self.world, keys, self._fixed(idx))
         if idx.size == self.num_envs:  # a reset: every env's
-            self._ahead = (nb, nobs)
+            self._ahead = started
         else:
-            self._ahead[0].put(idx, nb)
-            self._ahead[1][idx] = nobs
+            self._ahead[0].put(idx, started[0])
+            for held, new in zip(self._ahead[1:], started[1:], strict=True):
+                held[idx] = new
         self._stale[idx] = False
 
     def step(self, actions):
         b = self._batch
         if b is None:
             raise RuntimeError("call reset() before step()")
-        actions = self._check_actions(actions, self._n_actions())
+        actions = self._check_actions(actions)
         self.final_state = None
         obs, reward, code, a, dis = core.step(self.world, b, actions)
         done = code != 0
@@ -289,19 +294,21 @@ class ApproachVectorEnv(_Base):
             self.final_state.put(idx, HandoverStates.from_batch(b, idx, final))
             if self._stale[idx].any():
                 self._start_ahead()
-            ahead, ahead_obs = self._ahead
+            ahead, ahead_obs, ahead_a, ahead_dis = self._ahead
             self._episode[idx] += np.uint64(1)
             self._stale[idx] = True
             b.put(idx, ahead.take(idx))
             obs[idx] = ahead_obs[idx]
+            self._first[0][idx], self._first[1][idx] = ahead_a[idx], ahead_dis[idx]
         truncated = code == core.TIMEOUT
         return obs, reward, done & ~truncated, truncated, info
 
 
-def _reset_info(b: core.Batch, a: np.ndarray, dis: np.ndarray) -> dict[str, np.ndarray]:
-    n = len(b)
-    return {"end_reason": np.full(n, "", dtype=object), "activity": b.activity.copy(),
-            "activity_name": _NAMES[b.activity], "distance": b.d.copy(), "A": a,
+def _reset_info(activity: np.ndarray, d: np.ndarray, a: np.ndarray, dis: np.ndarray) -> dict[str, np.ndarray]:
+    """The reset info of new episodes (copies, as fancy indexing gives them)."""
+    n = len(activity)
+    return {"end_reason": np.full(n, "", dtype=object), "activity": activity,
+            "activity_name": _NAMES[activity], "distance": d, "A": a,
             "disengagement": dis, "steps": np.zeros(n, dtype=np.int64)}
 
 
@@ -363,14 +370,15 @@ class LastStepVectorEnv(_Base):
     def reset_info(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         """The reset info (without masks) of the hand-overs now waiting in ``rows``: every step
         starts new ones, so SB3's ``reset_infos`` read them here after each step."""
-        st = self._states.take(np.asarray(rows, dtype=np.int64))
-        return {"end_reason": np.full(len(st), "", dtype=object), "activity": st.activity.copy(),
-                "activity_name": _NAMES[st.activity], "distance": st.distance}
+        rows = np.asarray(rows, dtype=np.int64)
+        act = self._states.activity[rows]  # the two fields it shows, not a copy of every one
+        return {"end_reason": np.full(len(rows), "", dtype=object), "activity": act,
+                "activity_name": _NAMES[act], "distance": core.distance(self._states.x[rows], self._states.y[rows])}
 
     def step(self, actions):
         if self._states is None:
             raise RuntimeError("call reset() before step()")
-        actions = self._check_actions(actions, self._n_actions())
+        actions = self._check_actions(actions)
         out = apply_last_step(self._states, actions, world=self.world)
         act = self._states.activity
         n = self.num_envs
