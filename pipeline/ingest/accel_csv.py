@@ -43,9 +43,9 @@ def read_csv(path: Path, time_unit: str, rate_hz: float | None, accel_unit: str)
     """Read one CSV; ``time_unit`` when it has a time column, else ``rate_hz`` (see manifest._options)."""
     path = Path(path)
     header, sep, names = _header(path)
-    cols = [_column(path, header, names, axis, AXIS_NAMES[axis]) for axis in "xyz"]
+    cols = [_column(path, header, names, axis) for axis in "xyz"]
     # with rate_hz the samples are taken as evenly spaced at that rate, and a time column is ignored
-    tcol = _column(path, header, names, "time", TIME_NAMES) if rate_hz is None else None
+    tcol = _column(path, header, names, "time") if rate_hz is None else None
     use = ([tcol] if tcol is not None else []) + cols
     data, lines = _rows(path, sep, len(names), use, header)
     xyz = data[:, -3:] / (STANDARD_GRAVITY if accel_unit == "m/s^2" else 1.0)
@@ -73,6 +73,11 @@ def _plain(name: str) -> str:
     return re.sub(r"[\s_.\-]+", "", re.sub(r"\s*[(\[][^)\]]*[)\]]\s*$", "", name.strip().lower()))
 
 
+NAMES = {"time": TIME_NAMES, **AXIS_NAMES}
+_PLAIN = {what: frozenset(map(_plain, names)) for what, names in NAMES.items()}
+"""Each column's accepted names as :func:`_plain` leaves them: built once, not per header line."""
+
+
 def _header(path: Path) -> tuple[int, str, list[str]]:
     """The header's line number, the separator it uses (phone apps write ',', ';' or tabs)
     and its column names: line 1, or the first line within :data:`HEADER_SEARCH_LINES` that
@@ -81,20 +86,21 @@ def _header(path: Path) -> tuple[int, str, list[str]]:
         head = list(itertools.islice(f, HEADER_SEARCH_LINES))
     if not head or not head[0].strip():
         raise InputError(f"{path}:1: expected a header row naming the columns x, y, z, got an empty file")
-    parsed = []
-    for line in head:
+    first = None
+    for lineno, line in enumerate(head, start=1):
         sep = next((c for c in ",;\t" if c in line), ",")
         names = [c.strip() for c in next(csv.reader([line], delimiter=sep, skipinitialspace=True), [])]
-        parsed.append((sep, names))
+        first = first or (sep, names)
         plain = {_plain(n) for n in names}
-        if all(plain & {_plain(a) for a in AXIS_NAMES[axis]} for axis in "xyz"):
-            return len(parsed), sep, names
-    return 1, *parsed[0]  # no line names them: line 1's names go into the error
+        if all(plain & _PLAIN[axis] for axis in "xyz"):
+            return lineno, sep, names
+    return 1, *first  # no line names them: line 1's names go into the error
 
 
-def _column(path: Path, header: int, names: list[str], what: str, accepted: tuple[str, ...]) -> int:
-    wanted = {_plain(a) for a in accepted}
-    found = [i for i, n in enumerate(names) if _plain(n) in wanted]
+def _column(path: Path, header: int, names: list[str], what: str) -> int:
+    """The index of the one column the header names ``what`` ("time", "x", "y" or "z")."""
+    accepted = NAMES[what]
+    found = [i for i, n in enumerate(names) if _plain(n) in _PLAIN[what]]
     if len(found) > 1:
         raise InputError(f"{path}:{header}: expected one {what} column, got {len(found)}: "
                          f"{', '.join(names[i] for i in found)}")
@@ -108,7 +114,7 @@ def _column(path: Path, header: int, names: list[str], what: str, accepted: tupl
     return found[0]
 
 
-def _rows(path: Path, sep: str, width: int, use: list[int], header: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def _rows(path: Path, sep: str, width: int, use: list[int], header: int) -> tuple[np.ndarray, np.ndarray]:
     """The used columns as float64 and each row's file line. Fast parse first; when it fails (or
     leaves a blank), the slow scan finds the first bad line to name it. Blank lines are skipped."""
     import pandas as pd  # here, not at the top: a 0.25 s import that only reading a CSV needs, not every command

@@ -130,7 +130,7 @@ def _clip(path: Path, doc) -> list[tuple[int, list[np.ndarray]]]:
     if isinstance(doc, list) and doc and all(isinstance(f, dict) and "image_id" in f for f in doc):
         # COCO keypoint results (YOLO-pose val(save_json=True), MMPose's CocoMetric): no image
         # list, so an image without a detection is a frame number with no entry (an empty frame)
-        return _annotations(path, doc, None, visibility=False)
+        return _annotations(path, doc, None)
     if isinstance(doc, dict) and "instance_info" in doc:  # MMPose's demo with --save-predictions
         doc = doc["instance_info"]
     if not isinstance(doc, list) or not doc:
@@ -185,23 +185,24 @@ def _coco(path: Path, doc: dict) -> list[tuple[int, list[np.ndarray]]]:
     for key, val in (("images", images), ("annotations", anns)):
         if not isinstance(val, list):
             raise InputError(f"{path}: expected a list of {key}, got {_kind(val)}")
-    ids: list[int] = []
+    ids: dict[int, None] = {}  # ordered, and a lookup per image, not a scan
     for i, im in enumerate(images):
         iid = im.get("id") if isinstance(im, dict) else None
         if not isinstance(iid, int) or isinstance(iid, bool):
             raise InputError(f"{path}: image {i}: expected an integer \"id\", got {iid!r}")
         if iid in ids:
             raise InputError(f"{path}: image {i}: expected distinct image ids, got {iid} twice")
-        ids.append(iid)
+        ids[iid] = None
     if not ids:
         raise InputError(f"{path}: expected at least one image, got none")
-    return _annotations(path, anns, ids, visibility=True)
+    return _annotations(path, anns, list(ids))
 
 
-def _annotations(path: Path, anns: list, ids: list[int] | None, *, visibility: bool) -> list[tuple[int, list[np.ndarray]]]:
+def _annotations(path: Path, anns: list, ids: list[int] | None) -> list[tuple[int, list[np.ndarray]]]:
     """Each image's people from COCO keypoint entries (``image_id``, 17 x, y, v triples): the
     annotation file's v is a visibility flag (0 missing), a results list's a confidence. With
-    ``ids`` (the file's images) an image_id must be one of them."""
+    ``ids`` (an annotation file's images) an image_id must be one of them; without, it is a
+    results list."""
     people: dict[int, list[np.ndarray]] = {i: [] for i in ids or ()}
     for k, ann in enumerate(anns):
         iid = ann.get("image_id") if isinstance(ann, dict) else None
@@ -213,7 +214,7 @@ def _annotations(path: Path, anns: list, ids: list[int] | None, *, visibility: b
         if "keypoints" not in ann:
             raise InputError(f"{where} expected \"keypoints\" (17 x, y, v), got none")
         kp = _numbers(where, "keypoints", ann["keypoints"], 1, 3 * COCO17_JOINTS).reshape(COCO17_JOINTS, 3)
-        if visibility:
+        if ids is not None:  # an annotation file: v is visibility
             kp[:, 2] = kp[:, 2] > 0
         people.setdefault(iid, []).append(to_coco18(kp))
     return sorted(people.items())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,12 +34,13 @@ def acc_file(recording: Path) -> Path:
 def read_acc(path: Path) -> Accelerometer:
     """Read and validate one ``ACC.csv``, resampled to 32 Hz."""
     path = Path(path)
-    with open(path, "rb") as f:
-        if f.read(4) == b"PK\x03\x04":  # E4 Connect downloads each session as a zip archive
+    with open(path, "rb") as raw:
+        if raw.read(4) == b"PK\x03\x04":  # E4 Connect downloads each session as a zip archive
             raise InputError(f"{path}: expected an E4 export folder or its ACC.csv, got a zip archive: "
                              "extract it and point the manifest's recording at the folder")
-    with open(path, encoding="utf-8-sig", newline="") as f:
-        head = [f.readline(), f.readline()]
+        raw.seek(0)
+        with io.TextIOWrapper(raw, encoding="utf-8-sig", newline="") as f:
+            head = [f.readline(), f.readline()]
     if not head[0].strip():
         raise InputError(f"{path}:1: expected the E4 header row (session start time), got an empty file")
     start = _header_row(path, 1, head[0], "session start time (unix s)")

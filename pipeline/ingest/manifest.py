@@ -165,7 +165,7 @@ def _row(path, lineno, row, opts, raw_root, lookup, activities, default_fps) -> 
     elif fmt == "coco17":
         if not target.exists():
             raise InputError(f"{where}: expected a COCO-17 keypoint JSON file or a folder of per-frame JSON "
-                             f"files (format coco17), got {_instead(target, rec, want='either')}")
+                             f"files (format coco17), got {_instead(target, rec)}")
     elif not target.is_dir():
         raise InputError(f"{where}: expected an OpenPose --write_json folder, got {_instead(target, rec)}")
     return Segment(lineno, rec, modality, participant, lookup[activity.lower()], start_s, end_s, rate,
@@ -174,7 +174,7 @@ def _row(path, lineno, row, opts, raw_root, lookup, activities, default_fps) -> 
 
 def _instead(target: Path, rec: str, want: str = "folder") -> str:
     """What stands at a row's ``recording`` path instead of what the row needs (``want``: a
-    folder, a file, either), with the likely slip: Windows separators, a near-miss name, a
+    folder or a file), with the likely slip: Windows separators, a near-miss name, a
     file where a folder was due or a folder where a file was, ACC.csv's case."""
     if not target.exists():
         if "\\" in rec:
