@@ -81,7 +81,8 @@ def command(
     if others:
         warn(f"{', '.join(others)}: {'Ray' if executor != 'ray' else 'local'}-only, ignored with --executor "
              f"{executor}" + ("" if executor != "ray" else " (Ray runs cluster CPUs // --cpus-per-variant at a time)"))
-    name = name or opts.get("name", grid.default_name(spec, list(dict.fromkeys([*axes, *(k for c in cases for k in c)]))))
+    swept = list(dict.fromkeys(k for v in vs for k in v.overrides))
+    name = name or (opts["name"] if "name" in opts else grid.default_name(spec, swept))
     try:
         run.check(name, vs, storage, config, quick, until, raw_dir)  # before a worker starts: one line, at once
         ex = executors.make(executor, run_variant, workers=workers or opts.get("workers") or 0, tasks=len(vs),
@@ -93,7 +94,7 @@ def command(
             raise ConfigError(from_spec[given] + str(exc)[len(given):]) from None
         raise
     res = run.run_sweep(name, vs, ex, root=storage, config_file=config,
-                        quick=quick, until=until, raw_dir=raw_dir, swept=list(dict.fromkeys(k for v in vs for k in v.overrides)))
+                        quick=quick, until=until, raw_dir=raw_dir, swept=swept)
     info(f"sweep {res.name}: {len(res.results) - len(res.failed)} of {len(res.results)} variants "
          f"finished in {res.seconds:.1f} s; summary in {res.summary_files[0].parent}")
     if res.failed:

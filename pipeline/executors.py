@@ -167,13 +167,17 @@ def _result(f: cf.Future) -> dict:
         return {"id": None, "error": f"worker died: {type(exc).__name__}: {exc}"}
 
 
+ASKED_BY = ("--cpus-per-variant", "--device cuda")
+"""What sets a Ray task's CPUs and GPU, as its errors name them (the sweep's flags by default)."""
+
+
 class Ray:
     """Each variant a Ray task asking for ``cpus`` CPUs (and ``gpus`` GPUs). ``address``:
     ``auto`` or ``HOST:PORT`` joins a running cluster; ``None`` starts a local instance limited
     to this machine's CPUs."""
 
     def __init__(self, fn: Callable[..., dict], address: str | None, cpus: int, gpus: float = 0.0,
-                 asked_by: tuple[str, str] = ("--cpus-per-variant", "--device cuda")) -> None:
+                 asked_by: tuple[str, str] = ASKED_BY) -> None:
         """``asked_by``: what set the CPUs and the GPU, as an error should name them."""
         try:
             import ray
@@ -246,7 +250,7 @@ def _check_reachable(address: str | None) -> None:
 
 def make(kind: str, fn: Callable[..., dict], *, workers: int = 0, tasks: int | None = None,
          address: str | None = None, cpus: int = 1, gpus: float = 0.0,
-         preload: tuple[str, ...] = (), asked_by: tuple[str, str] = ("--cpus-per-variant", "--device cuda"),
+         preload: tuple[str, ...] = (), asked_by: tuple[str, str] = ASKED_BY,
          ) -> Inline | Local | Ray:
     """The executor named ``kind`` running ``fn``; ``workers`` 0 is one per core, and never more
     than there are ``tasks``. Local workers import ``preload`` as they start."""

@@ -184,7 +184,7 @@ def check_recording_distances(cfg: Settings, paths: Paths) -> None:
     sim = cfg.sim
     if off := [d for d in DEMO_DISTANCES_M if not derive.near_a_recording(d, sim)]:
         # blame the one of the two that no longer holds the demo's near recording
-        key = "near_recording_m" if not derive.near_a_recording(DEMO_DISTANCES_M[0], sim) else "far_recording_m"
+        key = "near_recording_m" if DEMO_DISTANCES_M[0] in off else "far_recording_m"
         raise config.bad(f"sim.{key}", getattr(sim, key),
                          f"{' and '.join(f'{d:g}' for d in DEMO_DISTANCES_M)} m to hold the demo's "
                          f"recordings: with near_recording_m = {sim.near_recording_m:g} and far_recording_m = "

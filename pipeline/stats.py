@@ -69,8 +69,10 @@ def wilson(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:
             1.0 if successes >= n else min(1.0, centre + half))
 
 
-def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
-    """Mean and its Student t interval (``nan`` bounds with fewer than two finite values)."""
+def mean_ci(values: np.ndarray, level: float = 0.95, *, rate: bool = False) -> tuple[float, float, float]:
+    """Mean and its Student t interval (``nan`` bounds with fewer than two finite values);
+    ``rate``: the values are rates in %, and the interval is held to 0-100
+    (:func:`clip_rate_interval`)."""
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
     if x.size == 0:
@@ -79,6 +81,8 @@ def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, floa
     if x.size < 2:
         return mean, math.nan, math.nan
     half = t_quantile(level, x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
+    if rate:
+        return mean, *clip_rate_interval(mean, mean - half, mean + half)
     return mean, mean - half, mean + half
 
 

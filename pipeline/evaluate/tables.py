@@ -91,9 +91,7 @@ def metric_cells(metric: Metric, df: pd.DataFrame, level: float) -> dict[str, fl
         cells = {metric.name: mean, f"{metric.name}_lo": lo, f"{metric.name}_hi": hi}
     if "seed" in df.columns and df["seed"].nunique() > 1:
         per_seed = [_point(metric, g)[0] for _, g in df.groupby("seed", sort=True)]
-        smean, slo, shi = stats.mean_ci(np.asarray(per_seed), level)
-        if metric.kind == "rate":
-            slo, shi = stats.clip_rate_interval(smean, slo, shi)
+        _, slo, shi = stats.mean_ci(np.asarray(per_seed), level, rate=metric.kind == "rate")
         cells[f"{metric.name}_seeds_lo"], cells[f"{metric.name}_seeds_hi"] = slo, shi
     return cells
 

@@ -10,7 +10,7 @@ from typing import Any
 
 from approach_rl import plotting
 from approach_rl.evaluate import paper
-from approach_rl.stats import clip_rate_interval, mean_ci
+from approach_rl.stats import mean_ci
 
 EFFECTS = (("p1_success_rate_pct", "P1 success (%)"), ("p1p2_success_rate_pct", "P1+P2 success (%)"),
            ("impact_pct", "Impact (%)"), ("p2_share_lookup_to_bayes", "P2 share, lookup to Bayes"))
@@ -71,9 +71,7 @@ def effects(per_seed: list[dict[str, Any]], swept: list[str], target: Path) -> P
             ax = axes[i][j]
             for x, v in enumerate(values):
                 ys = [r[metric] for r in ok if r[key] == v and r.get(metric) is not None]
-                mean, lo, hi = mean_ci(ys)
-                if metric.endswith("_pct"):  # a rate's bar stays in 0-100, as the summary's
-                    lo, hi = clip_rate_interval(mean, lo, hi)
+                mean, lo, hi = mean_ci(ys, rate=metric.endswith("_pct"))  # 0-100, as the summary's
                 if ys:
                     ax.scatter([x] * len(ys), ys, s=8, color="lightgrey", zorder=1)
                     err = [[mean - lo], [hi - mean]] if lo == lo else None  # nan: one value

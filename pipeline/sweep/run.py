@@ -20,8 +20,6 @@ from .grid import NAME, SEED_KEYS, Variant, tables
 from .store import Store
 from .variant import CONFIG, LOG, variant_paths
 
-"""What a sweep may be called: one folder name, never a path."""
-
 STORE = "_store"
 FOLDER_HASHES = "folder-hashes.json"
 """The store's memo of folder hashes (the raw data's), by the signature of every file's name and

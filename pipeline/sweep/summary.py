@@ -15,7 +15,7 @@ from approach_rl import atomic
 from approach_rl.evaluate.markdown import rate_digits
 from approach_rl.evaluate.stage import headline_json, tables_dir
 from approach_rl.paths import Paths
-from approach_rl.stats import clip_rate_interval, mean_ci
+from approach_rl.stats import mean_ci
 
 HEADLINE = ("p1_success_rate_pct", "p1_training_success_rate_pct", "p1p2_success_rate_pct",
             "impact_pct", "p2_closer_m", "p2_share_best_constant_to_oracle",
@@ -71,9 +71,7 @@ def rows(planned: list, results: dict[str, dict[str, Any]], swept: list[str],
                                    * bool(unevaluated)) or "ok"}
         for m in METRICS:
             values = [x[m] if x[m] is not None else math.nan for x in members]
-            mean, lo, hi = mean_ci(values)
-            if m.endswith("_pct"):
-                lo, hi = clip_rate_interval(mean, lo, hi)
+            mean, lo, hi = mean_ci(values, rate=m.endswith("_pct"))
             row |= {m: _clean(mean), f"{m}_lo": _clean(lo), f"{m}_hi": _clean(hi),
                     f"{m}_n": sum(math.isfinite(v) for v in values)}
         agg.append(row)
@@ -140,8 +138,7 @@ SHOWN = (("P1 %", "p1_success_rate_pct", 1), ("P1+P2 %", "p1p2_success_rate_pct"
 
 
 def markdown(name: str, swept: list[str], per_seed: list[dict], agg: list[dict],
-             base: dict[str, Any] | None, figures: list[str]) -> str:
-    base = base or {}
+             base: dict[str, Any], figures: list[str]) -> str:
     head = ["variant", *swept, "seed", "status", *(label for label, _, _ in SHOWN), "report"]
     made = (f"Base settings: {('`' + base['config_file'] + '`') if base.get('config_file') else 'the defaults'}"
             + (f" (sha256 {base['config_sha256'][:12]})" if base.get("config_sha256") else "")
