@@ -173,13 +173,19 @@ def close(name: str, known: list[str]) -> str | None:
     return lower[hit[0]] if hit else None
 
 
+def config_path(path: str | Path | None) -> Path | None:
+    """The file :func:`load_toml` reads for ``path``: it, or ``approach-rl.toml`` where it
+    exists when ``path`` is None (else None: the defaults)."""
+    if path is None:
+        return DEFAULT_CONFIG_FILE if DEFAULT_CONFIG_FILE.exists() else None
+    return Path(path)
+
+
 def load_toml(path: str | Path | None) -> dict[str, Any]:
     """The user's TOML as a dict. ``None`` reads ``approach-rl.toml`` if it exists."""
+    path = config_path(path)
     if path is None:
-        if not DEFAULT_CONFIG_FILE.exists():
-            return {}
-        path = DEFAULT_CONFIG_FILE
-    path = Path(path)
+        return {}
     if not path.exists():
         raise ConfigError(f"{path}: config file not found (write one with `approach-rl config`)")
     if path.is_dir():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
 import re
@@ -555,3 +556,15 @@ def test_ray_address_where_nothing_listens_is_one_line_at_once(monkeypatch):
         server.listen()
         executors.Ray(run_variant, f"127.0.0.1:{server.getsockname()[1]}", 1)
     assert fake.inits[0]["address"].startswith("127.0.0.1:")
+
+
+def test_the_summary_names_the_projects_own_config_as_the_base(tmp_path, monkeypatch):
+    # with no -c the variants read ./approach-rl.toml, and the summary said "the defaults"
+    monkeypatch.chdir(tmp_path)
+    Path("approach-rl.toml").write_text('[sim]\nr1_step_cost = 0.25\n')
+    vs = grid.variants({"sim.r2_form": ["literal"]}, seeds=1)
+    res = run_sweep("own", vs, executors.Inline(run_variant), quick=True, until="synth")
+    base = json.loads((res.summary_files[0].parent / "summary.json").read_text())["base"]
+    assert base["config_file"] == "approach-rl.toml"
+    assert base["config_sha256"] == hashlib.sha256(Path("approach-rl.toml").read_bytes()).hexdigest()
+    assert "Base settings: `approach-rl.toml`" in (res.summary_files[0].parent / "summary.md").read_text()

@@ -116,6 +116,12 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
               raw_dir: Path = Paths().raw, swept: list[str] | None = None) -> SweepResult:
     t0 = time.perf_counter()
     check_names(name, until, root)
+    # the file the variants' settings come from, hashed as they read it (./approach-rl.toml
+    # with no -c: the summary called that "the defaults")
+    used = config.config_path(config_file)
+    base = {"config_file": str(used) if used else None,
+            "config_sha256": atomic.sha256(used) if used and used.is_file() else None,
+            "quick": quick, "until": until}
     planned = prepare(name, variants, root, config_file, quick)
     synth_keys = sorted({k for v in variants for k in v.overrides if k.startswith("synth.")})
     if synth_keys and synth.STAGE.left_out(Paths(raw=raw_dir)):
@@ -155,9 +161,6 @@ def run_sweep(name: str, variants: list[Variant], executor: Any, *, root: Path =
     for vid, r in results.items():
         if r.get("error"):
             warn(f"variant {vid} failed: {r['error']} (log: {folder / vid / LOG})")
-    base = {"config_file": str(config_file) if config_file else None,
-            "config_sha256": atomic.sha256(config_file) if config_file and Path(config_file).is_file() else None,
-            "quick": quick, "until": until}
     res.summary_files = summary.write(name, planned, results, swept or [], reports_root(root), base=base)
     atomic.write_json(folder / "sweep.json", {"name": name, "seconds": res.seconds, "results": results})
     return res
